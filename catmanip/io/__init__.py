@@ -1,0 +1,28 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Readers and writers of catmanip's file formats.
+
+- ``camera.json``: :class:`CameraIntrinsics` (``width, height, fx, fy, cx, cy, depth_scale``; optional
+  ``T_world_camera``).
+- Images: 8-bit RGB PNG and 16-bit depth PNG (``depth_scale`` units per metre, 1000 for millimetres,
+  0 = no measurement).
+- Point clouds: PCD (ascii, binary, binary_compressed; XYZ or XYZRGBA) through PCL's pcl_io.
+"""
+
+from catmanip.io.camera import CameraIntrinsics, read_camera_json, write_camera_json
+from catmanip.io.images import RGBDFrame, read_color_png, read_depth_png, read_rgbd, write_color_png, write_depth_png
+from catmanip.io.pcd import PointCloud, read_pcd, write_pcd
+
+__all__ = [
+    "CameraIntrinsics",
+    "PointCloud",
+    "RGBDFrame",
+    "read_camera_json",
+    "read_color_png",
+    "read_depth_png",
+    "read_pcd",
+    "read_rgbd",
+    "write_camera_json",
+    "write_color_png",
+    "write_depth_png",
+    "write_pcd",
+]

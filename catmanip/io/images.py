@@ -1,0 +1,99 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Colour and depth PNGs (OpenCV)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from catmanip.exceptions import DataFileError, InputError
+from catmanip.io.camera import CameraIntrinsics, read_camera_json
+
+
+@dataclass(frozen=True, eq=False)
+class RGBDFrame:
+    """One RGB-D frame as a camera gives it.
+
+    Attributes:
+        depth: (H, W) uint16 in ``intrinsics.depth_scale`` units per metre (0 = invalid), or float32 metres.
+        intrinsics: The camera model; its size matches the images.
+        color: (H, W, 3) uint8 RGB, or None.
+    """
+
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    color: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.depth, np.ndarray) or self.depth.ndim != 2 or self.depth.dtype not in (np.uint16, np.float32):
+            raise InputError(f"RGBDFrame.depth: expected a (H, W) uint16 or float32 array, got {_describe(self.depth)}")
+        self.intrinsics.check_image(self.depth.shape, "depth")
+        if self.color is not None:
+            if not isinstance(self.color, np.ndarray) or self.color.shape != (*self.depth.shape, 3) or self.color.dtype != np.uint8:
+                raise InputError(
+                    f"RGBDFrame.color: expected a uint8 array of shape {(*self.depth.shape, 3)}, got {_describe(self.color)}"
+                )
+
+
+def _describe(a: object) -> str:
+    if isinstance(a, np.ndarray):
+        return f"array of dtype {a.dtype} and shape {a.shape}"
+    return type(a).__name__
+
+
+def _read(path: Path, flags: int, what: str) -> np.ndarray:
+    if not path.is_file():
+        raise DataFileError(f"{what} '{path}' does not exist")
+    image = cv2.imread(str(path), flags)
+    if image is None:
+        raise DataFileError(f"{what} '{path}' is not a readable PNG (truncated or of another format)")
+    return image
+
+
+def read_depth_png(path: str | Path) -> np.ndarray:
+    """Reads a 16-bit depth PNG as a (H, W) uint16 array (units of the camera's depth_scale)."""
+    path = Path(path)
+    depth = _read(path, cv2.IMREAD_UNCHANGED, "depth image")
+    if depth.ndim != 2 or depth.dtype != np.uint16:
+        raise DataFileError(
+            f"depth image '{path}': expected a single-channel 16-bit PNG, got {depth.dtype} with shape {depth.shape}"
+        )
+    return depth
+
+
+def read_color_png(path: str | Path) -> np.ndarray:
+    """Reads an 8-bit colour PNG as a (H, W, 3) uint8 RGB array."""
+    path = Path(path)
+    image = _read(path, cv2.IMREAD_COLOR, "colour image")
+    return np.ascontiguousarray(image[:, :, ::-1])
+
+
+def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
+    """Writes a (H, W) uint16 depth array as a 16-bit PNG."""
+    if not isinstance(depth, np.ndarray) or depth.ndim != 2 or depth.dtype != np.uint16:
+        raise InputError(f"depth: expected a (H, W) uint16 array, got {_describe(depth)}")
+    if not cv2.imwrite(str(path), depth):
+        raise DataFileError(f"cannot write '{path}' (check that the folder exists)")
+
+
+def write_color_png(path: str | Path, color: np.ndarray) -> None:
+    """Writes a (H, W, 3) uint8 RGB array as an 8-bit PNG."""
+    if not isinstance(color, np.ndarray) or color.ndim != 3 or color.shape[2] != 3 or color.dtype != np.uint8:
+        raise InputError(f"color: expected a (H, W, 3) uint8 array, got {_describe(color)}")
+    if not cv2.imwrite(str(path), np.ascontiguousarray(color[:, :, ::-1])):
+        raise DataFileError(f"cannot write '{path}' (check that the folder exists)")
+
+
+def read_rgbd(depth_path: str | Path, camera_path: str | Path, color_path: str | Path | None = None) -> RGBDFrame:
+    """Reads a depth PNG, its ``camera.json`` and optionally a colour PNG into an :class:`RGBDFrame`."""
+    intrinsics, _ = read_camera_json(camera_path)
+    depth = read_depth_png(depth_path)
+    color = read_color_png(color_path) if color_path is not None else None
+    intrinsics.check_image(depth.shape, f"depth image '{depth_path}'")
+    if color is not None and color.shape[:2] != depth.shape:
+        raise InputError(f"colour image '{color_path}' is {color.shape[1]}x{color.shape[0]}, depth is "
+                         f"{depth.shape[1]}x{depth.shape[0]}; expected the same size")
+    return RGBDFrame(depth=depth, intrinsics=intrinsics, color=color)

@@ -1,0 +1,55 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// \file knn.hpp
+/// \brief Exact k-nearest neighbours with a kd-tree.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "catmanip/perception/types.hpp"
+
+namespace catmanip::perception {
+
+/// \brief Result of a kNN query: row i holds the neighbours of query i sorted by increasing distance
+/// (ties by increasing index).
+struct KnnResult {
+  Eigen::Matrix<std::int32_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> indices;  ///< (Q, k)
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> sq_distances;    ///< (Q, k) m^2
+};
+
+/// \brief A static kd-tree over (N, 3) float32 points (copied; the input may be freed afterwards).
+class KdTree {
+ public:
+  /// \throws std::invalid_argument for an empty cloud or non-finite coordinates.
+  explicit KdTree(const PointsView& points, int leaf_size = 12);
+  /// \brief Number of points in the tree.
+  long size() const { return static_cast<long>(perm_.size()); }
+  /// \brief k nearest reference points of every query point (exact).
+  /// \throws std::invalid_argument when k < 1, k > size(), or a query is not finite.
+  KnnResult query(const PointsView& queries, int k) const;
+  /// \brief k nearest neighbours of every reference point among the reference points; the point itself
+  /// is included (first, distance 0) unless exclude_self, in which case k <= size()-1.
+  KnnResult query_self(int k, bool exclude_self = false) const;
+
+ private:
+  struct Node {
+    float split = 0.f;
+    std::int32_t dim = -1;     ///< -1 for a leaf
+    std::int32_t left = -1;    ///< child indices, or [begin, end) of a leaf in perm_
+    std::int32_t right = -1;
+  };
+  std::int32_t build(std::int32_t begin, std::int32_t end, int depth);
+  void search(const float* q, int k, std::int32_t skip, std::int32_t* out_idx, float* out_d2) const;
+
+  std::vector<float> xyz_;            ///< points in tree order, 3 floats each
+  std::vector<std::int32_t> perm_;    ///< tree order -> original index
+  std::vector<Node> nodes_;
+  int leaf_size_;
+};
+
+/// \brief Exact kNN of `queries` among `reference` (builds a KdTree).
+KnnResult knn(const PointsView& reference, const PointsView& queries, int k);
+/// \brief Exact kNN of each point among the same points (see KdTree::query_self).
+KnnResult knn_self(const PointsView& points, int k, bool exclude_self = false);
+
+}  // namespace catmanip::perception

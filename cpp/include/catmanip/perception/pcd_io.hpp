@@ -1,0 +1,25 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// \file pcd_io.hpp
+/// \brief PCD files through pcl_io.
+#pragma once
+
+#include <string>
+
+#include "catmanip/perception/types.hpp"
+
+namespace catmanip::perception {
+
+/// \brief Reads a PCD file (ascii, binary or binary_compressed) with x, y, z and optionally rgb/rgba.
+/// Organized files keep their width and height; unorganized ones have height 1. The header and the data
+/// size are checked before PCL parses the file, so a truncated file is an error, not a crash.
+/// \throws std::runtime_error for a missing, unreadable, truncated or malformed file.
+OrganizedCloud read_pcd(const std::string& path);
+
+/// \brief Writes a cloud as PCD: XYZRGBA (alpha 255) when it has colours, XYZ otherwise.
+/// \param[in] format "ascii", "binary" or "binary_compressed".
+/// \throws std::invalid_argument for an unknown format or inconsistent sizes,
+///         std::runtime_error when the file cannot be written.
+void write_pcd(const std::string& path, const OrganizedCloud& cloud,
+               const std::string& format = "binary_compressed");
+
+}  // namespace catmanip::perception

@@ -1,0 +1,23 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// \file resample.hpp
+/// \brief Resampling a point set to a fixed number of points.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "catmanip/perception/types.hpp"
+
+namespace catmanip::perception {
+
+/// \brief Farthest point sampling: starts at the point farthest from the centroid, then repeatedly adds
+/// the point farthest from the chosen ones. Returns `count` indices into `points`; when count > N, all N
+/// indices come first, followed by the FPS order repeated.
+/// \throws std::invalid_argument for N == 0, count < 1 or non-finite points.
+std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count);
+
+/// \brief Seeded uniform sampling without replacement (with replacement for the part beyond N when
+/// count > N). Same seed, same indices.
+std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint64_t seed);
+
+}  // namespace catmanip::perception

@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Conversions between numpy arrays and the perception core's types. Every array that crosses the
+// boundary is checked here (dtype, shape, C-contiguity) so that a bad array is a catmanip error, never a
+// crash or a silent copy.
+#pragma once
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "catmanip/perception/types.hpp"
+
+namespace catmanip::bindings {
+
+namespace py = pybind11;
+using perception::Colors;
+using perception::Points;
+
+/// A checked (N, 3) float32 view of a numpy array; organized (H, W, 3) arrays are accepted where
+/// `allow_organized` and report their H, W.
+struct PointsArg {
+  const float* data = nullptr;
+  long rows = 0;
+  int height = 1;  ///< 1 for (N, 3) input
+  int width = 0;
+  bool organized = false;
+  perception::PointsView view() const { return perception::PointsView(data, rows, 3); }
+};
+
+std::string describe(const py::array& a);
+PointsArg points_arg(const py::object& obj, const char* name, bool allow_organized);
+/// (N, 3) uint8 colours matching `rows`; None gives nullptr data.
+const std::uint8_t* colors_arg(const py::object& obj, const char* name, long rows);
+/// A (4,) finite float64 plane.
+Eigen::Vector4d plane_arg(const py::object& obj, const char* name);
+
+/// Hands an Eigen matrix to numpy without a copy; `shape` must hold rows*cols elements.
+template <typename M>
+py::array to_numpy(M&& m, std::vector<py::ssize_t> shape) {
+  using Plain = std::decay_t<M>;
+  auto* heap = new Plain(std::forward<M>(m));
+  py::capsule owner(heap, [](void* p) { delete static_cast<Plain*>(p); });
+  using Scalar = typename Plain::Scalar;
+  return py::array_t<Scalar>(shape, heap->data(), owner);
+}
+
+template <typename T>
+py::array vector_to_numpy(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
+  auto* heap = new std::vector<T>(std::move(v));
+  py::capsule owner(heap, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  return py::array_t<T>(shape, heap->data(), owner);
+}
+
+void bind_errors(py::module_& m);
+void bind_depth(py::module_& m);
+void bind_filters(py::module_& m);
+void bind_plane(py::module_& m);
+void bind_segmentation(py::module_& m);
+void bind_knn(py::module_& m);
+void bind_pca(py::module_& m);
+void bind_resample(py::module_& m);
+void bind_io(py::module_& m);
+void bind_scene(py::module_& m);
+void bind_bench(py::module_& m);
+
+}  // namespace catmanip::bindings

@@ -1,0 +1,108 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "catmanip/perception/pca_frame.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace catmanip::perception {
+namespace {
+
+/// Sign (+1 or -1) that orients `axis` by the documented rule.
+double orient(const Eigen::Vector3d& axis, double m2, double m3, const Eigen::Vector3d& centroid,
+              const PcaParams& p) {
+  if (m2 > 0.0) {
+    const double skew = m3 / std::pow(m2, 1.5);
+    if (std::fabs(skew) >= p.skew_threshold) return skew > 0.0 ? 1.0 : -1.0;
+  }
+  if (p.up) {
+    const double c = axis.dot(p.up->normalized());
+    if (std::fabs(c) >= p.up_threshold) return c > 0.0 ? 1.0 : -1.0;
+  }
+  const double dist = centroid.norm();
+  if (dist > 0.0) {
+    const double c = axis.dot(-centroid / dist);
+    if (std::fabs(c) >= p.view_threshold) return c > 0.0 ? 1.0 : -1.0;
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (std::fabs(axis[a]) > 1e-9) return axis[a] > 0.0 ? 1.0 : -1.0;
+  }
+  return 1.0;
+}
+
+}  // namespace
+
+PcaFrame pca_frame(const PointsView& points, const PcaParams& params) {
+  const long n = points.rows();
+  if (n < 3) {
+    throw std::invalid_argument("pca_frame: expected at least 3 points, got " + std::to_string(n));
+  }
+  if (!(params.skew_threshold > 0.0 && params.up_threshold > 0.0 && params.up_threshold <= 1.0 &&
+        params.view_threshold > 0.0 && params.view_threshold <= 1.0)) {
+    throw std::invalid_argument("pca_frame: expected skew_threshold > 0 and up/view thresholds in (0, 1]");
+  }
+  if (params.up && (!params.up->allFinite() || params.up->norm() < 1e-9)) {
+    throw std::invalid_argument("pca_frame: expected a finite, non-zero `up` vector");
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = points.row(i).cast<double>().transpose();
+    if (!p.allFinite()) {
+      throw std::invalid_argument("pca_frame: expected finite points, got a non-finite value in row " +
+                                  std::to_string(i));
+    }
+    centroid += p;
+  }
+  centroid /= static_cast<double>(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = points.row(i).cast<double>().transpose() - centroid;
+    cov.noalias() += d * d.transpose();
+  }
+  cov /= static_cast<double>(n);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d ev = eig.eigenvalues();  // ascending
+  if (!(ev[2] > 1e-14) || !(ev[1] > 1e-10 * ev[2])) {
+    throw std::invalid_argument("pca_frame: expected points spanning at least a plane, got " +
+                                std::string(ev[2] > 1e-14 ? "collinear" : "coincident") + " points (variances " +
+                                std::to_string(ev[2]) + ", " + std::to_string(ev[1]) + ", " +
+                                std::to_string(ev[0]) + " m^2)");
+  }
+  Eigen::Vector3d x = eig.eigenvectors().col(2).normalized();
+  Eigen::Vector3d y = eig.eigenvectors().col(1).normalized();
+  // Central moments of the projections for the skewness rule.
+  double m2x = 0, m3x = 0, m2y = 0, m3y = 0;
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = points.row(i).cast<double>().transpose() - centroid;
+    const double tx = d.dot(x), ty = d.dot(y);
+    m2x += tx * tx;
+    m3x += tx * tx * tx;
+    m2y += ty * ty;
+    m3y += ty * ty * ty;
+  }
+  const double inv_n = 1.0 / static_cast<double>(n);
+  x *= orient(x, m2x * inv_n, m3x * inv_n, centroid, params);
+  y *= orient(y, m2y * inv_n, m3y * inv_n, centroid, params);
+  const Eigen::Vector3d z = x.cross(y).normalized();
+  PcaFrame f;
+  f.T_sensor_object.setIdentity();
+  f.T_sensor_object.block<3, 1>(0, 0) = x;
+  f.T_sensor_object.block<3, 1>(0, 1) = y;
+  f.T_sensor_object.block<3, 1>(0, 2) = z;
+  f.T_sensor_object.block<3, 1>(0, 3) = centroid;
+  f.eigenvalues << ev[2], ev[1], ev[0];
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  const Eigen::Matrix3d R = f.T_sensor_object.block<3, 3>(0, 0);
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d local = R.transpose() * (points.row(i).cast<double>().transpose() - centroid);
+    lo = lo.cwiseMin(local);
+    hi = hi.cwiseMax(local);
+  }
+  f.extents = hi - lo;
+  f.box_center = 0.5 * (hi + lo);
+  f.num_points = static_cast<int>(n);
+  return f;
+}
+
+}  // namespace catmanip::perception

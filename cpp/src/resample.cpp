@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "catmanip/perception/resample.hpp"
+
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+namespace catmanip::perception {
+
+std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count) {
+  const long n = points.rows();
+  if (n < 1) throw std::invalid_argument("farthest_point_sampling: expected at least 1 point, got 0");
+  if (count < 1) {
+    throw std::invalid_argument("farthest_point_sampling: expected count >= 1, got " + std::to_string(count));
+  }
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (long i = 0; i < n; ++i) {
+    if (!points.row(i).allFinite()) {
+      throw std::invalid_argument("farthest_point_sampling: expected finite points, got a non-finite value in row " +
+                                  std::to_string(i));
+    }
+    c += points.row(i).cast<double>().transpose();
+  }
+  c /= static_cast<double>(n);
+  const Eigen::Vector3f cf = c.cast<float>();
+  long first = 0;
+  float far = -1.f;
+  for (long i = 0; i < n; ++i) {
+    const float d = (points.row(i).transpose() - cf).squaredNorm();
+    if (d > far) {
+      far = d;
+      first = i;
+    }
+  }
+  const long m = std::min(n, count);
+  std::vector<std::int64_t> out;
+  out.reserve(static_cast<std::size_t>(count));
+  std::vector<float> dist(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
+  long cur = first;
+  const float* P = points.data();
+  for (long s = 0; s < m; ++s) {
+    out.push_back(cur);
+    const float qx = P[3 * cur], qy = P[3 * cur + 1], qz = P[3 * cur + 2];
+    long next = cur;
+    float best = -1.f;
+    for (long i = 0; i < n; ++i) {
+      const float dx = P[3 * i] - qx, dy = P[3 * i + 1] - qy, dz = P[3 * i + 2] - qz;
+      const float d = std::min(dist[i], dx * dx + dy * dy + dz * dz);
+      dist[i] = d;
+      if (d > best) {
+        best = d;
+        next = i;
+      }
+    }
+    cur = next;
+  }
+  for (long s = m; s < count; ++s) out.push_back(out[static_cast<std::size_t>(s % m)]);
+  return out;
+}
+
+std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint64_t seed) {
+  if (num_points < 1) throw std::invalid_argument("random_sampling: expected at least 1 point, got 0");
+  if (count < 1) throw std::invalid_argument("random_sampling: expected count >= 1, got " + std::to_string(count));
+  std::mt19937_64 rng(seed);
+  std::vector<std::int64_t> idx(static_cast<std::size_t>(num_points));
+  std::iota(idx.begin(), idx.end(), 0);
+  const long m = std::min(num_points, count);
+  for (long i = 0; i < m; ++i) {  // partial Fisher-Yates
+    std::uniform_int_distribution<long> pick(i, num_points - 1);
+    std::swap(idx[i], idx[pick(rng)]);
+  }
+  idx.resize(static_cast<std::size_t>(m));
+  std::uniform_int_distribution<long> any(0, num_points - 1);
+  for (long s = m; s < count; ++s) idx.push_back(any(rng));
+  return idx;
+}
+
+}  // namespace catmanip::perception
