@@ -9,7 +9,14 @@
 """
 
 from catmanip.io.camera import CameraIntrinsics, read_camera_json, write_camera_json
-from catmanip.io.images import RGBDFrame, read_color_png, read_depth_png, read_rgbd, write_color_png, write_depth_png
+from catmanip.io.images import (
+    RGBDFrame,
+    read_color_png,
+    read_depth_png,
+    read_rgbd,
+    write_color_png,
+    write_depth_png,
+)
 from catmanip.io.pcd import PointCloud, read_pcd, write_pcd
 
 __all__ = [

@@ -54,7 +54,7 @@ class CameraIntrinsics:
             object.__setattr__(self, key, number)
 
     @property
-    def K(self) -> np.ndarray:  # noqa: N802 - the usual name of the camera matrix
+    def K(self) -> np.ndarray:
         """(3, 3) float64 camera matrix."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
@@ -110,7 +110,7 @@ def read_camera_json(path: str | Path) -> tuple[CameraIntrinsics, np.ndarray | N
     return intrinsics, T
 
 
-def write_camera_json(path: str | Path, intrinsics: CameraIntrinsics, T_world_camera: np.ndarray | None = None) -> None:  # noqa: N803
+def write_camera_json(path: str | Path, intrinsics: CameraIntrinsics, T_world_camera: np.ndarray | None = None) -> None:
     """Writes ``camera.json`` (intrinsics and, if given, the (4, 4) ``T_world_camera``)."""
     data: dict = intrinsics.to_dict()
     if T_world_camera is not None:

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from catmanip._native import native
 from catmanip.exceptions import DataFileError, InputError, PerceptionError
-from catmanip.perception._native import native
 
 PCD_FORMATS = ("ascii", "binary", "binary_compressed")
 
@@ -61,7 +61,7 @@ def read_pcd(path: str | Path) -> PointCloud:
 
 
 def write_pcd(path: str | Path, points: np.ndarray, colors: np.ndarray | None = None, *,
-              format: str = "binary_compressed") -> None:  # noqa: A002
+              format: str = "binary_compressed") -> None:
     """Writes points ((N, 3) or organized (H, W, 3) float32) and optional uint8 colours as PCD.
 
     Args:

@@ -9,9 +9,9 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from catmanip._native import native
 from catmanip.exceptions import InputError
 from catmanip.io.camera import CameraIntrinsics
-from catmanip.perception._native import native
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

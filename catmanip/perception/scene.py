@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from catmanip._native import native
 from catmanip.exceptions import InputError
 from catmanip.io.images import RGBDFrame
 from catmanip.io.pcd import PointCloud
-from catmanip.perception._native import native
 from catmanip.perception.core import (
     PlaneFit,
     _frozen,

@@ -23,10 +23,10 @@ void bind_depth(py::module_& m) {
                                       describe(depth));
         }
         if (depth.shape(0) != height || depth.shape(1) != width) {
-          throw std::invalid_argument("depth: image is " + std::to_string(depth.shape(1)) + "x" +
-                                      std::to_string(depth.shape(0)) + " but the intrinsics are for " +
-                                      std::to_string(width) + "x" + std::to_string(height) +
-                                      " (width x height); pass the camera.json of this image");
+          throw std::invalid_argument("depth: expected a " + std::to_string(width) + "x" + std::to_string(height) +
+                                      " image (width x height) as the intrinsics say, got " +
+                                      std::to_string(depth.shape(1)) + "x" + std::to_string(depth.shape(0)) +
+                                      "; pass the camera.json recorded with this image");
         }
         perception::CameraIntrinsics K{width, height, fx, fy, cx, cy};
         perception::OrganizedCloud cloud;

@@ -1,0 +1,438 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""Whole-frame perception benchmark: catmanip vs the stock PCL pipeline vs Open3D, on one CPU core.
+
+Frames (640x480): the two real PCDs in ``/work/shared/data/real`` (skipped with a note if absent) and
+``--frames`` synthetic frames ``render(default_scene(seed), noise_std=0.002, seed=seed)``.
+
+Methods, each timed from the organized float32 cloud (NaN = invalid) to object centroids + PCA:
+
+(a) catmanip ``observe_scene(points)`` (plane -> objects -> PCA frames); wall time of the Python call and
+    the C++-internal ``timings_ms['total']``;
+(b) catmanip ``resample(obj.points, 1024)`` (farthest point sampling) of every object, reported apart;
+(c) the stock PCL pipeline ``catmanip._perception.stock_pcl_pipeline`` (VoxelGrid 5 mm + SACSegmentation
+    + EuclideanClusterExtraction + PCA, all in C++);
+(d) Open3D: finite points -> ``segment_plane`` -> points > 1 cm above the plane -> ``cluster_dbscan`` ->
+    numpy PCA per cluster.
+
+Each method gets one untimed warm-up call per frame, then ``--repeats`` timed calls; medians are printed.
+Wall times are never asserted; the script exits 1 only when the methods disagree grossly (catmanip finds
+no object on a frame, or on a synthetic frame it misses most ground-truth objects or peer objects).
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core: set before numpy / open3d are imported (their thread pools read these at start-up).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
+             "VECLIB_MAXIMUM_THREADS"):
+    os.environ[_var] = "1"
+# Pin to one CPU before any library starts threads (threads inherit the affinity of their creator).
+_PINNED = "not pinned (no sched_setaffinity)"
+if hasattr(os, "sched_setaffinity"):
+    _cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {_cpu})
+    _PINNED = f"pinned to cpu {_cpu}"
+
+import argparse  # noqa: E402
+import gc  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+# catmanip.perception must be imported before catmanip.io (catmanip.io alone hits a circular import).
+import catmanip.perception as cp  # noqa: E402
+from catmanip import _perception  # noqa: E402
+from catmanip.io import CameraIntrinsics, read_pcd  # noqa: E402
+from catmanip.synthetic import default_scene, render  # noqa: E402
+
+try:
+    import open3d as o3d  # noqa: E402
+
+    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+except ImportError:  # pragma: no cover - open3d is the optional "bench" extra
+    o3d = None
+
+REAL_DIR = Path("/work/shared/data/real")
+REAL_FILES = ("milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd")
+MILK_MAX_DEPTH = 1.4  # workspace limit (metres from the sensor) for the milk frame, all methods
+INTRINSICS = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5, depth_scale=1000.0)
+NOISE_STD = 0.002
+FPS_POINTS = 1024
+MATCH_RADIUS = 0.03  # centroids closer than this are the same object
+MIN_OBJECT_POINTS = cp.SceneParams().min_points  # full-resolution points (catmanip, Open3D, ground truth)
+STOCK_LEAF = 0.005
+STOCK_MIN_VOXELS = 20  # the stock pipeline's own minimum cluster size (5 mm voxels ~ 200 pixels at 1 m)
+DISTANCE_THRESHOLD = 0.01
+MIN_HEIGHT = 0.01
+
+
+@dataclass
+class Found:
+    """What one method found on one frame."""
+
+    centroids: np.ndarray  # (K, 3) float64, clusters that pass the method's size filter
+    sizes: list[int]
+    median_ms: float = math.nan
+    extra: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+
+    @property
+    def count(self) -> int:
+        return int(self.centroids.shape[0])
+
+
+@dataclass
+class Frame:
+    name: str
+    kind: str  # "synthetic" or "real"
+    points: np.ndarray  # (H, W, 3) float32, NaN invalid; what catmanip gets
+    peer_points: np.ndarray  # (N, 3) float32, NaN invalid; what the peers get (workspace-limited)
+    params: cp.SceneParams
+    note: str = ""
+    gt: np.ndarray | None = None  # (K, 3) ground-truth centroids of visible objects (synthetic)
+
+
+def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, list[float], Any]:
+    """One warm-up call, then ``repeats`` timed calls with the GC off. Returns (median ms, all ms, last result)."""
+    result = fn()
+    times = []
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = fn()
+            times.append((time.perf_counter() - t0) * 1e3)
+    finally:
+        gc.enable()
+    return statistics.median(times), times, result
+
+
+def greedy_match(a: np.ndarray, b: np.ndarray, radius: float = MATCH_RADIUS) -> int:
+    """Number of pairs matched greedily (closest first), one-to-one, within ``radius``."""
+    if a.shape[0] == 0 or b.shape[0] == 0:
+        return 0
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    used_a: set[int] = set()
+    used_b: set[int] = set()
+    matched = 0
+    for flat in np.argsort(d, axis=None):
+        i, j = divmod(int(flat), b.shape[0])
+        if d[i, j] > radius:
+            break
+        if i in used_a or j in used_b:
+            continue
+        used_a.add(i)
+        used_b.add(j)
+        matched += 1
+    return matched
+
+
+# ------------------------------------------------------------------------------------------------
+# Frames
+# ------------------------------------------------------------------------------------------------
+
+
+def load_frames(num_synthetic: int, with_real: bool) -> tuple[list[Frame], list[str]]:
+    frames: list[Frame] = []
+    notes: list[str] = []
+    if with_real:
+        if not REAL_DIR.is_dir():
+            notes.append(f"NOTE real frames skipped: {REAL_DIR} is absent")
+        else:
+            for fname in REAL_FILES:
+                path = REAL_DIR / fname
+                if not path.is_file():
+                    notes.append(f"NOTE real frame skipped: {path} is absent")
+                    continue
+                pts = np.ascontiguousarray(read_pcd(path).points, dtype=np.float32)
+                flat = pts.reshape(-1, 3).copy()
+                params = cp.SceneParams()
+                note = ""
+                if fname.startswith("milk"):
+                    params = cp.SceneParams(max_depth=MILK_MAX_DEPTH)
+                    far = ~(np.linalg.norm(flat, axis=1) <= MILK_MAX_DEPTH)  # NaN counts as far
+                    flat[far] = np.nan
+                    note = (f"workspace limit {MILK_MAX_DEPTH} m for all methods: catmanip "
+                            f"SceneParams(max_depth={MILK_MAX_DEPTH}); peers get points with norm > "
+                            f"{MILK_MAX_DEPTH} m dropped (NaN) before the timed call")
+                frames.append(Frame(path.stem, "real", pts, flat, params, note))
+    for seed in range(num_synthetic):
+        scene = default_scene(seed)
+        rf = render(scene, noise_std=NOISE_STD, seed=seed)
+        pts = cp.depth_to_cloud(rf.depth, INTRINSICS)
+        flat = pts.reshape(-1, 3)
+        labels = rf.labels.reshape(-1)
+        finite = np.isfinite(flat).all(axis=1)
+        gt = []
+        for i in range(len(scene.objects)):
+            sel = (labels == 1 + i) & finite
+            if int(sel.sum()) >= MIN_OBJECT_POINTS:
+                gt.append(flat[sel].astype(np.float64).mean(axis=0))
+        frames.append(Frame(f"synthetic-seed{seed}", "synthetic", pts, flat.copy(), cp.SceneParams(),
+                            gt=np.array(gt, dtype=np.float64).reshape(-1, 3)))
+    return frames, notes
+
+
+# ------------------------------------------------------------------------------------------------
+# Methods
+# ------------------------------------------------------------------------------------------------
+
+
+def run_catmanip(frame: Frame, repeats: int) -> tuple[Found, Found]:
+    """(a) observe_scene and (b) FPS resampling of its objects."""
+    totals: list[float] = []
+
+    def call() -> cp.SceneObservation:
+        obs = cp.observe_scene(frame.points, params=frame.params)
+        totals.append(obs.timings_ms["total"])
+        return obs
+
+    try:
+        med, _, obs = timed(call, repeats)
+    except Exception as err:  # noqa: BLE001 - report, never crash the benchmark
+        return (Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}"),
+                Found(np.zeros((0, 3)), [], error="no objects"))
+    cpp_total = statistics.median(totals[1:] or totals)  # without the warm-up call
+    found = Found(np.array([o.centroid for o in obs.objects], dtype=np.float64).reshape(-1, 3),
+                  [o.num_points for o in obs.objects], med,
+                  {"cpp_total_ms": cpp_total, "stages_ms": dict(obs.timings_ms)})
+    objects = [o.points for o in obs.objects]
+    if objects:
+        fps_med, _, _ = timed(lambda: [cp.resample(p, FPS_POINTS, method="fps") for p in objects], repeats)
+    else:
+        fps_med = math.nan
+    fps = Found(found.centroids, found.sizes, fps_med, {"per_object_ms": fps_med / max(len(objects), 1)})
+    return found, fps
+
+
+def run_stock(frame: Frame, repeats: int, tolerance: float) -> Found:
+    def call() -> tuple[np.ndarray, np.ndarray, list[int]]:
+        return _perception.stock_pcl_pipeline(frame.peer_points, STOCK_LEAF, DISTANCE_THRESHOLD, MIN_HEIGHT,
+                                              tolerance, STOCK_MIN_VOXELS)
+
+    try:
+        med, _, (plane, centroids, sizes) = timed(call, repeats)
+    except Exception as err:  # noqa: BLE001
+        return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
+    keep = [i for i, s in enumerate(sizes) if s >= STOCK_MIN_VOXELS]
+    return Found(np.asarray(centroids, dtype=np.float64).reshape(-1, 3)[keep], [sizes[i] for i in keep], med,
+                 {"plane": np.asarray(plane)})
+
+
+def open3d_pipeline(flat: np.ndarray, eps: float) -> tuple[np.ndarray, list[int], np.ndarray]:
+    """Open3D plane + DBSCAN + numpy PCA; returns centroids and sizes of clusters >= MIN_OBJECT_POINTS."""
+    pts = flat[np.isfinite(flat).all(axis=1)].astype(np.float64)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    o3d.utility.random.seed(0)
+    plane, inliers = pcd.segment_plane(distance_threshold=DISTANCE_THRESHOLD, ransac_n=3, num_iterations=200)
+    plane = np.asarray(plane, dtype=np.float64)
+    plane /= np.linalg.norm(plane[:3])
+    if plane[3] < 0:  # normal toward the sensor
+        plane = -plane
+    keep = np.ones(pts.shape[0], dtype=bool)
+    keep[np.asarray(inliers, dtype=np.int64)] = False
+    keep &= pts @ plane[:3] + plane[3] > MIN_HEIGHT
+    sel = np.flatnonzero(keep)
+    objects = pcd.select_by_index(sel.tolist())
+    labels = np.asarray(objects.cluster_dbscan(eps=eps, min_points=10))
+    obj_pts = pts[sel]
+    centroids, sizes = [], []
+    for lab in range(int(labels.max()) + 1 if labels.size else 0):
+        q = obj_pts[labels == lab]
+        if q.shape[0] < MIN_OBJECT_POINTS:
+            continue
+        c = q.mean(axis=0)
+        _, _ = np.linalg.eigh(np.cov((q - c).T))  # PCA frame (axes by eigenvalue)
+        centroids.append(c)
+        sizes.append(int(q.shape[0]))
+    return np.array(centroids, dtype=np.float64).reshape(-1, 3), sizes, plane
+
+
+def run_open3d(frame: Frame, repeats: int, eps: float) -> Found:
+    try:
+        med, _, (centroids, sizes, plane) = timed(lambda: open3d_pipeline(frame.peer_points, eps), repeats)
+    except Exception as err:  # noqa: BLE001
+        return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
+    return Found(centroids, sizes, med, {"plane": plane})
+
+
+# ------------------------------------------------------------------------------------------------
+# Main
+# ------------------------------------------------------------------------------------------------
+
+
+def fmt_ms(v: float) -> str:
+    return "n/a" if not math.isfinite(v) else (f"{v:.1f}" if v >= 10 else f"{v:.2f}")
+
+
+def fmt_x(v: float) -> str:
+    return "n/a" if not math.isfinite(v) else f"{v:.1f}x"
+
+
+def verdict(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("PASS" if ok else "FAIL")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="1 synthetic frame, 2 repeats (smoke test)")
+    ap.add_argument("--repeats", type=int, default=None, help="timed calls per method and frame (default 7)")
+    ap.add_argument("--frames", type=int, default=None, help="synthetic frames, seeds 0..N-1 (default 8)")
+    ap.add_argument("--no-real", action="store_true", help="skip the real PCD frames")
+    ap.add_argument("--no-open3d", action="store_true", help="skip Open3D")
+    ap.add_argument("--peer-tolerance", type=float, default=0.02,
+                    help="stock PCL cluster tolerance and Open3D DBSCAN eps, metres (default 0.02)")
+    args = ap.parse_args(argv)
+    repeats = args.repeats if args.repeats is not None else (2 if args.quick else 7)
+    num_synthetic = args.frames if args.frames is not None else (1 if args.quick else 8)
+    if repeats < 1 or num_synthetic < 0:
+        ap.error("--repeats must be >= 1 and --frames >= 0")
+    use_o3d = o3d is not None and not args.no_open3d
+
+    pinned = _PINNED
+    print(f"bench_perception: one core ({pinned}; OMP/BLAS threads = 1), repeats={repeats} "
+          f"(+1 untimed warm-up each), medians")
+    print(f"  catmanip: observe_scene(points (H,W,3), SceneParams defaults: cluster_tolerance "
+          f"{cp.SceneParams().cluster_tolerance} m, min_points {MIN_OBJECT_POINTS}); no colours")
+    print(f"  stock PCL: VoxelGrid {STOCK_LEAF * 1e3:.0f} mm + SACSegmentation (200 it, {DISTANCE_THRESHOLD} m) + "
+          f"EuclideanClusterExtraction (tol {args.peer_tolerance} m, >= {STOCK_MIN_VOXELS} voxels) + PCA")
+    if use_o3d:
+        print(f"  Open3D {o3d.__version__}: segment_plane({DISTANCE_THRESHOLD}, 3, 200) + cluster_dbscan(eps "
+              f"{args.peer_tolerance}, min_points 10), clusters >= {MIN_OBJECT_POINTS} points, numpy PCA "
+              f"(Open3D may use OpenMP threads; OMP_NUM_THREADS=1 and the CPU pin hold it to one core)")
+    else:
+        print("  NOTE Open3D skipped" + (" (not installed)" if o3d is None else " (--no-open3d)"))
+    print(f"  objects are matched greedily by centroid within {MATCH_RADIUS * 100:.0f} cm")
+
+    frames, notes = load_frames(num_synthetic, not args.no_real)
+    for n in notes:
+        print(n)
+    if not frames:
+        print("RESULT perception no frames to run")
+        return 1
+
+    rows = []
+    problems: list[str] = []
+    for fr in frames:
+        cat, fps = run_catmanip(fr, repeats)
+        stock = run_stock(fr, repeats, args.peer_tolerance)
+        o3dr = run_open3d(fr, repeats, args.peer_tolerance) if use_o3d else None
+        m_stock = greedy_match(cat.centroids, stock.centroids)
+        m_o3d = greedy_match(cat.centroids, o3dr.centroids) if o3dr else None
+        m_gt = greedy_match(cat.centroids, fr.gt) if fr.gt is not None else None
+        r_stock = stock.median_ms / cat.median_ms
+        r_o3d = o3dr.median_ms / cat.median_ms if o3dr else math.nan
+        rows.append((fr, cat, fps, stock, o3dr, m_stock, m_o3d, m_gt, r_stock, r_o3d))
+
+        n_valid = int(np.isfinite(fr.points).all(axis=2).sum())
+        print(f"\nframe {fr.name} ({fr.kind}, {n_valid} finite points)" + (f"\n  {fr.note}" if fr.note else ""))
+        for label, f in (("catmanip", cat), ("stock PCL", stock), ("Open3D", o3dr)):
+            if f is None:
+                continue
+            if f.error:
+                print(f"  {label:9s} ERROR {f.error}")
+            else:
+                print(f"  {label:9s} {f.count} objects, sizes {f.sizes}")
+        if fr.gt is not None:
+            print(f"  truth     {fr.gt.shape[0]} visible objects (>= {MIN_OBJECT_POINTS} pixels)")
+        match = f"  matched with catmanip: stock {m_stock}/{cat.count} (stock found {stock.count})"
+        if o3dr:
+            match += f", Open3D {m_o3d}/{cat.count} (Open3D found {o3dr.count})"
+        if m_gt is not None:
+            match += f", ground truth {m_gt}/{fr.gt.shape[0]}"
+        print(match)
+        line = (f"  median ms: catmanip {fmt_ms(cat.median_ms)} (C++ total "
+                f"{fmt_ms(cat.extra.get('cpp_total_ms', math.nan))}), FPS->{FPS_POINTS} all objects "
+                f"{fmt_ms(fps.median_ms)}, stock {fmt_ms(stock.median_ms)}")
+        if o3dr:
+            line += f", Open3D {fmt_ms(o3dr.median_ms)}"
+        print(line)
+        print(f"  ratios: stock/catmanip {fmt_x(r_stock)}" + (f", Open3D/catmanip {fmt_x(r_o3d)}" if o3dr else ""))
+
+        # Gross disagreement (exit 1); smaller differences are only reported.
+        if cat.error or cat.count == 0:
+            problems.append(f"{fr.name}: catmanip found no object ({cat.error or '0 objects'})")
+        elif fr.kind == "synthetic":
+            if m_gt is not None and 2 * m_gt < fr.gt.shape[0]:
+                problems.append(f"{fr.name}: catmanip matches only {m_gt}/{fr.gt.shape[0]} ground-truth objects")
+            best_peer = max(m_stock, m_o3d or 0)
+            if 2 * best_peer < cat.count:
+                problems.append(f"{fr.name}: no peer agrees with catmanip (stock {m_stock}, Open3D {m_o3d} of "
+                                f"{cat.count})")
+        else:
+            for label, f, m in (("stock PCL", stock, m_stock), ("Open3D", o3dr, m_o3d)):
+                if f is not None and (m < cat.count or m < f.count):
+                    print(f"  NOTE {label} and catmanip differ on this real frame ({m} matched of catmanip "
+                          f"{cat.count} / {label} {f.count})")
+
+    # ---------------------------------------------------------------------------------------------
+    cat_meds = [r[1].median_ms for r in rows if math.isfinite(r[1].median_ms)]
+    cpp_meds = [r[1].extra["cpp_total_ms"] for r in rows if "cpp_total_ms" in r[1].extra]
+    fps_meds = [r[2].median_ms for r in rows if math.isfinite(r[2].median_ms)]
+    fps_per_obj = [r[2].extra["per_object_ms"] for r in rows if math.isfinite(r[2].median_ms)]
+    stock_meds = [r[3].median_ms for r in rows if math.isfinite(r[3].median_ms)]
+    o3d_meds = [r[4].median_ms for r in rows if r[4] is not None and math.isfinite(r[4].median_ms)]
+    rs = [r[8] for r in rows if math.isfinite(r[8])]
+    ro = [r[9] for r in rows if math.isfinite(r[9])]
+
+    def med(v: list[float]) -> float:
+        return statistics.median(v) if v else math.nan
+
+    cat_med, cat_worst = med(cat_meds), (max(cat_meds) if cat_meds else math.nan)
+    worst_name = rows[int(np.argmax([r[1].median_ms for r in rows]))][0].name if cat_meds else "n/a"
+    ok_abs = cat_med <= 10.0 if cat_meds else None
+    ok_stock = med(rs) >= 5.0 if rs else None
+    ok_o3d = med(ro) >= 10.0 if ro else None
+    n_syn = sum(1 for r in rows if r[0].kind == "synthetic")
+    n_real = len(rows) - n_syn
+    tot = lambda idx: sum(r[idx] or 0 for r in rows)  # noqa: E731
+    n_cat = sum(r[1].count for r in rows)
+    n_gt = sum(r[0].gt.shape[0] for r in rows if r[0].gt is not None)
+
+    print("\nSummary: per-frame medians, then the median over frames (PASS/FAIL uses that; worst frame shown too)")
+    print(f"RESULT perception frames={len(rows)} ({n_syn} synthetic seeds 0-{max(n_syn - 1, 0)} noise_std={NOISE_STD}, "
+          f"{n_real} real) 640x480, repeats={repeats}, one core ({pinned})")
+    print(f"RESULT catmanip observe_scene median {fmt_ms(cat_med)} ms (worst frame {fmt_ms(cat_worst)} ms, "
+          f"{worst_name}); C++ timings_ms total median {fmt_ms(med(cpp_meds))} ms; target <= 10 ms: "
+          f"{verdict(ok_abs)}")
+    print(f"RESULT catmanip FPS resample to {FPS_POINTS} points: median {fmt_ms(med(fps_meds))} ms per frame "
+          f"(all objects), {fmt_ms(med(fps_per_obj))} ms per object (not in observe_scene)")
+    print(f"RESULT stock PCL median {fmt_ms(med(stock_meds))} ms; stock PCL / catmanip = {fmt_x(med(rs))} "
+          f"(per-frame range {fmt_x(min(rs) if rs else math.nan)}-{fmt_x(max(rs) if rs else math.nan)}); "
+          f"target >= 5x: {verdict(ok_stock)}")
+    if use_o3d:
+        print(f"RESULT Open3D median {fmt_ms(med(o3d_meds))} ms; Open3D / catmanip = {fmt_x(med(ro))} "
+              f"(per-frame range {fmt_x(min(ro) if ro else math.nan)}-{fmt_x(max(ro) if ro else math.nan)}); "
+              f"target >= 10x: {verdict(ok_o3d)}")
+    else:
+        print("RESULT Open3D skipped")
+    print(f"RESULT objects: catmanip {n_cat}, stock {sum(r[3].count for r in rows)}, "
+          f"Open3D {sum(r[4].count for r in rows if r[4]) if use_o3d else 'n/a'}; matched to catmanip "
+          f"(<= {MATCH_RADIUS * 100:.0f} cm): stock {tot(5)}, Open3D {tot(6) if use_o3d else 'n/a'}, "
+          f"ground truth {tot(7)}/{n_gt} (synthetic)")
+    for r in rows:
+        fr, cat, _, stock, o3dr, m_s, m_o, m_g = r[:8]
+        print(f"RESULT frame {fr.name}: objects cat/stock/o3d{'/gt' if fr.gt is not None else ''} = "
+              f"{cat.count}/{stock.count}/{o3dr.count if o3dr else '-'}"
+              f"{'/' + str(fr.gt.shape[0]) if fr.gt is not None else ''}, matched stock {m_s} o3d "
+              f"{m_o if o3dr else '-'}{' gt ' + str(m_g) if m_g is not None else ''}; ms cat "
+              f"{fmt_ms(cat.median_ms)} stock {fmt_ms(stock.median_ms)} o3d "
+              f"{fmt_ms(o3dr.median_ms) if o3dr else '-'}; stock/cat {fmt_x(r[8])} o3d/cat {fmt_x(r[9])}")
+    for p in problems:
+        print(f"RESULT DISAGREEMENT {p}")
+    print(f"RESULT status {'FAIL (methods disagree grossly)' if problems else 'OK (methods agree)'}")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The ``catmanip`` command line (also ``python -m catmanip``).
+
+Subcommands:
+    demo      render a synthetic table-top frame, segment it, print and check the objects
+    segment   segment an organized PCD or a 16-bit depth PNG into the support plane and its objects
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from catmanip.exceptions import CatmanipError, InputError
+
+
+def _object_table(observation) -> str:
+    lines = [f"{'id':>3} {'points':>7} {'centroid x':>11} {'y':>8} {'z':>8}   {'extents [m]':>23}"]
+    for o in observation.objects:
+        c, e = o.centroid, o.extents
+        lines.append(
+            f"{o.id:>3} {o.num_points:>7} {c[0]:>11.4f} {c[1]:>8.4f} {c[2]:>8.4f}   {e[0]:>7.3f} {e[1]:>7.3f} {e[2]:>7.3f}"
+        )
+    a, b, c, d = observation.plane.coefficients
+    lines.append(
+        f"plane {a:+.4f} {b:+.4f} {c:+.4f} {d:+.4f} ({observation.plane.num_inliers} inliers); "
+        f"{len(observation.objects)} objects in {observation.timings_ms.get('total', math.nan):.2f} ms"
+    )
+    return "\n".join(lines)
+
+
+def _scene_params(args: argparse.Namespace):
+    from catmanip.perception import SceneParams
+
+    return SceneParams(
+        distance_threshold=args.threshold,
+        cluster_tolerance=args.tolerance,
+        min_points=args.min_points,
+        max_depth=args.max_depth if args.max_depth is not None else math.inf,
+        seed=args.seed,
+    )
+
+
+def _add_segmentation_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--threshold", type=float, default=0.01, help="plane inlier distance, metres (0.01)")
+    p.add_argument("--tolerance", type=float, default=0.025, help="object clustering distance, metres (0.025)")
+    p.add_argument("--min-points", type=int, default=200, help="smallest object, points (200)")
+    p.add_argument("--max-depth", type=float, default=None, help="ignore points farther than this, metres")
+    p.add_argument("--seed", type=int, default=0, help="RANSAC seed (0)")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".part")
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        tmp.replace(path)
+    except OSError as err:
+        raise InputError(f"cannot write '{path}': {err.strerror}") from None
+
+
+def cmd_segment(args: argparse.Namespace) -> int:
+    from catmanip.io import read_camera_json, read_pcd, read_rgbd
+    from catmanip.perception import observe_scene
+
+    source_path = Path(args.input)
+    suffix = source_path.suffix.lower()
+    if suffix == ".pcd":
+        if args.color or args.camera:
+            raise InputError("--color/--camera apply to depth PNG input; a PCD carries its own points and colours")
+        source = read_pcd(source_path)
+    elif suffix == ".png":
+        camera = Path(args.camera) if args.camera else source_path.parent / "camera.json"
+        if not camera.is_file() and source_path.parent.name == "depth":
+            camera = source_path.parent.parent / "camera.json"
+        if not camera.is_file():
+            raise InputError(
+                f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
+            )
+        read_camera_json(camera)  # validates the file before the images are read
+        source = read_rgbd(source_path, camera, args.color)
+    else:
+        raise InputError(f"INPUT: expected an organized .pcd or a 16-bit depth .png, got '{source_path}'")
+    observation = observe_scene(source, params=_scene_params(args))
+    print(_object_table(observation))
+    if args.json:
+        data = observation.to_json_dict()
+        data["input"] = str(source_path)
+        _write_json(Path(args.json), data)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Renders a synthetic frame, writes it in the on-disk format, segments it back and compares."""
+    from catmanip import synthetic
+    from catmanip.io import CameraIntrinsics, read_rgbd, write_camera_json, write_color_png, write_depth_png
+    from catmanip.perception import observe_scene
+
+    out = Path(args.out)
+    scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
+    frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
+    intrinsics = CameraIntrinsics(width=640, height=480, fx=synthetic.DEFAULT_FX, fy=synthetic.DEFAULT_FY,
+                                  cx=synthetic.DEFAULT_CX, cy=synthetic.DEFAULT_CY, depth_scale=1000.0)
+    depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
+    for sub in ("color", "depth"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    write_depth_png(out / "depth" / "000000.png", depth_mm)
+    write_color_png(out / "color" / "000000.png", frame.color)
+    write_camera_json(out / "camera.json", intrinsics, np.linalg.inv(scene.T_camera_table))
+    rgbd = read_rgbd(out / "depth" / "000000.png", out / "camera.json", out / "color" / "000000.png")
+    observation = observe_scene(rgbd, params=_scene_params(args))
+    print(f"synthetic frame (seed {args.seed}, {len(scene.objects)} objects) written to {out}/")
+    print(_object_table(observation))
+    # Compare with the known objects: the centroid of each object's visible surface, from the exact render.
+    exact = synthetic.render(scene) if not args.no_noise else frame
+    from catmanip.perception import depth_to_cloud
+
+    cloud = depth_to_cloud(exact.depth, intrinsics)
+    truth = [cloud[exact.labels == i + 1].mean(axis=0) for i in range(len(scene.objects))]
+    matched = 0
+    for i, t in enumerate(truth):
+        d = [float(np.linalg.norm(o.centroid - t)) for o in observation.objects]
+        j = int(np.argmin(d)) if d else -1
+        ok = j >= 0 and d[j] < 0.05
+        matched += ok
+        print(f"true object {i} ({type(scene.objects[i]).__name__.lower()}): "
+              + (f"segmented object {j}, centroid offset {1000 * d[j]:.1f} mm" if ok else "not found"))
+    data = observation.to_json_dict()
+    data["input"] = str(out / "depth" / "000000.png")
+    _write_json(out / "objects.json", data)
+    print(f"wrote {out / 'objects.json'}; {matched}/{len(truth)} objects found")
+    return 0 if matched == len(truth) and len(observation.objects) == len(truth) else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="catmanip", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("segment", help="segment a PCD or depth PNG into the support plane and objects")
+    p.add_argument("input", metavar="INPUT", help="organized .pcd, or 16-bit depth .png in millimetres")
+    p.add_argument("--color", help="colour PNG matching a depth PNG")
+    p.add_argument("--camera", help="camera.json of a depth PNG (default: beside it)")
+    p.add_argument("--json", help="write the objects as JSON here")
+    _add_segmentation_options(p)
+    p.set_defaults(func=cmd_segment)
+
+    p = sub.add_parser("demo", help="render a synthetic frame, segment it and check the objects")
+    p.add_argument("--out", default="catmanip-demo", help="folder for the frame and objects.json")
+    p.add_argument("--objects", type=int, default=5, help="objects on the table (5)")
+    p.add_argument("--no-noise", action="store_true", help="render exact depth")
+    _add_segmentation_options(p)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except CatmanipError as err:
+        print(f"catmanip {args.command}: error: {err}", file=sys.stderr)
+        return 2

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# Runs every test: the C++ core built standalone with its GoogleTest suite (ctest), the exported CMake
+# package consumed by tests/cmake_consumer, and the Python suite (pytest). Needs scripts/setup.sh first.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+export PATH="$root/.venv/bin:$PATH"
+jobs=${CATMANIP_JOBS:-2}
+
+echo "== C++: standalone build and GoogleTest (ctest)"
+cmake -S cpp -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -Wno-dev > build-cpp-configure.log 2>&1 \
+  || { cat build-cpp-configure.log; exit 1; }
+rm -f build-cpp-configure.log
+cmake --build build/cpp -j "$jobs"
+ctest --test-dir build/cpp --output-on-failure -j "$jobs"
+
+echo "== C++: install and build tests/cmake_consumer against the installed package"
+rm -rf build/cpp-install build/consumer
+cmake --install build/cpp --prefix build/cpp-install > /dev/null
+cmake -S tests/cmake_consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$root/build/cpp-install" -Wno-dev > /dev/null
+cmake --build build/consumer
+build/consumer/catmanip_consumer
+
+echo "== Python: pytest"
+python -m pytest "$@"
