@@ -49,7 +49,9 @@ def _scene_params(args: argparse.Namespace):
 
 def _add_segmentation_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threshold", type=float, default=0.01, help="plane inlier distance, metres (0.01)")
-    p.add_argument("--tolerance", type=float, default=0.025, help="object clustering distance, metres (0.025)")
+    p.add_argument(
+        "--tolerance", type=float, default=0.025, help="object clustering distance, metres (0.025)"
+    )
     p.add_argument("--min-points", type=int, default=200, help="smallest object, points (200)")
     p.add_argument("--max-depth", type=float, default=None, help="ignore points farther than this, metres")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (0)")
@@ -73,7 +75,9 @@ def cmd_segment(args: argparse.Namespace) -> int:
     suffix = source_path.suffix.lower()
     if suffix == ".pcd":
         if args.color or args.camera:
-            raise InputError("--color/--camera apply to depth PNG input; a PCD carries its own points and colours")
+            raise InputError(
+                "--color/--camera apply to depth PNG input; a PCD carries its own points and colours"
+            )
         source = read_pcd(source_path)
     elif suffix == ".png":
         camera = Path(args.camera) if args.camera else source_path.parent / "camera.json"
@@ -106,8 +110,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
     frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
-    intrinsics = CameraIntrinsics(width=640, height=480, fx=synthetic.DEFAULT_FX, fy=synthetic.DEFAULT_FY,
-                                  cx=synthetic.DEFAULT_CX, cy=synthetic.DEFAULT_CY, depth_scale=1000.0)
+    intrinsics = CameraIntrinsics(
+        width=640,
+        height=480,
+        fx=synthetic.DEFAULT_FX,
+        fy=synthetic.DEFAULT_FY,
+        cx=synthetic.DEFAULT_CX,
+        cy=synthetic.DEFAULT_CY,
+        depth_scale=1000.0,
+    )
     depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
     for sub in ("color", "depth"):
         (out / sub).mkdir(parents=True, exist_ok=True)
@@ -130,8 +141,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
         j = int(np.argmin(d)) if d else -1
         ok = j >= 0 and d[j] < 0.05
         matched += ok
-        print(f"true object {i} ({type(scene.objects[i]).__name__.lower()}): "
-              + (f"segmented object {j}, centroid offset {1000 * d[j]:.1f} mm" if ok else "not found"))
+        print(
+            f"true object {i} ({type(scene.objects[i]).__name__.lower()}): "
+            + (f"segmented object {j}, centroid offset {1000 * d[j]:.1f} mm" if ok else "not found")
+        )
     data = observation.to_json_dict()
     data["input"] = str(out / "depth" / "000000.png")
     _write_json(out / "objects.json", data)

@@ -32,7 +32,9 @@ def visible_centroids(scene, frame, min_height=0.0):
     """Centroids of each object's visible surface above ``min_height`` (metres) in an exact render."""
     cloud = P.depth_to_cloud(frame.depth, INTRINSICS).astype(np.float64)
     height = cloud @ scene.plane()[:3] + scene.plane()[3]
-    return [cloud[(frame.labels == i + 1) & (height > min_height)].mean(axis=0) for i in range(len(scene.objects))]
+    return [
+        cloud[(frame.labels == i + 1) & (height > min_height)].mean(axis=0) for i in range(len(scene.objects))
+    ]
 
 
 def match(found, truth):
@@ -59,8 +61,13 @@ def test_depth_to_cloud_known_plane():
 
 @pytest.mark.parametrize(
     "depth",
-    [np.zeros((6, 7), np.uint16), np.zeros((6, 8), np.int32), np.zeros((6, 8, 1), np.uint16),
-     np.zeros((8, 6), np.uint16).T, [[0] * 8] * 6],
+    [
+        np.zeros((6, 7), np.uint16),
+        np.zeros((6, 8), np.int32),
+        np.zeros((6, 8, 1), np.uint16),
+        np.zeros((8, 6), np.uint16).T,
+        [[0] * 8] * 6,
+    ],
 )
 def test_depth_to_cloud_rejects_bad_images(depth):
     K = CameraIntrinsics(width=8, height=6, fx=100.0, fy=100.0, cx=3.5, cy=2.5)
@@ -208,8 +215,10 @@ def test_unorganized_scene_uses_euclidean_clusters():
 
 
 def test_segment_objects_bridges_missing_depth():
-    scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at((0, -0.6, 0.6), (0, 0, 0)),
-                                     objects=(synthetic.Box(center_xy=(0, 0), size=(0.12, 0.12, 0.12)),))
+    scene = synthetic.SyntheticScene(
+        T_camera_table=synthetic.look_at((0, -0.6, 0.6), (0, 0, 0)),
+        objects=(synthetic.Box(center_xy=(0, 0), size=(0.12, 0.12, 0.12)),),
+    )
     frame = synthetic.render(scene)
     cloud = P.depth_to_cloud(frame.depth, INTRINSICS)
     cols = np.where((frame.labels == 1).any(axis=0))[0]
@@ -226,8 +235,13 @@ def test_segment_objects_bridges_missing_depth():
 def test_segmentation_rejects_bad_parameters():
     cloud = np.zeros((4, 4, 3), np.float32)
     plane = np.array([0, 0, -1, 1.0])
-    for kwargs in ({"cluster_tolerance": 0}, {"min_height": 1, "max_height": 0.5}, {"min_points": 0},
-                   {"bridge_radius": 99}, {"max_pixel_gap": 0}):
+    for kwargs in (
+        {"cluster_tolerance": 0},
+        {"min_height": 1, "max_height": 0.5},
+        {"min_points": 0},
+        {"bridge_radius": 99},
+        {"max_pixel_gap": 0},
+    ):
         with pytest.raises(InputError, match="expected"):
             P.segment_objects(cloud, plane, **kwargs)
     with pytest.raises(InputError, match="unit normal"):
@@ -236,7 +250,7 @@ def test_segmentation_rejects_bad_parameters():
 
 # ------------------------------------------------------------------------------------------- knn
 def brute_knn(ref, qry, k):
-    d = ((qry[:, None, :] - ref[None, :, :]) ** 2)
+    d = (qry[:, None, :] - ref[None, :, :]) ** 2
     d2 = (d[..., 0] + d[..., 1]) + d[..., 2]  # the same float32 sums as the kd-tree
     order = np.lexsort((np.broadcast_to(np.arange(len(ref)), d2.shape), d2), axis=1)[:, :k]
     return order, np.take_along_axis(d2, order, axis=1)
@@ -262,7 +276,9 @@ def test_knn_equals_brute_force(seed, k):
 
 
 def test_knn_on_structured_cloud_with_duplicates():
-    grid = np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3).astype(np.float32) * 0.01
+    grid = (
+        np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3).astype(np.float32) * 0.01
+    )
     pts = np.concatenate([grid, grid[:20]])  # exact duplicates and many distance ties
     res = P.knn(pts, 7)
     idx, d2 = brute_knn(pts, pts, 7)
@@ -304,9 +320,13 @@ def random_rotation(seed):
     q = np.random.default_rng(seed).normal(size=4)
     q /= np.linalg.norm(q)
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -395,7 +415,9 @@ def test_random_sampling_is_seeded():
     padded = P.random_sampling(10, 25, seed=0)
     assert sorted(padded[:10].tolist()) == list(range(10)) and padded.shape == (25,)
     pts = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
-    np.testing.assert_array_equal(P.resample(pts, 20, method="random", seed=1), pts[P.random_sampling(50, 20, 1)])
+    np.testing.assert_array_equal(
+        P.resample(pts, 20, method="random", seed=1), pts[P.random_sampling(50, 20, 1)]
+    )
     with pytest.raises(InputError, match="method"):
         P.resample(pts, 20, method="poisson")
     with pytest.raises(InputError, match="count"):
@@ -403,8 +425,10 @@ def test_random_sampling_is_seeded():
 
 
 def test_voxel_grid_known_voxels():
-    pts = np.array([[0.01, 0.01, 0.01], [0.03, 0.03, 0.03], [0.11, 0.01, 0.01], [np.nan, 0, 0],
-                    [0.19, 0.09, 0.01]], np.float32)
+    pts = np.array(
+        [[0.01, 0.01, 0.01], [0.03, 0.03, 0.03], [0.11, 0.01, 0.01], [np.nan, 0, 0], [0.19, 0.09, 0.01]],
+        np.float32,
+    )
     cols = np.array([[0, 0, 0], [100, 50, 10], [10, 20, 30], [1, 1, 1], [30, 40, 50]], np.uint8)
     res = P.voxel_grid(pts, 0.1, cols)
     np.testing.assert_allclose(res.points, [[0.02, 0.02, 0.02], [0.15, 0.05, 0.01]], atol=1e-7)
@@ -419,13 +443,25 @@ def test_voxel_grid_known_voxels():
 # ------------------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize(
     "points",
-    [np.zeros((10, 2), np.float32), np.zeros((10, 3), np.float64), np.zeros((10, 3), np.float32)[::2],
-     np.zeros((3, 10), np.float32).T, np.zeros(30, np.float32), "points", None],
+    [
+        np.zeros((10, 2), np.float32),
+        np.zeros((10, 3), np.float64),
+        np.zeros((10, 3), np.float32)[::2],
+        np.zeros((3, 10), np.float32).T,
+        np.zeros(30, np.float32),
+        "points",
+        None,
+    ],
 )
 def test_point_functions_reject_bad_arrays(points):
-    for call in (lambda: P.fit_plane(points), lambda: P.pca_frame(points), lambda: P.knn(points, 1),
-                 lambda: P.farthest_point_sampling(points, 2), lambda: P.voxel_grid(points, 0.01),
-                 lambda: P.observe_scene(points)):
+    for call in (
+        lambda: P.fit_plane(points),
+        lambda: P.pca_frame(points),
+        lambda: P.knn(points, 1),
+        lambda: P.farthest_point_sampling(points, 2),
+        lambda: P.voxel_grid(points, 0.01),
+        lambda: P.observe_scene(points),
+    ):
         with pytest.raises(InputError, match="expected"):
             call()
 

@@ -50,7 +50,9 @@ class CameraIntrinsics:
             except (TypeError, ValueError):
                 raise InputError(f"CameraIntrinsics.{key}: expected a number, got {value!r}") from None
             if not math.isfinite(number) or (key in ("fx", "fy", "depth_scale") and number <= 0.0):
-                raise InputError(f"CameraIntrinsics.{key}: expected a finite {'positive ' if key in ('fx', 'fy', 'depth_scale') else ''}number, got {value!r}")
+                raise InputError(
+                    f"CameraIntrinsics.{key}: expected a finite {'positive ' if key in ('fx', 'fy', 'depth_scale') else ''}number, got {value!r}"
+                )
             object.__setattr__(self, key, number)
 
     @property
@@ -74,7 +76,9 @@ class CameraIntrinsics:
     def from_dict(cls, data: dict) -> CameraIntrinsics:
         """Builds intrinsics from a ``camera.json``-style mapping (``depth_scale`` defaults to 1000)."""
         if not isinstance(data, dict):
-            raise InputError(f"camera: expected a JSON object with keys {list(_KEYS)}, got {type(data).__name__}")
+            raise InputError(
+                f"camera: expected a JSON object with keys {list(_KEYS)}, got {type(data).__name__}"
+            )
         missing = [key for key in _KEYS if key not in data]
         if missing:
             raise InputError(f"camera: expected keys {list(_KEYS)} (+ depth_scale), missing {missing}")
@@ -106,11 +110,15 @@ def read_camera_json(path: str | Path) -> tuple[CameraIntrinsics, np.ndarray | N
         return intrinsics, None
     T = np.asarray(pose, dtype=np.float64)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise DataFileError(f"camera file '{path}': expected T_world_camera as a 4x4 matrix, got shape {T.shape}")
+        raise DataFileError(
+            f"camera file '{path}': expected T_world_camera as a 4x4 matrix, got shape {T.shape}"
+        )
     return intrinsics, T
 
 
-def write_camera_json(path: str | Path, intrinsics: CameraIntrinsics, T_world_camera: np.ndarray | None = None) -> None:
+def write_camera_json(
+    path: str | Path, intrinsics: CameraIntrinsics, T_world_camera: np.ndarray | None = None
+) -> None:
     """Writes ``camera.json`` (intrinsics and, if given, the (4, 4) ``T_world_camera``)."""
     data: dict = intrinsics.to_dict()
     if T_world_camera is not None:

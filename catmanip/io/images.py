@@ -28,11 +28,21 @@ class RGBDFrame:
     color: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.depth, np.ndarray) or self.depth.ndim != 2 or self.depth.dtype not in (np.uint16, np.float32):
-            raise InputError(f"RGBDFrame.depth: expected a (H, W) uint16 or float32 array, got {_describe(self.depth)}")
+        if (
+            not isinstance(self.depth, np.ndarray)
+            or self.depth.ndim != 2
+            or self.depth.dtype not in (np.uint16, np.float32)
+        ):
+            raise InputError(
+                f"RGBDFrame.depth: expected a (H, W) uint16 or float32 array, got {_describe(self.depth)}"
+            )
         self.intrinsics.check_image(self.depth.shape, "depth")
         if self.color is not None:
-            if not isinstance(self.color, np.ndarray) or self.color.shape != (*self.depth.shape, 3) or self.color.dtype != np.uint8:
+            if (
+                not isinstance(self.color, np.ndarray)
+                or self.color.shape != (*self.depth.shape, 3)
+                or self.color.dtype != np.uint8
+            ):
                 raise InputError(
                     f"RGBDFrame.color: expected a uint8 array of shape {(*self.depth.shape, 3)}, got {_describe(self.color)}"
                 )
@@ -87,13 +97,17 @@ def write_color_png(path: str | Path, color: np.ndarray) -> None:
         raise DataFileError(f"cannot write '{path}' (check that the folder exists)")
 
 
-def read_rgbd(depth_path: str | Path, camera_path: str | Path, color_path: str | Path | None = None) -> RGBDFrame:
+def read_rgbd(
+    depth_path: str | Path, camera_path: str | Path, color_path: str | Path | None = None
+) -> RGBDFrame:
     """Reads a depth PNG, its ``camera.json`` and optionally a colour PNG into an :class:`RGBDFrame`."""
     intrinsics, _ = read_camera_json(camera_path)
     depth = read_depth_png(depth_path)
     color = read_color_png(color_path) if color_path is not None else None
     intrinsics.check_image(depth.shape, f"depth image '{depth_path}'")
     if color is not None and color.shape[:2] != depth.shape:
-        raise InputError(f"colour image '{color_path}' is {color.shape[1]}x{color.shape[0]}, depth is "
-                         f"{depth.shape[1]}x{depth.shape[0]}; expected the same size")
+        raise InputError(
+            f"colour image '{color_path}' is {color.shape[1]}x{color.shape[0]}, depth is "
+            f"{depth.shape[1]}x{depth.shape[0]}; expected the same size"
+        )
     return RGBDFrame(depth=depth, intrinsics=intrinsics, color=color)

@@ -60,8 +60,13 @@ def read_pcd(path: str | Path) -> PointCloud:
     return PointCloud(points=points, colors=colors)
 
 
-def write_pcd(path: str | Path, points: np.ndarray, colors: np.ndarray | None = None, *,
-              format: str = "binary_compressed") -> None:
+def write_pcd(
+    path: str | Path,
+    points: np.ndarray,
+    colors: np.ndarray | None = None,
+    *,
+    format: str = "binary_compressed",
+) -> None:
     """Writes points ((N, 3) or organized (H, W, 3) float32) and optional uint8 colours as PCD.
 
     Args:

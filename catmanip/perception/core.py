@@ -28,8 +28,9 @@ def _vector3(v: object, name: str) -> np.ndarray | None:
     return a
 
 
-def depth_to_cloud(depth: np.ndarray, intrinsics: CameraIntrinsics, *, min_depth: float = 0.0,
-                   max_depth: float = math.inf) -> np.ndarray:
+def depth_to_cloud(
+    depth: np.ndarray, intrinsics: CameraIntrinsics, *, min_depth: float = 0.0, max_depth: float = math.inf
+) -> np.ndarray:
     """Back-projects a depth image into an organized cloud.
 
     Args:
@@ -46,8 +47,9 @@ def depth_to_cloud(depth: np.ndarray, intrinsics: CameraIntrinsics, *, min_depth
         raise InputError(f"intrinsics: expected a CameraIntrinsics, got {type(intrinsics).__name__}")
     scale = intrinsics.depth_scale if isinstance(depth, np.ndarray) and depth.dtype == np.uint16 else 1.0
     k = intrinsics
-    return native.depth_to_cloud(depth, k.width, k.height, k.fx, k.fy, k.cx, k.cy, scale, float(min_depth),
-                                 min(float(max_depth), 1e9))
+    return native.depth_to_cloud(
+        depth, k.width, k.height, k.fx, k.fy, k.cx, k.cy, scale, float(min_depth), min(float(max_depth), 1e9)
+    )
 
 
 class VoxelGridResult(NamedTuple):
@@ -98,8 +100,15 @@ class PlaneFit:
         return np.asarray(points, dtype=np.float64) @ self.coefficients[:3] + self.coefficients[3]
 
 
-def _plane_params(distance_threshold: float, max_iterations: int, seed: int, axis: object, eps_angle: float,
-                  min_inlier_fraction: float, max_samples: int) -> native.PlaneFitParams:
+def _plane_params(
+    distance_threshold: float,
+    max_iterations: int,
+    seed: int,
+    axis: object,
+    eps_angle: float,
+    min_inlier_fraction: float,
+    max_samples: int,
+) -> native.PlaneFitParams:
     p = native.PlaneFitParams()
     p.distance_threshold = float(distance_threshold)
     p.max_iterations = int(max_iterations)
@@ -113,9 +122,17 @@ def _plane_params(distance_threshold: float, max_iterations: int, seed: int, axi
     return p
 
 
-def fit_plane(points: np.ndarray, *, distance_threshold: float = 0.01, max_iterations: int = 200, seed: int = 0,
-              axis: np.ndarray | None = None, eps_angle: float = 0.2, min_inlier_fraction: float = 0.1,
-              max_samples: int = 5000) -> PlaneFit:
+def fit_plane(
+    points: np.ndarray,
+    *,
+    distance_threshold: float = 0.01,
+    max_iterations: int = 200,
+    seed: int = 0,
+    axis: np.ndarray | None = None,
+    eps_angle: float = 0.2,
+    min_inlier_fraction: float = 0.1,
+    max_samples: int = 5000,
+) -> PlaneFit:
     """Fits the dominant (support) plane with RANSAC (PCL sample consensus) and least-squares refinement.
 
     Args:
@@ -135,15 +152,24 @@ def fit_plane(points: np.ndarray, *, distance_threshold: float = 0.01, max_itera
         PerceptionError: no plane with enough inliers.
         InputError: bad array or parameter, fewer than 3 finite points.
     """
-    params = _plane_params(distance_threshold, max_iterations, seed, axis, eps_angle, min_inlier_fraction,
-                           max_samples)
+    params = _plane_params(
+        distance_threshold, max_iterations, seed, axis, eps_angle, min_inlier_fraction, max_samples
+    )
     coeffs, mask, count, rms = native.fit_plane(points, params)
     return PlaneFit(_frozen(np.asarray(coeffs)), _frozen(mask), int(count), float(rms))
 
 
-def _segmentation_params(min_height: float, max_height: float, cluster_tolerance: float, min_points: int,
-                         max_points: int, max_extent: float, max_depth: float, max_pixel_gap: int = 2,
-                         bridge_radius: int = 6) -> native.SegmentationParams:
+def _segmentation_params(
+    min_height: float,
+    max_height: float,
+    cluster_tolerance: float,
+    min_points: int,
+    max_points: int,
+    max_extent: float,
+    max_depth: float,
+    max_pixel_gap: int = 2,
+    bridge_radius: int = 6,
+) -> native.SegmentationParams:
     p = native.SegmentationParams()
     p.min_height = float(min_height)
     p.max_height = float(max_height)
@@ -171,10 +197,20 @@ def _plane_array(plane: PlaneFit | np.ndarray | None) -> np.ndarray | None:
     return a
 
 
-def segment_objects(points: np.ndarray, plane: PlaneFit | np.ndarray, *, min_height: float = 0.01,
-                    max_height: float = 1.0, cluster_tolerance: float = 0.025, min_points: int = 100,
-                    max_points: int = 10_000_000, max_extent: float = 1.0, max_depth: float = math.inf,
-                    max_pixel_gap: int = 2, bridge_radius: int = 6) -> tuple[np.ndarray, int]:
+def segment_objects(
+    points: np.ndarray,
+    plane: PlaneFit | np.ndarray,
+    *,
+    min_height: float = 0.01,
+    max_height: float = 1.0,
+    cluster_tolerance: float = 0.025,
+    min_points: int = 100,
+    max_points: int = 10_000_000,
+    max_extent: float = 1.0,
+    max_depth: float = math.inf,
+    max_pixel_gap: int = 2,
+    bridge_radius: int = 6,
+) -> tuple[np.ndarray, int]:
     """Splits what stands on the plane into objects.
 
     Organized (H, W, 3) clouds use connected components over the pixel grid with a 3D distance test;
@@ -199,8 +235,17 @@ def segment_objects(points: np.ndarray, plane: PlaneFit | np.ndarray, *, min_hei
         Organized labels follow the row-major order of each object's first pixel; Euclidean labels follow
         decreasing size.
     """
-    params = _segmentation_params(min_height, max_height, cluster_tolerance, min_points, max_points, max_extent,
-                                  max_depth, max_pixel_gap, bridge_radius)
+    params = _segmentation_params(
+        min_height,
+        max_height,
+        cluster_tolerance,
+        min_points,
+        max_points,
+        max_extent,
+        max_depth,
+        max_pixel_gap,
+        bridge_radius,
+    )
     plane_arr = _plane_array(plane)
     if isinstance(points, np.ndarray) and points.ndim == 3:
         labels, count = native.segment_organized(points, plane_arr, params)
@@ -209,17 +254,26 @@ def segment_objects(points: np.ndarray, plane: PlaneFit | np.ndarray, *, min_hei
     return labels, int(count)
 
 
-def euclidean_clusters(points: np.ndarray, plane: PlaneFit | np.ndarray | None = None, *,
-                       min_height: float = 0.01, max_height: float = 1.0, cluster_tolerance: float = 0.025,
-                       min_points: int = 100, max_points: int = 10_000_000, max_extent: float = math.inf,
-                       max_depth: float = math.inf) -> tuple[np.ndarray, int]:
+def euclidean_clusters(
+    points: np.ndarray,
+    plane: PlaneFit | np.ndarray | None = None,
+    *,
+    min_height: float = 0.01,
+    max_height: float = 1.0,
+    cluster_tolerance: float = 0.025,
+    min_points: int = 100,
+    max_points: int = 10_000_000,
+    max_extent: float = math.inf,
+    max_depth: float = math.inf,
+) -> tuple[np.ndarray, int]:
     """PCL Euclidean clustering (kd-tree) of (N, 3) float32 points above ``plane`` (all points if None).
 
     Returns:
         (N,) int32 labels (-1 = none) numbered by decreasing cluster size, and the number of clusters.
     """
-    params = _segmentation_params(min_height, max_height, cluster_tolerance, min_points, max_points,
-                                  min(max_extent, 1e30), max_depth)
+    params = _segmentation_params(
+        min_height, max_height, cluster_tolerance, min_points, max_points, min(max_extent, 1e30), max_depth
+    )
     labels, count = native.euclidean_clusters(points, _plane_array(plane), params)
     return labels, int(count)
 
@@ -232,7 +286,9 @@ class KnnResult(NamedTuple):
     sq_distances: np.ndarray
 
 
-def knn(reference: np.ndarray, k: int, queries: np.ndarray | None = None, *, exclude_self: bool = False) -> KnnResult:
+def knn(
+    reference: np.ndarray, k: int, queries: np.ndarray | None = None, *, exclude_self: bool = False
+) -> KnnResult:
     """Exact k-nearest neighbours (kd-tree).
 
     ``indices[i, j]`` is the index in ``reference`` of the j-th nearest neighbour of query i (of
@@ -285,7 +341,9 @@ class PcaFrame:
         return self.T_sensor_object[:3, :3]
 
 
-def _pca_params(up: object, skew_threshold: float, up_threshold: float, view_threshold: float) -> native.PcaParams:
+def _pca_params(
+    up: object, skew_threshold: float, up_threshold: float, view_threshold: float
+) -> native.PcaParams:
     p = native.PcaParams()
     p.up = _vector3(up, "up")
     p.skew_threshold = float(skew_threshold)
@@ -294,8 +352,14 @@ def _pca_params(up: object, skew_threshold: float, up_threshold: float, view_thr
     return p
 
 
-def pca_frame(points: np.ndarray, *, up: np.ndarray | None = None, skew_threshold: float = 0.3,
-              up_threshold: float = 0.5, view_threshold: float = 0.25) -> PcaFrame:
+def pca_frame(
+    points: np.ndarray,
+    *,
+    up: np.ndarray | None = None,
+    skew_threshold: float = 0.3,
+    up_threshold: float = 0.5,
+    view_threshold: float = 0.25,
+) -> PcaFrame:
     """PCA frame of an object's points, with a deterministic sign rule.
 
     The axes are the covariance eigenvectors by decreasing eigenvalue; z = x cross y. The signs of x and y
@@ -320,9 +384,12 @@ def pca_frame(points: np.ndarray, *, up: np.ndarray | None = None, skew_threshol
     Raises:
         InputError: fewer than 3 points, non-finite points, coincident or collinear points.
     """
-    T, ev, ext, centre = native.pca_frame(points, _pca_params(up, skew_threshold, up_threshold, view_threshold))
-    return PcaFrame(_frozen(np.asarray(T)), _frozen(np.asarray(ev)), _frozen(np.asarray(ext)),
-                    _frozen(np.asarray(centre)))
+    T, ev, ext, centre = native.pca_frame(
+        points, _pca_params(up, skew_threshold, up_threshold, view_threshold)
+    )
+    return PcaFrame(
+        _frozen(np.asarray(T)), _frozen(np.asarray(ev)), _frozen(np.asarray(ext)), _frozen(np.asarray(centre))
+    )
 
 
 def farthest_point_sampling(points: np.ndarray, count: int) -> np.ndarray:
@@ -345,7 +412,9 @@ def random_sampling(num_points: int, count: int, seed: int) -> np.ndarray:
     return native.random_sampling(int(num_points), int(count), int(seed))
 
 
-def resample(points: np.ndarray, count: int, *, method: Literal["fps", "random"] = "fps", seed: int = 0) -> np.ndarray:
+def resample(
+    points: np.ndarray, count: int, *, method: Literal["fps", "random"] = "fps", seed: int = 0
+) -> np.ndarray:
     """Resamples (N, 3) float32 points to exactly ``count`` points ((count, 3) float32).
 
     ``method`` is ``"fps"`` (farthest point sampling, deterministic) or ``"random"`` (seeded).
@@ -353,7 +422,12 @@ def resample(points: np.ndarray, count: int, *, method: Literal["fps", "random"]
     if method == "fps":
         idx = farthest_point_sampling(points, count)
     elif method == "random":
-        if not isinstance(points, np.ndarray) or points.ndim != 2 or points.shape[1] != 3 or points.dtype != np.float32:
+        if (
+            not isinstance(points, np.ndarray)
+            or points.ndim != 2
+            or points.shape[1] != 3
+            or points.dtype != np.float32
+        ):
             raise InputError("points: expected a (N, 3) float32 array")
         if points.shape[0] == 0:
             raise InputError("points: expected at least 1 point, got 0")

@@ -50,11 +50,26 @@ class SceneParams:
     def to_native(self) -> native.SceneParams:
         """The C++ parameter struct."""
         p = native.SceneParams()
-        p.plane = _plane_params(self.distance_threshold, self.max_iterations, self.seed, self.plane_axis,
-                                self.eps_angle, self.min_inlier_fraction, self.max_samples)
-        p.segmentation = _segmentation_params(self.min_height, self.max_height, self.cluster_tolerance,
-                                              self.min_points, self.max_points, self.max_extent, self.max_depth,
-                                              self.max_pixel_gap, self.bridge_radius)
+        p.plane = _plane_params(
+            self.distance_threshold,
+            self.max_iterations,
+            self.seed,
+            self.plane_axis,
+            self.eps_angle,
+            self.min_inlier_fraction,
+            self.max_samples,
+        )
+        p.segmentation = _segmentation_params(
+            self.min_height,
+            self.max_height,
+            self.cluster_tolerance,
+            self.min_points,
+            self.max_points,
+            self.max_extent,
+            self.max_depth,
+            self.max_pixel_gap,
+            self.bridge_radius,
+        )
         p.pca = _pca_params(None, self.skew_threshold, self.up_threshold, self.view_threshold)
         return p
 
@@ -172,8 +187,12 @@ def _as_cloud(source: object, colors: np.ndarray | None) -> tuple[np.ndarray, np
     )
 
 
-def observe_scene(source: RGBDFrame | PointCloud | np.ndarray, colors: np.ndarray | None = None, *,
-                  params: SceneParams | None = None) -> SceneObservation:
+def observe_scene(
+    source: RGBDFrame | PointCloud | np.ndarray,
+    colors: np.ndarray | None = None,
+    *,
+    params: SceneParams | None = None,
+) -> SceneObservation:
     """Segments one frame into its support plane and the objects on it, each with its PCA frame.
 
     Args:
@@ -230,8 +249,12 @@ def observe_scene(source: RGBDFrame | PointCloud | np.ndarray, colors: np.ndarra
                 crop=crop,
             )
         )
-    plane = PlaneFit(_frozen(np.asarray(raw["plane"])), _frozen(raw["plane_inliers"]), int(raw["num_plane_inliers"]),
-                     float(raw["plane_rms"]))
+    plane = PlaneFit(
+        _frozen(np.asarray(raw["plane"])),
+        _frozen(raw["plane_inliers"]),
+        int(raw["num_plane_inliers"]),
+        float(raw["plane_rms"]),
+    )
     return SceneObservation(
         plane=plane,
         objects=tuple(objects),
