@@ -25,8 +25,13 @@ from __future__ import annotations
 import os
 
 # One core: set before numpy / open3d are imported (their thread pools read these at start-up).
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
-             "VECLIB_MAXIMUM_THREADS"):
+for _var in (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+):
     os.environ[_var] = "1"
 # Pin to one CPU before any library starts threads (threads inherit the affinity of their creator).
 _PINNED = "not pinned (no sched_setaffinity)"
@@ -55,7 +60,7 @@ from catmanip.io import CameraIntrinsics, read_pcd  # noqa: E402
 from catmanip.synthetic import default_scene, render  # noqa: E402
 
 try:
-    import open3d as o3d  # noqa: E402
+    import open3d as o3d
 
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
 except ImportError:  # pragma: no cover - open3d is the optional "bench" extra
@@ -64,7 +69,9 @@ except ImportError:  # pragma: no cover - open3d is the optional "bench" extra
 REAL_DIR = Path("/work/shared/data/real")
 REAL_FILES = ("milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd")
 MILK_MAX_DEPTH = 1.4  # workspace limit (metres from the sensor) for the milk frame, all methods
-INTRINSICS = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5, depth_scale=1000.0)
+INTRINSICS = CameraIntrinsics(
+    width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5, depth_scale=1000.0
+)
 NOISE_STD = 0.002
 FPS_POINTS = 1024
 MATCH_RADIUS = 0.03  # centroids closer than this are the same object
@@ -162,9 +169,11 @@ def load_frames(num_synthetic: int, with_real: bool) -> tuple[list[Frame], list[
                     params = cp.SceneParams(max_depth=MILK_MAX_DEPTH)
                     far = ~(np.linalg.norm(flat, axis=1) <= MILK_MAX_DEPTH)  # NaN counts as far
                     flat[far] = np.nan
-                    note = (f"workspace limit {MILK_MAX_DEPTH} m for all methods: catmanip "
-                            f"SceneParams(max_depth={MILK_MAX_DEPTH}); peers get points with norm > "
-                            f"{MILK_MAX_DEPTH} m dropped (NaN) before the timed call")
+                    note = (
+                        f"workspace limit {MILK_MAX_DEPTH} m for all methods: catmanip "
+                        f"SceneParams(max_depth={MILK_MAX_DEPTH}); peers get points with norm > "
+                        f"{MILK_MAX_DEPTH} m dropped (NaN) before the timed call"
+                    )
                 frames.append(Frame(path.stem, "real", pts, flat, params, note))
     for seed in range(num_synthetic):
         scene = default_scene(seed)
@@ -178,8 +187,16 @@ def load_frames(num_synthetic: int, with_real: bool) -> tuple[list[Frame], list[
             sel = (labels == 1 + i) & finite
             if int(sel.sum()) >= MIN_OBJECT_POINTS:
                 gt.append(flat[sel].astype(np.float64).mean(axis=0))
-        frames.append(Frame(f"synthetic-seed{seed}", "synthetic", pts, flat.copy(), cp.SceneParams(),
-                            gt=np.array(gt, dtype=np.float64).reshape(-1, 3)))
+        frames.append(
+            Frame(
+                f"synthetic-seed{seed}",
+                "synthetic",
+                pts,
+                flat.copy(),
+                cp.SceneParams(),
+                gt=np.array(gt, dtype=np.float64).reshape(-1, 3),
+            )
+        )
     return frames, notes
 
 
@@ -199,13 +216,18 @@ def run_catmanip(frame: Frame, repeats: int) -> tuple[Found, Found]:
 
     try:
         med, _, obs = timed(call, repeats)
-    except Exception as err:  # noqa: BLE001 - report, never crash the benchmark
-        return (Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}"),
-                Found(np.zeros((0, 3)), [], error="no objects"))
+    except Exception as err:
+        return (
+            Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}"),
+            Found(np.zeros((0, 3)), [], error="no objects"),
+        )
     cpp_total = statistics.median(totals[1:] or totals)  # without the warm-up call
-    found = Found(np.array([o.centroid for o in obs.objects], dtype=np.float64).reshape(-1, 3),
-                  [o.num_points for o in obs.objects], med,
-                  {"cpp_total_ms": cpp_total, "stages_ms": dict(obs.timings_ms)})
+    found = Found(
+        np.array([o.centroid for o in obs.objects], dtype=np.float64).reshape(-1, 3),
+        [o.num_points for o in obs.objects],
+        med,
+        {"cpp_total_ms": cpp_total, "stages_ms": dict(obs.timings_ms)},
+    )
     objects = [o.points for o in obs.objects]
     if objects:
         fps_med, _, _ = timed(lambda: [cp.resample(p, FPS_POINTS, method="fps") for p in objects], repeats)
@@ -217,16 +239,21 @@ def run_catmanip(frame: Frame, repeats: int) -> tuple[Found, Found]:
 
 def run_stock(frame: Frame, repeats: int, tolerance: float) -> Found:
     def call() -> tuple[np.ndarray, np.ndarray, list[int]]:
-        return _perception.stock_pcl_pipeline(frame.peer_points, STOCK_LEAF, DISTANCE_THRESHOLD, MIN_HEIGHT,
-                                              tolerance, STOCK_MIN_VOXELS)
+        return _perception.stock_pcl_pipeline(
+            frame.peer_points, STOCK_LEAF, DISTANCE_THRESHOLD, MIN_HEIGHT, tolerance, STOCK_MIN_VOXELS
+        )
 
     try:
         med, _, (plane, centroids, sizes) = timed(call, repeats)
-    except Exception as err:  # noqa: BLE001
+    except Exception as err:
         return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
     keep = [i for i, s in enumerate(sizes) if s >= STOCK_MIN_VOXELS]
-    return Found(np.asarray(centroids, dtype=np.float64).reshape(-1, 3)[keep], [sizes[i] for i in keep], med,
-                 {"plane": np.asarray(plane)})
+    return Found(
+        np.asarray(centroids, dtype=np.float64).reshape(-1, 3)[keep],
+        [sizes[i] for i in keep],
+        med,
+        {"plane": np.asarray(plane)},
+    )
 
 
 def open3d_pipeline(flat: np.ndarray, eps: float) -> tuple[np.ndarray, list[int], np.ndarray]:
@@ -261,7 +288,7 @@ def open3d_pipeline(flat: np.ndarray, eps: float) -> tuple[np.ndarray, list[int]
 def run_open3d(frame: Frame, repeats: int, eps: float) -> Found:
     try:
         med, _, (centroids, sizes, plane) = timed(lambda: open3d_pipeline(frame.peer_points, eps), repeats)
-    except Exception as err:  # noqa: BLE001
+    except Exception as err:
         return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
     return Found(centroids, sizes, med, {"plane": plane})
 
@@ -290,8 +317,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=None, help="synthetic frames, seeds 0..N-1 (default 8)")
     ap.add_argument("--no-real", action="store_true", help="skip the real PCD frames")
     ap.add_argument("--no-open3d", action="store_true", help="skip Open3D")
-    ap.add_argument("--peer-tolerance", type=float, default=0.02,
-                    help="stock PCL cluster tolerance and Open3D DBSCAN eps, metres (default 0.02)")
+    ap.add_argument(
+        "--peer-tolerance",
+        type=float,
+        default=0.02,
+        help="stock PCL cluster tolerance and Open3D DBSCAN eps, metres (default 0.02)",
+    )
     args = ap.parse_args(argv)
     repeats = args.repeats if args.repeats is not None else (2 if args.quick else 7)
     num_synthetic = args.frames if args.frames is not None else (1 if args.quick else 8)
@@ -300,16 +331,24 @@ def main(argv: list[str] | None = None) -> int:
     use_o3d = o3d is not None and not args.no_open3d
 
     pinned = _PINNED
-    print(f"bench_perception: one core ({pinned}; OMP/BLAS threads = 1), repeats={repeats} "
-          f"(+1 untimed warm-up each), medians")
-    print(f"  catmanip: observe_scene(points (H,W,3), SceneParams defaults: cluster_tolerance "
-          f"{cp.SceneParams().cluster_tolerance} m, min_points {MIN_OBJECT_POINTS}); no colours")
-    print(f"  stock PCL: VoxelGrid {STOCK_LEAF * 1e3:.0f} mm + SACSegmentation (200 it, {DISTANCE_THRESHOLD} m) + "
-          f"EuclideanClusterExtraction (tol {args.peer_tolerance} m, >= {STOCK_MIN_VOXELS} voxels) + PCA")
+    print(
+        f"bench_perception: one core ({pinned}; OMP/BLAS threads = 1), repeats={repeats} "
+        f"(+1 untimed warm-up each), medians"
+    )
+    print(
+        f"  catmanip: observe_scene(points (H,W,3), SceneParams defaults: cluster_tolerance "
+        f"{cp.SceneParams().cluster_tolerance} m, min_points {MIN_OBJECT_POINTS}); no colours"
+    )
+    print(
+        f"  stock PCL: VoxelGrid {STOCK_LEAF * 1e3:.0f} mm + SACSegmentation (200 it, {DISTANCE_THRESHOLD} m) + "
+        f"EuclideanClusterExtraction (tol {args.peer_tolerance} m, >= {STOCK_MIN_VOXELS} voxels) + PCA"
+    )
     if use_o3d:
-        print(f"  Open3D {o3d.__version__}: segment_plane({DISTANCE_THRESHOLD}, 3, 200) + cluster_dbscan(eps "
-              f"{args.peer_tolerance}, min_points 10), clusters >= {MIN_OBJECT_POINTS} points, numpy PCA "
-              f"(Open3D may use OpenMP threads; OMP_NUM_THREADS=1 and the CPU pin hold it to one core)")
+        print(
+            f"  Open3D {o3d.__version__}: segment_plane({DISTANCE_THRESHOLD}, 3, 200) + cluster_dbscan(eps "
+            f"{args.peer_tolerance}, min_points 10), clusters >= {MIN_OBJECT_POINTS} points, numpy PCA "
+            f"(Open3D may use OpenMP threads; OMP_NUM_THREADS=1 and the CPU pin hold it to one core)"
+        )
     else:
         print("  NOTE Open3D skipped" + (" (not installed)" if o3d is None else " (--no-open3d)"))
     print(f"  objects are matched greedily by centroid within {MATCH_RADIUS * 100:.0f} cm")
@@ -335,7 +374,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((fr, cat, fps, stock, o3dr, m_stock, m_o3d, m_gt, r_stock, r_o3d))
 
         n_valid = int(np.isfinite(fr.points).all(axis=2).sum())
-        print(f"\nframe {fr.name} ({fr.kind}, {n_valid} finite points)" + (f"\n  {fr.note}" if fr.note else ""))
+        print(
+            f"\nframe {fr.name} ({fr.kind}, {n_valid} finite points)" + (f"\n  {fr.note}" if fr.note else "")
+        )
         for label, f in (("catmanip", cat), ("stock PCL", stock), ("Open3D", o3dr)):
             if f is None:
                 continue
@@ -351,29 +392,40 @@ def main(argv: list[str] | None = None) -> int:
         if m_gt is not None:
             match += f", ground truth {m_gt}/{fr.gt.shape[0]}"
         print(match)
-        line = (f"  median ms: catmanip {fmt_ms(cat.median_ms)} (C++ total "
-                f"{fmt_ms(cat.extra.get('cpp_total_ms', math.nan))}), FPS->{FPS_POINTS} all objects "
-                f"{fmt_ms(fps.median_ms)}, stock {fmt_ms(stock.median_ms)}")
+        line = (
+            f"  median ms: catmanip {fmt_ms(cat.median_ms)} (C++ total "
+            f"{fmt_ms(cat.extra.get('cpp_total_ms', math.nan))}), FPS->{FPS_POINTS} all objects "
+            f"{fmt_ms(fps.median_ms)}, stock {fmt_ms(stock.median_ms)}"
+        )
         if o3dr:
             line += f", Open3D {fmt_ms(o3dr.median_ms)}"
         print(line)
-        print(f"  ratios: stock/catmanip {fmt_x(r_stock)}" + (f", Open3D/catmanip {fmt_x(r_o3d)}" if o3dr else ""))
+        print(
+            f"  ratios: stock/catmanip {fmt_x(r_stock)}"
+            + (f", Open3D/catmanip {fmt_x(r_o3d)}" if o3dr else "")
+        )
 
         # Gross disagreement (exit 1); smaller differences are only reported.
         if cat.error or cat.count == 0:
             problems.append(f"{fr.name}: catmanip found no object ({cat.error or '0 objects'})")
         elif fr.kind == "synthetic":
             if m_gt is not None and 2 * m_gt < fr.gt.shape[0]:
-                problems.append(f"{fr.name}: catmanip matches only {m_gt}/{fr.gt.shape[0]} ground-truth objects")
+                problems.append(
+                    f"{fr.name}: catmanip matches only {m_gt}/{fr.gt.shape[0]} ground-truth objects"
+                )
             best_peer = max(m_stock, m_o3d or 0)
             if 2 * best_peer < cat.count:
-                problems.append(f"{fr.name}: no peer agrees with catmanip (stock {m_stock}, Open3D {m_o3d} of "
-                                f"{cat.count})")
+                problems.append(
+                    f"{fr.name}: no peer agrees with catmanip (stock {m_stock}, Open3D {m_o3d} of "
+                    f"{cat.count})"
+                )
         else:
             for label, f, m in (("stock PCL", stock, m_stock), ("Open3D", o3dr, m_o3d)):
                 if f is not None and (m < cat.count or m < f.count):
-                    print(f"  NOTE {label} and catmanip differ on this real frame ({m} matched of catmanip "
-                          f"{cat.count} / {label} {f.count})")
+                    print(
+                        f"  NOTE {label} and catmanip differ on this real frame ({m} matched of catmanip "
+                        f"{cat.count} / {label} {f.count})"
+                    )
 
     # ---------------------------------------------------------------------------------------------
     cat_meds = [r[1].median_ms for r in rows if math.isfinite(r[1].median_ms)]
@@ -399,35 +451,51 @@ def main(argv: list[str] | None = None) -> int:
     n_cat = sum(r[1].count for r in rows)
     n_gt = sum(r[0].gt.shape[0] for r in rows if r[0].gt is not None)
 
-    print("\nSummary: per-frame medians, then the median over frames (PASS/FAIL uses that; worst frame shown too)")
-    print(f"RESULT perception frames={len(rows)} ({n_syn} synthetic seeds 0-{max(n_syn - 1, 0)} noise_std={NOISE_STD}, "
-          f"{n_real} real) 640x480, repeats={repeats}, one core ({pinned})")
-    print(f"RESULT catmanip observe_scene median {fmt_ms(cat_med)} ms (worst frame {fmt_ms(cat_worst)} ms, "
-          f"{worst_name}); C++ timings_ms total median {fmt_ms(med(cpp_meds))} ms; target <= 10 ms: "
-          f"{verdict(ok_abs)}")
-    print(f"RESULT catmanip FPS resample to {FPS_POINTS} points: median {fmt_ms(med(fps_meds))} ms per frame "
-          f"(all objects), {fmt_ms(med(fps_per_obj))} ms per object (not in observe_scene)")
-    print(f"RESULT stock PCL median {fmt_ms(med(stock_meds))} ms; stock PCL / catmanip = {fmt_x(med(rs))} "
-          f"(per-frame range {fmt_x(min(rs) if rs else math.nan)}-{fmt_x(max(rs) if rs else math.nan)}); "
-          f"target >= 5x: {verdict(ok_stock)}")
+    print(
+        "\nSummary: per-frame medians, then the median over frames (PASS/FAIL uses that; worst frame shown too)"
+    )
+    print(
+        f"RESULT perception frames={len(rows)} ({n_syn} synthetic seeds 0-{max(n_syn - 1, 0)} noise_std={NOISE_STD}, "
+        f"{n_real} real) 640x480, repeats={repeats}, one core ({pinned})"
+    )
+    print(
+        f"RESULT catmanip observe_scene median {fmt_ms(cat_med)} ms (worst frame {fmt_ms(cat_worst)} ms, "
+        f"{worst_name}); C++ timings_ms total median {fmt_ms(med(cpp_meds))} ms; target <= 10 ms: "
+        f"{verdict(ok_abs)}"
+    )
+    print(
+        f"RESULT catmanip FPS resample to {FPS_POINTS} points: median {fmt_ms(med(fps_meds))} ms per frame "
+        f"(all objects), {fmt_ms(med(fps_per_obj))} ms per object (not in observe_scene)"
+    )
+    print(
+        f"RESULT stock PCL median {fmt_ms(med(stock_meds))} ms; stock PCL / catmanip = {fmt_x(med(rs))} "
+        f"(per-frame range {fmt_x(min(rs) if rs else math.nan)}-{fmt_x(max(rs) if rs else math.nan)}); "
+        f"target >= 5x: {verdict(ok_stock)}"
+    )
     if use_o3d:
-        print(f"RESULT Open3D median {fmt_ms(med(o3d_meds))} ms; Open3D / catmanip = {fmt_x(med(ro))} "
-              f"(per-frame range {fmt_x(min(ro) if ro else math.nan)}-{fmt_x(max(ro) if ro else math.nan)}); "
-              f"target >= 10x: {verdict(ok_o3d)}")
+        print(
+            f"RESULT Open3D median {fmt_ms(med(o3d_meds))} ms; Open3D / catmanip = {fmt_x(med(ro))} "
+            f"(per-frame range {fmt_x(min(ro) if ro else math.nan)}-{fmt_x(max(ro) if ro else math.nan)}); "
+            f"target >= 10x: {verdict(ok_o3d)}"
+        )
     else:
         print("RESULT Open3D skipped")
-    print(f"RESULT objects: catmanip {n_cat}, stock {sum(r[3].count for r in rows)}, "
-          f"Open3D {sum(r[4].count for r in rows if r[4]) if use_o3d else 'n/a'}; matched to catmanip "
-          f"(<= {MATCH_RADIUS * 100:.0f} cm): stock {tot(5)}, Open3D {tot(6) if use_o3d else 'n/a'}, "
-          f"ground truth {tot(7)}/{n_gt} (synthetic)")
+    print(
+        f"RESULT objects: catmanip {n_cat}, stock {sum(r[3].count for r in rows)}, "
+        f"Open3D {sum(r[4].count for r in rows if r[4]) if use_o3d else 'n/a'}; matched to catmanip "
+        f"(<= {MATCH_RADIUS * 100:.0f} cm): stock {tot(5)}, Open3D {tot(6) if use_o3d else 'n/a'}, "
+        f"ground truth {tot(7)}/{n_gt} (synthetic)"
+    )
     for r in rows:
         fr, cat, _, stock, o3dr, m_s, m_o, m_g = r[:8]
-        print(f"RESULT frame {fr.name}: objects cat/stock/o3d{'/gt' if fr.gt is not None else ''} = "
-              f"{cat.count}/{stock.count}/{o3dr.count if o3dr else '-'}"
-              f"{'/' + str(fr.gt.shape[0]) if fr.gt is not None else ''}, matched stock {m_s} o3d "
-              f"{m_o if o3dr else '-'}{' gt ' + str(m_g) if m_g is not None else ''}; ms cat "
-              f"{fmt_ms(cat.median_ms)} stock {fmt_ms(stock.median_ms)} o3d "
-              f"{fmt_ms(o3dr.median_ms) if o3dr else '-'}; stock/cat {fmt_x(r[8])} o3d/cat {fmt_x(r[9])}")
+        print(
+            f"RESULT frame {fr.name}: objects cat/stock/o3d{'/gt' if fr.gt is not None else ''} = "
+            f"{cat.count}/{stock.count}/{o3dr.count if o3dr else '-'}"
+            f"{'/' + str(fr.gt.shape[0]) if fr.gt is not None else ''}, matched stock {m_s} o3d "
+            f"{m_o if o3dr else '-'}{' gt ' + str(m_g) if m_g is not None else ''}; ms cat "
+            f"{fmt_ms(cat.median_ms)} stock {fmt_ms(stock.median_ms)} o3d "
+            f"{fmt_ms(o3dr.median_ms) if o3dr else '-'}; stock/cat {fmt_x(r[8])} o3d/cat {fmt_x(r[9])}"
+        )
     for p in problems:
         print(f"RESULT DISAGREEMENT {p}")
     print(f"RESULT status {'FAIL (methods disagree grossly)' if problems else 'OK (methods agree)'}")

@@ -204,7 +204,7 @@ def segment_objects(
     min_height: float = 0.01,
     max_height: float = 1.0,
     cluster_tolerance: float = 0.025,
-    min_points: int = 100,
+    min_points: int = 200,
     max_points: int = 10_000_000,
     max_extent: float = 1.0,
     max_depth: float = math.inf,

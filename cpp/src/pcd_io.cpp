@@ -24,8 +24,17 @@ struct PcdHeader {
   std::streamoff data_offset = 0;
 };
 
+/// Replaces bytes outside printable ASCII, so that text copied from a corrupt file stays valid UTF-8.
+std::string printable(const std::string& text) {
+  std::string out = text.substr(0, 200);
+  for (char& c : out) {
+    if (c < 32 || c > 126) c = '?';
+  }
+  return out;
+}
+
 std::runtime_error bad_file(const std::string& path, const std::string& why) {
-  return std::runtime_error("read_pcd: cannot read '" + path + "': " + why +
+  return std::runtime_error("read_pcd: cannot read '" + path + "': " + printable(why) +
                             "; expected a PCD v0.7 file with x, y, z (and optionally rgb/rgba) fields");
 }
 

@@ -14,6 +14,7 @@ namespace {
 int usage(const char* argv0, int code) {
   (code == 0 ? std::cout : std::cerr)
       << "usage: " << argv0 << " INPUT.pcd [--json OUT.json] [--threshold M] [--tolerance M] [--min-points N]\n"
+      << "       [--max-depth M] [--seed S]\n"
       << "Segments an organized (or unorganized) PCD into its support plane and the objects on it,\n"
       << "prints a table of the objects and writes them as JSON (camera frame, metres).\n";
   return code;
@@ -50,6 +51,10 @@ int main(int argc, char** argv) {
       params.segmentation.cluster_tolerance = v;
     } else if (a == "--min-points" && parse_double(value("--min-points"), v)) {
       params.segmentation.min_points = static_cast<int>(v);
+    } else if (a == "--max-depth" && parse_double(value("--max-depth"), v)) {
+      params.segmentation.max_depth = v;
+    } else if (a == "--seed" && parse_double(value("--seed"), v) && v >= 0) {
+      params.plane.seed = static_cast<unsigned>(v);
     } else if (!a.empty() && a[0] != '-' && input.empty()) {
       input = a;
     } else {

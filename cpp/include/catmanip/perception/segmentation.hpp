@@ -16,7 +16,7 @@ struct SegmentationParams {
   double min_height = 0.01;        ///< points closer to the plane than this (metres) are not objects
   double max_height = 1.0;         ///< points higher above the plane than this are ignored
   double cluster_tolerance = 0.025;///< neighbours closer than this (metres) join the same object
-  int min_points = 100;            ///< smaller clusters are dropped
+  int min_points = 200;            ///< smaller clusters are dropped
   int max_points = 10000000;       ///< larger clusters are dropped
   double max_extent = 1.0;         ///< clusters whose bounding box diagonal exceeds this (m) are dropped
   int max_pixel_gap = 2;  ///< organized path: neighbours up to this many pixels apart are compared,

@@ -1,0 +1,122 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Smoke tests of the benchmark scripts: each runs once with --quick and its printed RESULT lines are checked.
+
+Wall times are never asserted (they depend on the machine); object counts, object agreement and kNN index
+agreement are.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).parents[1] / "benchmarks"
+REAL_DIR = Path("/work/shared/data/real")
+HAVE_OPEN3D = importlib.util.find_spec("open3d") is not None
+
+pytestmark = pytest.mark.slow
+
+
+def _run(script: str, *args: str) -> list[str]:
+    proc = subprocess.run(
+        [sys.executable, str(BENCH / script), "--quick", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, f"{script} exited {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT")]
+    assert lines, f"{script} printed no RESULT lines:\n{proc.stdout}"
+    return lines
+
+
+def _one(lines: list[str], pattern: str) -> re.Match[str]:
+    hits = [m for m in (re.search(pattern, ln) for ln in lines) if m]
+    assert len(hits) == 1, f"expected one RESULT line matching {pattern!r}, got {len(hits)}:\n" + "\n".join(
+        lines
+    )
+    return hits[0]
+
+
+def _ms(text: str) -> float:
+    v = float(text)
+    assert math.isfinite(v) and v > 0, text
+    return v
+
+
+FRAME = re.compile(
+    r"^RESULT frame (?P<name>\S+): objects cat/stock/o3d(?:/gt)? = (?P<cat>\d+)/(?P<stock>\d+)/(?P<o3d>\d+|-)"
+    r"(?:/(?P<gt>\d+))?, matched stock (?P<m_stock>\d+) o3d (?P<m_o3d>\d+|-)(?: gt (?P<m_gt>\d+))?;"
+)
+
+
+def test_bench_perception_quick() -> None:
+    lines = _run("bench_perception.py")
+    assert _one(lines, r"^RESULT status (\S+)").group(1) == "OK"
+    assert not [ln for ln in lines if ln.startswith("RESULT DISAGREEMENT")]
+    m = _one(
+        lines,
+        r"^RESULT catmanip observe_scene median ([\d.]+) ms .*C\+\+ timings_ms total median ([\d.]+) ms;"
+        r" target <= 10 ms: (PASS|FAIL)",
+    )
+    wall, cpp = _ms(m.group(1)), _ms(m.group(2))
+    assert cpp <= wall * 1.5  # the C++ part is inside the Python call (medians of separate samples)
+    _ms(_one(lines, r"^RESULT catmanip FPS resample to 1024 points: median ([\d.]+) ms per frame").group(1))
+    m = _one(
+        lines, r"^RESULT stock PCL median ([\d.]+) ms; stock PCL / catmanip = ([\d.]+)x .*: (PASS|FAIL)$"
+    )
+    _ms(m.group(1)), _ms(m.group(2))
+    if HAVE_OPEN3D:
+        m = _one(lines, r"^RESULT Open3D median ([\d.]+) ms; Open3D / catmanip = ([\d.]+)x .*: (PASS|FAIL)$")
+        _ms(m.group(1)), _ms(m.group(2))
+
+    frames = {m.group("name"): m for m in (FRAME.match(ln) for ln in lines) if m}
+    synthetic = [f for name, f in frames.items() if name.startswith("synthetic-seed")]
+    assert len(synthetic) == 1  # --quick: one synthetic frame
+    for f in synthetic:
+        cat, gt = int(f.group("cat")), int(f.group("gt"))
+        assert cat > 0 and gt > 0
+        assert int(f.group("m_gt")) == gt  # every visible ground-truth object found
+        assert int(f.group("stock")) > 0 and int(f.group("m_stock")) == cat
+        if HAVE_OPEN3D:
+            assert int(f.group("o3d")) > 0 and int(f.group("m_o3d")) == cat
+    if REAL_DIR.is_dir():
+        real = {name: f for name, f in frames.items() if not name.startswith("synthetic-seed")}
+        assert set(real) == {"milk_cartoon_all_small_clorox", "table_scene_mug_stereo_textured"}
+        for f in real.values():
+            assert int(f.group("cat")) > 0
+            peers = [int(f.group("m_stock"))] + ([int(f.group("m_o3d"))] if HAVE_OPEN3D else [])
+            assert max(peers) >= 1  # at least one peer sees one of catmanip's objects
+        # With the 1.4 m workspace limit all three methods see the three containers of the milk frame.
+        milk = real["milk_cartoon_all_small_clorox"]
+        assert int(milk.group("cat")) == 3
+        assert int(milk.group("m_stock")) == 3
+        if HAVE_OPEN3D:
+            assert int(milk.group("m_o3d")) == 3
+
+
+def test_bench_knn_quick() -> None:
+    lines = _run("bench_knn.py")
+    assert _one(lines, r"^RESULT status (\S+)").group(1) == "OK"
+    assert not [ln for ln in lines if ln.startswith("RESULT DISAGREEMENT")]
+    pattern = (
+        r"^RESULT knn (?P<case>.+?) k=20: catmanip (?P<cat>[\d.]+) ms, cKDTree (?P<ckd>[\d.]+) ms, torch "
+        r"(?P<torch>[\d.]+) ms.*indices equal to cKDTree (?P<agree>[\d.]+) % \((?P<ties>\d+) exact ties, "
+        r"(?P<mis>\d+) mismatches\)$"
+    )
+    cases = {m.group("case"): m for m in (re.match(pattern, ln) for ln in lines) if m}
+    assert set(cases) == {"random-1024", "random-2000", "lattice-16^3 (ties)"}
+    for m in cases.values():
+        for key in ("cat", "ckd", "torch"):
+            _ms(m.group(key))
+        assert int(m.group("mis")) == 0
+        assert float(m.group("agree")) == 100.0
+    assert int(cases["random-1024"].group("ties")) == 0  # random float32 points: no exact ties expected
+    assert int(cases["lattice-16^3 (ties)"].group("ties")) > 0  # the tie path is exercised
