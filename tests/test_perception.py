@@ -472,3 +472,35 @@ def test_colors_must_match_points():
         P.voxel_grid(pts, 0.01, np.zeros((9, 3), np.uint8))
     with pytest.raises(InputError, match="uint8"):
         P.observe_scene(np.zeros((4, 4, 3), np.float32), np.zeros((4, 4, 3), np.float32))
+
+
+def test_nan_and_inf_points():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(100, 3)).astype(np.float32)
+    pts[7] = [np.nan, 0, 0]
+    pts[9] = [0, np.inf, 0]
+    for call in (lambda: P.pca_frame(pts), lambda: P.farthest_point_sampling(pts, 5), lambda: P.knn(pts, 3)):
+        with pytest.raises(InputError, match="finite"):
+            call()
+    # Plane fitting, voxel grid and clustering skip invalid points instead.
+    plane = plane_cloud((0, 0, -1), 1.0, n=2000)
+    plane[::10] = np.nan
+    fit = P.fit_plane(plane)
+    assert fit.num_inliers == 1800 and not fit.inliers[::10].any()
+    assert P.voxel_grid(plane, 0.05).points.shape[0] > 100
+    labels, count = P.euclidean_clusters(plane, None, min_points=10, cluster_tolerance=0.1)
+    assert count == 1 and (labels[::10] == -1).all()
+
+
+def test_empty_clouds():
+    empty = np.zeros((0, 3), np.float32)
+    with pytest.raises(InputError, match="at least 3 finite points"):
+        P.fit_plane(empty)
+    with pytest.raises(InputError, match="at least 3 points"):
+        P.pca_frame(empty)
+    with pytest.raises(InputError, match="at least 1"):
+        P.farthest_point_sampling(empty, 4)
+    res = P.voxel_grid(empty, 0.01)
+    assert res.points.shape == (0, 3)
+    labels, count = P.euclidean_clusters(empty)
+    assert labels.shape == (0,) and count == 0

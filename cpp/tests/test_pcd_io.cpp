@@ -1,0 +1,264 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// read_pcd() / write_pcd(): exact round trips in all formats, broken files are errors (never crashes),
+// and the real sensor frames of the shared data folder.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "catmanip/perception/pcd_io.hpp"
+#include "test_helpers.hpp"
+
+namespace {
+
+using catmanip::perception::OrganizedCloud;
+using catmanip::perception::read_pcd;
+using catmanip::perception::write_pcd;
+using catmanip::test::kNaN;
+
+std::string temp_path(const std::string& name) {
+  return testing::TempDir() + "catmanip_pcd_" + std::to_string(::getpid()) + "_" + name;
+}
+
+struct TempFile {
+  explicit TempFile(const std::string& name) : path(temp_path(name)) {}
+  ~TempFile() { std::remove(path.c_str()); }
+  std::string path;
+};
+
+std::vector<char> read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+void write_bytes(const std::string& path, const std::vector<char>& bytes, std::size_t n) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(n));
+}
+
+/// Random cloud (width x height) with full-precision floats, ~10% NaN rows, optionally colours.
+OrganizedCloud random_cloud(int width, int height, bool colors, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  std::uniform_int_distribution<int> c(0, 255), nan_pick(0, 9);
+  OrganizedCloud cloud;
+  cloud.width = width;
+  cloud.height = height;
+  const long n = static_cast<long>(width) * height;
+  cloud.points.resize(n, 3);
+  for (long i = 0; i < n; ++i) {
+    if (nan_pick(rng) == 0) {
+      cloud.points.row(i).setConstant(kNaN);
+    } else {
+      cloud.points.row(i) << u(rng), u(rng), 0.3f + std::fabs(u(rng));
+    }
+  }
+  cloud.points.row(0) << 1e-30f, -3.4e38f, 123456.789f;  // extreme magnitudes survive too
+  if (colors) {
+    cloud.colors.resize(n, 3);
+    for (long i = 0; i < n; ++i) {
+      cloud.colors.row(i) << static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
+          static_cast<std::uint8_t>(c(rng));
+    }
+  }
+  return cloud;
+}
+
+void expect_identical(const OrganizedCloud& got, const OrganizedCloud& want) {
+  ASSERT_EQ(got.width, want.width);
+  ASSERT_EQ(got.height, want.height);
+  ASSERT_EQ(got.points.rows(), want.points.rows());
+  ASSERT_EQ(got.has_colors(), want.has_colors());
+  long bad = 0;
+  for (long i = 0; i < want.points.rows(); ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const float g = got.points(i, a), w = want.points(i, a);
+      const bool same = (std::isnan(g) && std::isnan(w)) || g == w;
+      if (!same && ++bad <= 5) ADD_FAILURE() << "point " << i << " axis " << a << ": " << g << " != " << w;
+    }
+  }
+  EXPECT_EQ(bad, 0);
+  if (want.has_colors()) EXPECT_EQ(got.colors, want.colors);
+}
+
+class PcdRoundTrip : public testing::TestWithParam<std::string> {};
+
+TEST_P(PcdRoundTrip, OrganizedWithNaNAndColoursIsExact) {
+  for (const bool colors : {true, false}) {
+    SCOPED_TRACE(colors ? "with colours" : "without colours");
+    const OrganizedCloud cloud = random_cloud(40, 30, colors, colors ? 1 : 2);
+    TempFile f("organized_" + GetParam() + (colors ? "_rgb" : "") + ".pcd");
+    write_pcd(f.path, cloud, GetParam());
+    expect_identical(read_pcd(f.path), cloud);
+  }
+}
+
+TEST_P(PcdRoundTrip, UnorganizedIsExact) {
+  const OrganizedCloud cloud = random_cloud(1234, 1, true, 3);
+  TempFile f("unorganized_" + GetParam() + ".pcd");
+  write_pcd(f.path, cloud, GetParam());
+  const OrganizedCloud back = read_pcd(f.path);
+  EXPECT_EQ(back.height, 1);
+  expect_identical(back, cloud);
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, PcdRoundTrip, testing::Values("ascii", "binary", "binary_compressed"),
+                         [](const testing::TestParamInfo<std::string>& i) { return i.param; });
+
+TEST(PcdIo, TruncatedFilesThrowRuntimeError) {
+  const OrganizedCloud cloud = random_cloud(64, 48, true, 4);
+  for (const std::string format : {"binary_compressed", "binary", "ascii"}) {
+    SCOPED_TRACE(format);
+    TempFile full("full_" + format + ".pcd"), cut("cut_" + format + ".pcd");
+    write_pcd(full.path, cloud, format);
+    const std::vector<char> bytes = read_bytes(full.path);
+    ASSERT_GT(bytes.size(), 1000u);
+    // Cut everywhere from inside the header to one byte short of the end.
+    for (const double frac : {0.01, 0.05, 0.3, 0.5, 0.9, 0.99}) {
+      write_bytes(cut.path, bytes, static_cast<std::size_t>(frac * static_cast<double>(bytes.size())));
+      EXPECT_THROW(read_pcd(cut.path), std::runtime_error) << "cut at " << frac;
+    }
+    if (format != "ascii") {  // an ascii file one byte short only loses its last newline
+      write_bytes(cut.path, bytes, bytes.size() - 1);
+      EXPECT_THROW(read_pcd(cut.path), std::runtime_error) << "one byte short";
+    }
+    write_bytes(cut.path, bytes, bytes.size());
+    EXPECT_NO_THROW(read_pcd(cut.path));
+  }
+}
+
+TEST(PcdIo, GarbageAndMalformedFilesThrowRuntimeError) {
+  TempFile f("garbage.pcd");
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::vector<char> junk(4096);
+  for (auto& b : junk) b = static_cast<char>(byte(rng));
+  write_bytes(f.path, junk, junk.size());
+  EXPECT_THROW(read_pcd(f.path), std::runtime_error);
+  write_bytes(f.path, junk, 0);  // empty file
+  EXPECT_THROW(read_pcd(f.path), std::runtime_error);
+  const std::vector<std::string> headers = {
+      "hello world\n",
+      // POINTS disagrees with WIDTH*HEIGHT
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
+      // no z field
+      "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n",
+      // SIZE does not match FIELDS
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
+      // unknown DATA
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA zip\n1 2 3\n",
+      // huge WIDTH
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 99999999999\nHEIGHT 99\nDATA binary\n",
+      // binary with too few bytes
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\nDATA binary\n"
+      "0123456789",
+      // compressed block claims a wrong unpacked size
+      std::string("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
+                  "DATA binary_compressed\n") +
+          std::string("\x04\0\0\0\x40\0\0\0abcd", 12),
+      // ascii with fewer rows than declared
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n",
+  };
+  for (std::size_t k = 0; k < headers.size(); ++k) {
+    std::vector<char> b(headers[k].begin(), headers[k].end());
+    write_bytes(f.path, b, b.size());
+    EXPECT_THROW(read_pcd(f.path), std::runtime_error) << "case " << k;
+  }
+  // A well-formed minimal ascii file reads.
+  const std::string ok = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+                         "POINTS 2\nDATA ascii\n1 2 3\nnan nan nan\n";
+  write_bytes(f.path, std::vector<char>(ok.begin(), ok.end()), ok.size());
+  const OrganizedCloud c = read_pcd(f.path);
+  ASSERT_EQ(c.points.rows(), 2);
+  EXPECT_EQ(c.points(0, 2), 3.f);
+  EXPECT_TRUE(std::isnan(c.points(1, 0)));
+  EXPECT_FALSE(c.has_colors());
+}
+
+TEST(PcdIo, CorruptedCompressedPayloadNeverCrashes) {
+  const OrganizedCloud cloud = random_cloud(64, 48, true, 6);
+  TempFile full("payload.pcd"), bad("payload_bad.pcd");
+  write_pcd(full.path, cloud, "binary_compressed");
+  const std::vector<char> bytes = read_bytes(full.path);
+  std::mt19937 rng(7);
+  int errors = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<char> b = bytes;
+    std::uniform_int_distribution<std::size_t> pos(bytes.size() / 4, bytes.size() - 1);
+    for (int k = 0; k < 8; ++k) b[pos(rng)] ^= static_cast<char>(0x5A);
+    write_bytes(bad.path, b, b.size());
+    try {
+      const OrganizedCloud c = read_pcd(bad.path);
+      EXPECT_EQ(c.points.rows(), cloud.points.rows());  // garbage values are possible, not a wrong size
+    } catch (const std::runtime_error&) {
+      ++errors;
+    }
+  }
+  SUCCEED() << errors << " of 20 corrupted files were rejected";
+}
+
+TEST(PcdIo, MissingFileAndBadWritesThrow) {
+  EXPECT_THROW(read_pcd("/nonexistent/catmanip/none.pcd"), std::runtime_error);
+  EXPECT_THROW(read_pcd(temp_path("does_not_exist.pcd")), std::runtime_error);
+  const OrganizedCloud cloud = random_cloud(4, 3, false, 8);
+  EXPECT_THROW(write_pcd("/nonexistent/catmanip/out.pcd", cloud, "binary"), std::runtime_error);
+  TempFile f("bad_write.pcd");
+  EXPECT_THROW(write_pcd(f.path, cloud, "json"), std::invalid_argument);
+  OrganizedCloud wrong = cloud;
+  wrong.width = 5;
+  EXPECT_THROW(write_pcd(f.path, wrong, "binary"), std::invalid_argument);
+  wrong = cloud;
+  wrong.colors.resize(5, 3);
+  EXPECT_THROW(write_pcd(f.path, wrong, "binary"), std::invalid_argument);
+  OrganizedCloud empty;
+  EXPECT_THROW(write_pcd(f.path, empty, "binary"), std::invalid_argument);
+}
+
+struct RealFrame {
+  const char* file;
+  long finite_points;  ///< expected finite points (about)
+};
+
+TEST(PcdIo, RealFramesReadAsOrganizedColourClouds) {
+  for (const RealFrame& r : {RealFrame{"real/milk_cartoon_all_small_clorox.pcd", 241000},
+                             RealFrame{"real/table_scene_mug_stereo_textured.pcd", 209000}}) {
+    const std::string path = catmanip::test::shared_data(r.file);
+    if (!std::ifstream(path).good()) GTEST_SKIP() << "shared data missing: " << path;
+    SCOPED_TRACE(path);
+    const OrganizedCloud c = read_pcd(path);
+    EXPECT_EQ(c.width, 640);
+    EXPECT_EQ(c.height, 480);
+    EXPECT_EQ(c.points.rows(), 640L * 480L);
+    EXPECT_TRUE(c.has_colors());
+    const long finite = catmanip::test::count_finite(c.points);
+    EXPECT_NEAR(static_cast<double>(finite), static_cast<double>(r.finite_points), 1000.0);
+    // Metres in the camera frame: depth positive and within a few metres.
+    double zmin = 1e9, zmax = -1e9;
+    for (long i = 0; i < c.points.rows(); ++i) {
+      if (!c.points.row(i).allFinite()) continue;
+      zmin = std::min<double>(zmin, c.points(i, 2));
+      zmax = std::max<double>(zmax, c.points(i, 2));
+    }
+    EXPECT_GT(zmin, 0.2);
+    EXPECT_LT(zmax, 10.0);
+    // Not a single colour everywhere.
+    EXPECT_GT((c.colors.cast<int>().colwise().maxCoeff() - c.colors.cast<int>().colwise().minCoeff()).minCoeff(), 100);
+    // The frame survives a round trip through every format.
+    for (const std::string format : {"binary_compressed", "binary"}) {
+      TempFile f("real_" + format + ".pcd");
+      write_pcd(f.path, c, format);
+      expect_identical(read_pcd(f.path), c);
+    }
+  }
+}
+
+}  // namespace
