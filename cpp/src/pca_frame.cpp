@@ -3,6 +3,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -69,35 +70,39 @@ PcaFrame pca_frame(const PointsView& points, const PcaParams& params) {
                                 std::to_string(ev[2]) + ", " + std::to_string(ev[1]) + ", " +
                                 std::to_string(ev[0]) + " m^2)");
   }
-  Eigen::Vector3d x = eig.eigenvectors().col(2).normalized();
-  Eigen::Vector3d y = eig.eigenvectors().col(1).normalized();
-  // Central moments of the projections for the skewness rule.
+  const Eigen::Vector3d x0 = eig.eigenvectors().col(2).normalized();
+  const Eigen::Vector3d y0 = eig.eigenvectors().col(1).normalized();
+  const Eigen::Vector3d z0 = x0.cross(y0);
+  // One pass: central moments along x0, y0 (skewness rule) and the bounding box in the (x0, y0, z0) frame.
   double m2x = 0, m3x = 0, m2y = 0, m3y = 0;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (long i = 0; i < n; ++i) {
     const Eigen::Vector3d d = points.row(i).cast<double>().transpose() - centroid;
-    const double tx = d.dot(x), ty = d.dot(y);
-    m2x += tx * tx;
-    m3x += tx * tx * tx;
-    m2y += ty * ty;
-    m3y += ty * ty * ty;
+    const Eigen::Vector3d t(d.dot(x0), d.dot(y0), d.dot(z0));
+    m2x += t[0] * t[0];
+    m3x += t[0] * t[0] * t[0];
+    m2y += t[1] * t[1];
+    m3y += t[1] * t[1] * t[1];
+    lo = lo.cwiseMin(t);
+    hi = hi.cwiseMax(t);
   }
   const double inv_n = 1.0 / static_cast<double>(n);
-  x *= orient(x, m2x * inv_n, m3x * inv_n, centroid, params);
-  y *= orient(y, m2y * inv_n, m3y * inv_n, centroid, params);
-  const Eigen::Vector3d z = x.cross(y).normalized();
+  const double sx = orient(x0, m2x * inv_n, m3x * inv_n, centroid, params);
+  const double sy = orient(y0, m2y * inv_n, m3y * inv_n, centroid, params);
+  const Eigen::Vector3d signs(sx, sy, sx * sy);  // z = x cross y flips with either
   PcaFrame f;
   f.T_sensor_object.setIdentity();
-  f.T_sensor_object.block<3, 1>(0, 0) = x;
-  f.T_sensor_object.block<3, 1>(0, 1) = y;
-  f.T_sensor_object.block<3, 1>(0, 2) = z;
+  f.T_sensor_object.block<3, 1>(0, 0) = sx * x0;
+  f.T_sensor_object.block<3, 1>(0, 1) = sy * y0;
+  f.T_sensor_object.block<3, 1>(0, 2) = signs[2] * z0;
   f.T_sensor_object.block<3, 1>(0, 3) = centroid;
   f.eigenvalues << ev[2], ev[1], ev[0];
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  const Eigen::Matrix3d R = f.T_sensor_object.block<3, 3>(0, 0);
-  for (long i = 0; i < n; ++i) {
-    const Eigen::Vector3d local = R.transpose() * (points.row(i).cast<double>().transpose() - centroid);
-    lo = lo.cwiseMin(local);
-    hi = hi.cwiseMax(local);
+  for (int a = 0; a < 3; ++a) {
+    if (signs[a] < 0) {
+      const double l = lo[a];
+      lo[a] = -hi[a];
+      hi[a] = -l;
+    }
   }
   f.extents = hi - lo;
   f.box_center = 0.5 * (hi + lo);

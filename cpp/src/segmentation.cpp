@@ -70,11 +70,11 @@ std::vector<std::uint8_t> candidates(const PointsView& pts, const Plane& plane, 
   const float a = static_cast<float>(plane[0]), b = static_cast<float>(plane[1]);
   const float c = static_cast<float>(plane[2]), d = static_cast<float>(plane[3]);
   const float lo = static_cast<float>(p.min_height), hi = static_cast<float>(p.max_height);
-  const float far2 = std::isfinite(p.max_depth) ? static_cast<float>(p.max_depth * p.max_depth)
-                                                : std::numeric_limits<float>::infinity();
+  const bool limited = std::isfinite(p.max_depth);
+  const float far2 = limited ? static_cast<float>(p.max_depth * p.max_depth) : 0.f;
   const float* q = pts.data();
   for (long i = 0; i < pts.rows(); ++i, q += 3) {
-    if (!(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] <= far2)) continue;  // also skips NaN
+    if (limited && !(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] <= far2)) continue;
     if (no_plane) {
       cand[i] = std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]);
     } else {
