@@ -15,7 +15,8 @@ check of the tie handling, timed too.
 catmanip's indices must equal cKDTree's; a position may differ only where both neighbours are at exactly the
 same (float64) distance from the query (an exact tie; catmanip breaks ties by increasing index, cKDTree in
 its own order). The script exits 1 when any other difference is found. Wall times are printed, never
-asserted. Each timing has one untimed warm-up call, then ``--repeats`` timed calls; medians are printed.
+asserted. Each method has one untimed warm-up call, then ``--repeats`` rounds in which each runs once in turn
+(interleaved); medians are printed.
 """
 
 from __future__ import annotations
@@ -62,20 +63,25 @@ K = 20
 CHUNK_BYTES = 512 * 1024**2  # float32 distances per torch chunk (cdist's own temporaries stay well < 2 GB)
 
 
-def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """One warm-up call, then ``repeats`` timed calls with the GC off. Returns (median ms, last result)."""
-    result = fn()
-    times = []
+def timed_interleaved(
+    fns: dict[str, Callable[[], Any]], repeats: int
+) -> tuple[dict[str, float], dict[str, Any]]:
+    """One untimed warm-up call each, then ``repeats`` rounds in which every method runs once in turn
+    (interleaved, so that a burst of load from other processes hits all methods alike), with the GC off.
+    Returns (median ms per method, last result per method)."""
+    results = {name: fn() for name, fn in fns.items()}
+    times: dict[str, list[float]] = {name: [] for name in fns}
     gc.collect()
     gc.disable()
     try:
         for _ in range(repeats):
-            t0 = time.perf_counter()
-            result = fn()
-            times.append((time.perf_counter() - t0) * 1e3)
+            for name, fn in fns.items():
+                t0 = time.perf_counter()
+                results[name] = fn()
+                times[name].append((time.perf_counter() - t0) * 1e3)
     finally:
         gc.enable()
-    return statistics.median(times), result
+    return {name: statistics.median(t) for name, t in times.items()}, results
 
 
 def torch_knn(pts: torch.Tensor, k: int, chunk: int, starts: list[int]) -> torch.Tensor:
@@ -110,13 +116,6 @@ def compare(
 
 def run_case(name: str, points: np.ndarray, repeats: int, torch_chunks: int) -> dict[str, Any]:
     n = points.shape[0]
-    cat_ms, cat = timed(lambda: cp.knn(points, K), repeats)
-    ckd_ms, (_, ckd_idx) = timed(lambda: cKDTree(points).query(points, K, workers=1), repeats)
-    cat_vs_ckd = compare(points, cat.indices.astype(np.int64), ckd_idx)
-    # catmanip's own invariants: self first, rows sorted by distance.
-    sorted_rows = bool(np.all(np.diff(cat.sq_distances, axis=1) >= 0))
-    self_first = bool(np.all(cat.sq_distances[:, 0] == 0))
-
     pts_t = torch.from_numpy(points)
     chunk = max(1, min(n, CHUNK_BYTES // (4 * n)))
     all_starts = list(range(0, n, chunk))
@@ -126,8 +125,20 @@ def run_case(name: str, points: np.ndarray, repeats: int, torch_chunks: int) -> 
         pick = np.unique(np.linspace(0, len(all_starts) - 1, torch_chunks).round().astype(int))
         starts = [all_starts[i] for i in pick]
         fraction = sum(min(chunk, n - s) for s in starts) / n
-    t_ms, t_idx = timed(lambda: torch_knn(pts_t, K, chunk, starts), repeats)
-    torch_ms = t_ms / fraction
+    med, res = timed_interleaved(
+        {
+            "cat": lambda: cp.knn(points, K),
+            "ckd": lambda: cKDTree(points).query(points, K, workers=1),
+            "torch": lambda: torch_knn(pts_t, K, chunk, starts),
+        },
+        repeats,
+    )
+    cat, (_, ckd_idx), t_idx = res["cat"], res["ckd"], res["torch"]
+    cat_ms, ckd_ms, torch_ms = med["cat"], med["ckd"], med["torch"] / fraction
+    cat_vs_ckd = compare(points, cat.indices.astype(np.int64), ckd_idx)
+    # catmanip's own invariants: self first, rows sorted by distance.
+    sorted_rows = bool(np.all(np.diff(cat.sq_distances, axis=1) >= 0))
+    self_first = bool(np.all(cat.sq_distances[:, 0] == 0))
     t_rows = np.concatenate([np.arange(s, min(s + chunk, n)) for s in starts])
     torch_vs_ckd = compare(points, t_idx.numpy().astype(np.int64), ckd_idx, t_rows)
     return {
@@ -179,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(
         f"bench_knn: exact kNN k={K}, self query, float32, one core ({_PINNED}; torch threads "
-        f"{torch.get_num_threads()}, cKDTree workers=1), repeats={repeats} (+1 untimed warm-up), medians; "
+        f"{torch.get_num_threads()}, cKDTree workers=1), repeats={repeats} (+1 untimed warm-up), interleaved, medians; "
         "every method includes its own build (kd-tree) time"
     )
     results = []

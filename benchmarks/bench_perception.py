@@ -15,7 +15,9 @@ Methods, each timed from the organized float32 cloud (NaN = invalid) to object c
 (d) Open3D: finite points -> ``segment_plane`` -> points > 1 cm above the plane -> ``cluster_dbscan`` ->
     numpy PCA per cluster.
 
-Each method gets one untimed warm-up call per frame, then ``--repeats`` timed calls; medians are printed.
+Each method gets one untimed warm-up call per frame (with ``--quick`` only catmanip), then ``--repeats`` rounds in which each method runs once
+in turn (interleaved, so a burst of load from other processes hits all methods alike); medians are printed,
+and the best of the repeats next to them.
 Wall times are never asserted; the script exits 1 only when the methods disagree grossly (catmanip finds
 no object on a frame, or on a synthetic frame it misses most ground-truth objects or peer objects).
 """
@@ -53,7 +55,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-# catmanip.perception must be imported before catmanip.io (catmanip.io alone hits a circular import).
+# catmanip.perception first: some builds of the package hit a circular import when catmanip.io comes first.
 import catmanip.perception as cp  # noqa: E402
 from catmanip import _perception  # noqa: E402
 from catmanip.io import CameraIntrinsics, read_pcd  # noqa: E402
@@ -89,6 +91,7 @@ class Found:
     centroids: np.ndarray  # (K, 3) float64, clusters that pass the method's size filter
     sizes: list[int]
     median_ms: float = math.nan
+    min_ms: float = math.nan
     extra: dict[str, Any] = field(default_factory=dict)
     error: str | None = None
 
@@ -106,22 +109,6 @@ class Frame:
     params: cp.SceneParams
     note: str = ""
     gt: np.ndarray | None = None  # (K, 3) ground-truth centroids of visible objects (synthetic)
-
-
-def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, list[float], Any]:
-    """One warm-up call, then ``repeats`` timed calls with the GC off. Returns (median ms, all ms, last result)."""
-    result = fn()
-    times = []
-    gc.collect()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            result = fn()
-            times.append((time.perf_counter() - t0) * 1e3)
-    finally:
-        gc.enable()
-    return statistics.median(times), times, result
 
 
 def greedy_match(a: np.ndarray, b: np.ndarray, radius: float = MATCH_RADIUS) -> int:
@@ -205,58 +192,19 @@ def load_frames(num_synthetic: int, with_real: bool) -> tuple[list[Frame], list[
 # ------------------------------------------------------------------------------------------------
 
 
-def run_catmanip(frame: Frame, repeats: int) -> tuple[Found, Found]:
-    """(a) observe_scene and (b) FPS resampling of its objects."""
-    totals: list[float] = []
-
-    def call() -> cp.SceneObservation:
-        obs = cp.observe_scene(frame.points, params=frame.params)
-        totals.append(obs.timings_ms["total"])
-        return obs
-
-    try:
-        med, _, obs = timed(call, repeats)
-    except Exception as err:
-        return (
-            Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}"),
-            Found(np.zeros((0, 3)), [], error="no objects"),
-        )
-    cpp_total = statistics.median(totals[1:] or totals)  # without the warm-up call
-    found = Found(
-        np.array([o.centroid for o in obs.objects], dtype=np.float64).reshape(-1, 3),
-        [o.num_points for o in obs.objects],
-        med,
-        {"cpp_total_ms": cpp_total, "stages_ms": dict(obs.timings_ms)},
+def stock_pipeline(frame: Frame, tolerance: float) -> Found:
+    plane, centroids, sizes = _perception.stock_pcl_pipeline(
+        frame.peer_points, STOCK_LEAF, DISTANCE_THRESHOLD, MIN_HEIGHT, tolerance, STOCK_MIN_VOXELS
     )
-    objects = [o.points for o in obs.objects]
-    if objects:
-        fps_med, _, _ = timed(lambda: [cp.resample(p, FPS_POINTS, method="fps") for p in objects], repeats)
-    else:
-        fps_med = math.nan
-    fps = Found(found.centroids, found.sizes, fps_med, {"per_object_ms": fps_med / max(len(objects), 1)})
-    return found, fps
-
-
-def run_stock(frame: Frame, repeats: int, tolerance: float) -> Found:
-    def call() -> tuple[np.ndarray, np.ndarray, list[int]]:
-        return _perception.stock_pcl_pipeline(
-            frame.peer_points, STOCK_LEAF, DISTANCE_THRESHOLD, MIN_HEIGHT, tolerance, STOCK_MIN_VOXELS
-        )
-
-    try:
-        med, _, (plane, centroids, sizes) = timed(call, repeats)
-    except Exception as err:
-        return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
     keep = [i for i, s in enumerate(sizes) if s >= STOCK_MIN_VOXELS]
     return Found(
         np.asarray(centroids, dtype=np.float64).reshape(-1, 3)[keep],
         [sizes[i] for i in keep],
-        med,
-        {"plane": np.asarray(plane)},
+        extra={"plane": np.asarray(plane)},
     )
 
 
-def open3d_pipeline(flat: np.ndarray, eps: float) -> tuple[np.ndarray, list[int], np.ndarray]:
+def open3d_pipeline(flat: np.ndarray, eps: float) -> Found:
     """Open3D plane + DBSCAN + numpy PCA; returns centroids and sizes of clusters >= MIN_OBJECT_POINTS."""
     pts = flat[np.isfinite(flat).all(axis=1)].astype(np.float64)
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
@@ -282,15 +230,90 @@ def open3d_pipeline(flat: np.ndarray, eps: float) -> tuple[np.ndarray, list[int]
         _, _ = np.linalg.eigh(np.cov((q - c).T))  # PCA frame (axes by eigenvalue)
         centroids.append(c)
         sizes.append(int(q.shape[0]))
-    return np.array(centroids, dtype=np.float64).reshape(-1, 3), sizes, plane
+    return Found(np.array(centroids, dtype=np.float64).reshape(-1, 3), sizes, extra={"plane": plane})
 
 
-def run_open3d(frame: Frame, repeats: int, eps: float) -> Found:
+def measure_frame(
+    frame: Frame, repeats: int, tolerance: float, use_o3d: bool, warm_peers: bool = True
+) -> tuple[Found, ...]:
+    """Times (a)-(d) on one frame: one untimed warm-up call each (only catmanip's with ``warm_peers``
+    False, as in ``--quick``, where the peers' first call is timed), then ``repeats`` rounds in which every
+    method runs once in turn (interleaved, so that a burst of load from other processes hits all methods
+    alike), with the GC off. Returns (catmanip, fps, stock, open3d or None)."""
+    totals: list[float] = []
+
+    def cat_call() -> Found:
+        obs = cp.observe_scene(frame.points, params=frame.params)
+        totals.append(obs.timings_ms["total"])
+        objects = [o.points for o in obs.objects]
+        return Found(
+            np.array([o.centroid for o in obs.objects], dtype=np.float64).reshape(-1, 3),
+            [o.num_points for o in obs.objects],
+            extra={"stages_ms": dict(obs.timings_ms), "objects": objects},
+        )
+
+    def fps_call() -> None:
+        for p in objects:
+            cp.resample(p, FPS_POINTS, method="fps")
+
+    calls: dict[str, Callable[[], Any]] = {"cat": cat_call}
+    results: dict[str, Any] = {}
     try:
-        med, _, (centroids, sizes, plane) = timed(lambda: open3d_pipeline(frame.peer_points, eps), repeats)
+        results["cat"] = cat_call()
     except Exception as err:
-        return Found(np.zeros((0, 3)), [], error=f"{type(err).__name__}: {err}")
-    return Found(centroids, sizes, med, {"plane": plane})
+        results["cat"] = err
+        calls.pop("cat")
+    objects = results["cat"].extra["objects"] if "cat" in calls else []
+    if objects:
+        calls["fps"] = fps_call
+    calls["stock"] = lambda: stock_pipeline(frame, tolerance)
+    if use_o3d:
+        calls["o3d"] = lambda: open3d_pipeline(frame.peer_points, tolerance)
+    for name in ("fps", "stock", "o3d"):  # warm-up (catmanip's was the call above)
+        if name in calls and (warm_peers or name == "fps"):
+            try:
+                results[name] = calls[name]()
+            except Exception as err:
+                results[name] = err
+                calls.pop(name)
+    totals.clear()
+    times: dict[str, list[float]] = {name: [] for name in calls}
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for name, fn in list(calls.items()):
+                t0 = time.perf_counter()
+                try:
+                    results[name] = fn()
+                except Exception as err:  # only without a warm-up call
+                    results[name] = err
+                    calls.pop(name)
+                    times.pop(name)
+                    continue
+                times[name].append((time.perf_counter() - t0) * 1e3)
+    finally:
+        gc.enable()
+
+    def found(name: str) -> Found | None:
+        if name == "o3d" and not use_o3d:
+            return None
+        r = results.get(name)
+        if isinstance(r, Exception):
+            return Found(np.zeros((0, 3)), [], error=f"{type(r).__name__}: {r}")
+        if r is None and name != "fps":
+            return Found(np.zeros((0, 3)), [], error="not run")
+        f = r if name != "fps" else Found(np.zeros((0, 3)), [])
+        if times.get(name):
+            f.median_ms = statistics.median(times[name])
+            f.min_ms = min(times[name])
+        return f
+
+    cat, fps, stock, o3dr = found("cat"), found("fps"), found("stock"), found("o3d")
+    if totals:
+        cat.extra["cpp_total_ms"] = statistics.median(totals)
+    fps.extra["per_object_ms"] = fps.median_ms / max(len(objects), 1)
+    return cat, fps, stock, o3dr
 
 
 # ------------------------------------------------------------------------------------------------
@@ -333,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
     pinned = _PINNED
     print(
         f"bench_perception: one core ({pinned}; OMP/BLAS threads = 1), repeats={repeats} "
-        f"(+1 untimed warm-up each), medians"
+        f"(+1 untimed warm-up {'for catmanip only' if args.quick else 'each'}), interleaved, medians"
     )
     print(
         f"  catmanip: observe_scene(points (H,W,3), SceneParams defaults: cluster_tolerance "
@@ -363,9 +386,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     problems: list[str] = []
     for fr in frames:
-        cat, fps = run_catmanip(fr, repeats)
-        stock = run_stock(fr, repeats, args.peer_tolerance)
-        o3dr = run_open3d(fr, repeats, args.peer_tolerance) if use_o3d else None
+        cat, fps, stock, o3dr = measure_frame(
+            fr, repeats, args.peer_tolerance, use_o3d, warm_peers=not args.quick
+        )
         m_stock = greedy_match(cat.centroids, stock.centroids)
         m_o3d = greedy_match(cat.centroids, o3dr.centroids) if o3dr else None
         m_gt = greedy_match(cat.centroids, fr.gt) if fr.gt is not None else None
@@ -400,8 +423,15 @@ def main(argv: list[str] | None = None) -> int:
         if o3dr:
             line += f", Open3D {fmt_ms(o3dr.median_ms)}"
         print(line)
+        line = (
+            f"  best of {repeats} ms: catmanip {fmt_ms(cat.min_ms)}, FPS {fmt_ms(fps.min_ms)}, stock "
+            f"{fmt_ms(stock.min_ms)}"
+        )
+        if o3dr:
+            line += f", Open3D {fmt_ms(o3dr.min_ms)}"
+        print(line)
         print(
-            f"  ratios: stock/catmanip {fmt_x(r_stock)}"
+            f"  ratios of medians: stock/catmanip {fmt_x(r_stock)}"
             + (f", Open3D/catmanip {fmt_x(r_o3d)}" if o3dr else "")
         )
 
@@ -480,6 +510,18 @@ def main(argv: list[str] | None = None) -> int:
         )
     else:
         print("RESULT Open3D skipped")
+    cat_mins = [r[1].min_ms for r in rows if math.isfinite(r[1].min_ms)]
+    rs_min = [r[3].min_ms / r[1].min_ms for r in rows if math.isfinite(r[3].min_ms / r[1].min_ms)]
+    ro_min = [
+        r[4].min_ms / r[1].min_ms
+        for r in rows
+        if r[4] is not None and math.isfinite(r[4].min_ms / r[1].min_ms)
+    ]
+    print(
+        f"RESULT best-of-{repeats} per frame (less sensitive to load from other processes), median over frames: "
+        f"catmanip {fmt_ms(med(cat_mins))} ms, stock PCL / catmanip {fmt_x(med(rs_min))}, Open3D / catmanip "
+        f"{fmt_x(med(ro_min)) if use_o3d else 'n/a'}"
+    )
     print(
         f"RESULT objects: catmanip {n_cat}, stock {sum(r[3].count for r in rows)}, "
         f"Open3D {sum(r[4].count for r in rows if r[4]) if use_o3d else 'n/a'}; matched to catmanip "

@@ -12,6 +12,7 @@ import math
 import re
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -120,3 +121,25 @@ def test_bench_knn_quick() -> None:
         assert float(m.group("agree")) == 100.0
     assert int(cases["random-1024"].group("ties")) == 0  # random float32 points: no exact ties expected
     assert int(cases["lattice-16^3 (ties)"].group("ties")) > 0  # the tie path is exercised
+
+
+def test_bench_perception_exits_1_when_catmanip_finds_nothing() -> None:
+    # The script itself runs unchanged; only observe_scene is made to drop every cluster.
+    code = textwrap.dedent(
+        f"""
+        import dataclasses, runpy, sys
+        import catmanip.perception as cp
+        real = cp.observe_scene
+        def no_objects(points, colors=None, *, params=None):
+            return real(points, colors, params=dataclasses.replace(params or cp.SceneParams(), min_points=9_000_000))
+        cp.observe_scene = no_objects
+        sys.argv = [{str(BENCH / "bench_perception.py")!r}, "--quick", "--no-real", "--no-open3d"]
+        runpy.run_path(sys.argv[0], run_name="__main__")
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 1, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
+    assert "RESULT DISAGREEMENT synthetic-seed0: catmanip found no object" in proc.stdout
+    assert "RESULT status FAIL" in proc.stdout
