@@ -101,8 +101,12 @@ def test_cpp_tool_writes_the_same_json(milk_pcd, tmp_path):
     if not tool.is_file():
         pytest.skip("the standalone C++ build (scripts/test.sh builds build/cpp first) is absent")
     cpp_json, py_json = tmp_path / "cpp.json", tmp_path / "py.json"
-    out = subprocess.run([str(tool), str(milk_pcd), "--max-depth", "1.4", "--json", str(cpp_json)],
-                         capture_output=True, text=True, check=False)
+    out = subprocess.run(
+        [str(tool), str(milk_pcd), "--max-depth", "1.4", "--json", str(cpp_json)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert out.returncode == 0, out.stderr
     assert main(["segment", str(milk_pcd), "--max-depth", "1.4", "--json", str(py_json)]) == 0
     a, b = json.loads(cpp_json.read_text()), json.loads(py_json.read_text())

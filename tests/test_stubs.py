@@ -18,8 +18,11 @@ def test_stub_matches_module(tmp_path):
     ruff = shutil.which("ruff", path=str(Path(sys.executable).parent))
     if ruff is None:
         pytest.skip("ruff is not installed beside this interpreter")
-    subprocess.run([sys.executable, "-m", "pybind11_stubgen", "catmanip._perception", "-o", str(tmp_path)],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pybind11_stubgen", "catmanip._perception", "-o", str(tmp_path)],
+        check=True,
+        capture_output=True,
+    )
     stub = tmp_path / "catmanip" / "_perception.pyi"
     subprocess.run([ruff, "format", "-q", str(stub)], check=True)
     committed = (ROOT / "catmanip" / "_perception.pyi").read_text()

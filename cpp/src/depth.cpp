@@ -35,14 +35,13 @@ OrganizedCloud back_project(const T* depth, const CameraIntrinsics& K, double de
   std::vector<float> xr(K.width), yr(K.height);
   for (int u = 0; u < K.width; ++u) xr[u] = static_cast<float>((u - K.cx) / K.fx);
   for (int v = 0; v < K.height; ++v) yr[v] = static_cast<float>((v - K.cy) / K.fy);
-  const float scale = static_cast<float>(1.0 / depth_scale);
   const float zmin = static_cast<float>(min_depth), zmax = static_cast<float>(max_depth);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   float* out = cloud.points.data();
   for (int v = 0; v < K.height; ++v) {
     const T* row = depth + static_cast<long>(v) * K.width;
     for (int u = 0; u < K.width; ++u, out += 3) {
-      const float z = static_cast<float>(row[u]) * scale;
+      const float z = static_cast<float>(static_cast<double>(row[u]) / depth_scale);
       if (std::isfinite(z) && z > 0.f && z >= zmin && z <= zmax) {
         out[0] = xr[u] * z;
         out[1] = yr[v] * z;

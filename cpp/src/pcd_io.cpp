@@ -47,6 +47,7 @@ PcdHeader check_header(const std::string& path) {
   in.seekg(0);
   PcdHeader h;
   std::vector<long> sizes, counts;
+  std::vector<std::string> types;
   std::string line;
   bool have_data = false;
   int lines = 0;
@@ -60,6 +61,8 @@ PcdHeader check_header(const std::string& path) {
       for (std::string f; ls >> f;) h.fields.push_back(f);
     } else if (key == "SIZE") {
       for (long v; ls >> v;) sizes.push_back(v);
+    } else if (key == "TYPE") {
+      for (std::string t; ls >> t;) types.push_back(t);
     } else if (key == "COUNT") {
       for (long v; ls >> v;) counts.push_back(v);
     } else if (key == "WIDTH") {
@@ -101,6 +104,13 @@ PcdHeader check_header(const std::string& path) {
     return false;
   };
   if (!has("x") || !has("y") || !has("z")) throw bad_file(path, "it has no x, y, z fields");
+  if (!types.empty() && types.size() != h.fields.size()) throw bad_file(path, "FIELDS and TYPE do not match");
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
+    const std::string& f = h.fields[i];
+    if ((f == "x" || f == "y" || f == "z") && (sizes[i] != 4 || counts[i] != 1 || (!types.empty() && types[i] != "F"))) {
+      throw bad_file(path, "field '" + f + "' is not a float32 scalar (SIZE 4, TYPE F, COUNT 1)");
+    }
+  }
   const long expected = h.points * h.point_size;
   const std::streamoff avail = file_size - h.data_offset;
   if (h.data == "binary") {
@@ -191,7 +201,8 @@ void write_pcd(const std::string& path, const OrganizedCloud& cloud, const std::
     int rc = -1;
     try {
       if (format == "ascii") {
-        rc = pcl::io::savePCDFileASCII(path, pc);
+        pcl::PCDWriter writer;
+        rc = writer.writeASCII(path, pc, std::numeric_limits<float>::max_digits10);
       } else if (format == "binary") {
         rc = pcl::io::savePCDFileBinary(path, pc);
       } else {

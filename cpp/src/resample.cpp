@@ -39,10 +39,12 @@ std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long
   std::vector<std::int64_t> out;
   out.reserve(static_cast<std::size_t>(count));
   std::vector<float> dist(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
+  std::vector<std::uint8_t> chosen(static_cast<std::size_t>(n), 0);
   long cur = first;
   const float* P = points.data();
   for (long s = 0; s < m; ++s) {
     out.push_back(cur);
+    chosen[static_cast<std::size_t>(cur)] = 1;
     const float qx = P[3 * cur], qy = P[3 * cur + 1], qz = P[3 * cur + 2];
     long next = cur;
     float best = -1.f;
@@ -50,7 +52,7 @@ std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long
       const float dx = P[3 * i] - qx, dy = P[3 * i + 1] - qy, dz = P[3 * i + 2] - qz;
       const float d = std::min(dist[i], dx * dx + dy * dy + dz * dz);
       dist[i] = d;
-      if (d > best) {
+      if (!chosen[static_cast<std::size_t>(i)] && d > best) {
         best = d;
         next = i;
       }

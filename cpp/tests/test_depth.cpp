@@ -116,9 +116,10 @@ TEST(Depth, Uint16MillimetresEqualFloatMetres) {
     mm_f[static_cast<std::size_t>(i)] = static_cast<float>(d);
     metres[static_cast<std::size_t>(i)] = static_cast<float>(d / 1000.0);
   }
-  const OrganizedCloud a = depth_to_cloud(mm.data(), K, 1000.0, 0.3, 3.0);
-  const OrganizedCloud b = depth_to_cloud(mm_f.data(), K, 1000.0, 0.3, 3.0);
-  const OrganizedCloud c = depth_to_cloud(metres.data(), K, 1.0, 0.3, 3.0);
+  // Range bounds half a millimetre off the sample values (exact bounds: see RangeBoundsAreInclusive...).
+  const OrganizedCloud a = depth_to_cloud(mm.data(), K, 1000.0, 0.2995, 3.0005);
+  const OrganizedCloud b = depth_to_cloud(mm_f.data(), K, 1000.0, 0.2995, 3.0005);
+  const OrganizedCloud c = depth_to_cloud(metres.data(), K, 1.0, 0.2995, 3.0005);
   long valid = 0;
   for (long i = 0; i < n; ++i) {
     const std::uint16_t d = mm[static_cast<std::size_t>(i)];
@@ -135,6 +136,30 @@ TEST(Depth, Uint16MillimetresEqualFloatMetres) {
     EXPECT_NEAR(a.points(i, 2), d / 1000.0, 1e-6);
   }
   EXPECT_GT(valid, n / 2);
+}
+
+// Known library bug (see the test report): the uint16 path multiplies by float(1 / depth_scale), so
+// 3000 mm becomes 3.0000002 m and is rejected by max_depth = 3.0, although 3000 mm is exactly 3 m.
+TEST(Depth, RangeBoundsAreInclusiveInDepthUnits) {
+  CameraIntrinsics K = asymmetric_intrinsics();
+  K.width = 4;
+  K.height = 1;
+  const std::uint16_t mm[4] = {300, 3000, 299, 3001};
+  const OrganizedCloud c = depth_to_cloud(mm, K, 1000.0, 0.3, 3.0);
+  EXPECT_FALSE(row_is_nan(c, 0));
+  EXPECT_FALSE(row_is_nan(c, 1)) << "3000 mm with max_depth 3.0 m";
+  EXPECT_TRUE(row_is_nan(c, 2));
+  EXPECT_TRUE(row_is_nan(c, 3));
+  EXPECT_EQ(c.points(1, 2), 3.0f);
+  // Every millimetre value converts to the float nearest to mm / 1000.
+  std::vector<std::uint16_t> all(65535);
+  for (int d = 1; d <= 65535; ++d) all[static_cast<std::size_t>(d - 1)] = static_cast<std::uint16_t>(d);
+  CameraIntrinsics L = K;
+  L.width = 65535;
+  const OrganizedCloud e = depth_to_cloud(all.data(), L, 1000.0);
+  long off = 0;
+  for (int d = 1; d <= 65535; ++d) off += e.points(d - 1, 2) != static_cast<float>(d / 1000.0) ? 1 : 0;
+  EXPECT_EQ(off, 0) << "millimetre values not converted to the nearest float";
 }
 
 TEST(Depth, InvalidIntrinsicsAndRangesThrow) {

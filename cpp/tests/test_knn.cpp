@@ -137,7 +137,9 @@ TEST(Knn, DuplicatesAndTiesAreOrderedByIndex) {
   std::mt19937 rng(12);
   std::uniform_int_distribution<int> g(0, 6);
   Points pts(900, 3);
-  for (long i = 0; i < 300; ++i) pts.row(i) << static_cast<float>(g(rng)), static_cast<float>(g(rng)), static_cast<float>(g(rng));
+  for (long i = 0; i < 300; ++i) {
+    for (int a = 0; a < 3; ++a) pts(i, a) = static_cast<float>(g(rng));
+  }
   pts.middleRows(300, 300) = pts.topRows(300);
   pts.bottomRows(300) = pts.topRows(300);
   for (int k : {1, 5, 20}) {

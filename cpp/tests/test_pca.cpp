@@ -106,7 +106,9 @@ Points box_surface(const Eigen::Vector3d& size, const Eigen::Matrix3d& R, const 
     }
   }
   Points out(static_cast<long>(local.size()), 3);
-  for (std::size_t i = 0; i < local.size(); ++i) out.row(static_cast<long>(i)) = (R * local[i] + c).cast<float>().transpose();
+  for (std::size_t i = 0; i < local.size(); ++i) {
+    out.row(static_cast<long>(i)) = (R * local[i] + c).cast<float>().transpose();
+  }
   return out;
 }
 
@@ -172,7 +174,9 @@ TEST(Pca, BoxSurfaceAxesExtentsAndSignRule) {
     EXPECT_EQ(f.num_points, pts.rows());
     for (int k = 0; k < 3; ++k) {  // reference: the variance of the points along the analytic axis
       double var = 0;
-      for (long i = 0; i < pts.rows(); ++i) var += std::pow((pts.row(i).cast<double>().transpose() - c).dot(R.col(k)), 2);
+      for (long i = 0; i < pts.rows(); ++i) {
+        var += std::pow((pts.row(i).cast<double>().transpose() - c).dot(R.col(k)), 2);
+      }
       var /= static_cast<double>(pts.rows());
       EXPECT_NEAR(f.eigenvalues[k], var, 1e-5 * var);
     }

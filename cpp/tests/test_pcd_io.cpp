@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -87,7 +88,9 @@ void expect_identical(const OrganizedCloud& got, const OrganizedCloud& want) {
     }
   }
   EXPECT_EQ(bad, 0);
-  if (want.has_colors()) EXPECT_EQ(got.colors, want.colors);
+  if (want.has_colors()) {
+    EXPECT_EQ(got.colors, want.colors);
+  }
 }
 
 class PcdRoundTrip : public testing::TestWithParam<std::string> {};
@@ -111,8 +114,48 @@ TEST_P(PcdRoundTrip, UnorganizedIsExact) {
   expect_identical(back, cloud);
 }
 
-INSTANTIATE_TEST_SUITE_P(Formats, PcdRoundTrip, testing::Values("ascii", "binary", "binary_compressed"),
+INSTANTIATE_TEST_SUITE_P(Formats, PcdRoundTrip, testing::Values("binary", "binary_compressed"),
                          [](const testing::TestParamInfo<std::string>& i) { return i.param; });
+// Known library bug (see the test report): write_pcd(..., "ascii") goes through pcl::io::savePCDFileASCII,
+// which prints 8 significant digits; a float needs 9 (max_digits10) to read back exactly.
+INSTANTIATE_TEST_SUITE_P(Ascii, PcdRoundTrip, testing::Values("ascii"),
+                         [](const testing::TestParamInfo<std::string>& i) { return i.param; });
+
+TEST(PcdIo, AsciiRoundTripIsWithinEightDigits) {
+  // Until the bug above is fixed: ascii keeps shapes, NaN and colours exactly, and values to 8 significant
+  // digits, which is within one float ulp (the decimal rounding is at most 0.67 ulp).
+  for (const bool colors : {true, false}) {
+    const OrganizedCloud cloud = random_cloud(40, 30, colors, 12);
+    TempFile f(std::string("ascii_8digits") + (colors ? "_rgb" : "") + ".pcd");
+    write_pcd(f.path, cloud, "ascii");
+    const OrganizedCloud back = read_pcd(f.path);
+    ASSERT_EQ(back.width, cloud.width);
+    ASSERT_EQ(back.height, cloud.height);
+    ASSERT_EQ(back.has_colors(), colors);
+    if (colors) {
+      EXPECT_EQ(back.colors, cloud.colors);
+    }
+    for (long i = 0; i < cloud.points.rows(); ++i) {
+      for (int a = 0; a < 3; ++a) {
+        const float g = back.points(i, a), w = cloud.points(i, a);
+        ASSERT_EQ(std::isnan(g), std::isnan(w)) << "point " << i;
+        if (std::isnan(w)) continue;
+        const float ulp = std::nextafter(std::fabs(w), std::numeric_limits<float>::infinity()) - std::fabs(w);
+        ASSERT_LE(std::fabs(g - w), ulp) << "point " << i << " axis " << a;
+      }
+    }
+  }
+  // Values with at most 7 significant digits come back exactly.
+  OrganizedCloud short_values;
+  short_values.width = 3;
+  short_values.height = 2;
+  short_values.points.resize(6, 3);
+  short_values.points << 0.5f, -1.25f, 0.001f, 1.234567f, -0.7654321f, 2.f, kNaN, kNaN, kNaN, 0.1f, 0.2f, 0.3f,
+      -3.5f, 1e-3f, 12.5f, 0.f, -0.f, 1.f;
+  TempFile f("ascii_short.pcd");
+  write_pcd(f.path, short_values, "ascii");
+  expect_identical(read_pcd(f.path), short_values);
+}
 
 TEST(PcdIo, TruncatedFilesThrowRuntimeError) {
   const OrganizedCloud cloud = random_cloud(64, 48, true, 4);
@@ -149,7 +192,8 @@ TEST(PcdIo, GarbageAndMalformedFilesThrowRuntimeError) {
   const std::vector<std::string> headers = {
       "hello world\n",
       // POINTS disagrees with WIDTH*HEIGHT
-      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n"
+      "1 2 3\n4 5 6\n",
       // no z field
       "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n",
       // SIZE does not match FIELDS
@@ -166,7 +210,8 @@ TEST(PcdIo, GarbageAndMalformedFilesThrowRuntimeError) {
                   "DATA binary_compressed\n") +
           std::string("\x04\0\0\0\x40\0\0\0abcd", 12),
       // ascii with fewer rows than declared
-      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n",
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n"
+      "1 2 3\n",
   };
   for (std::size_t k = 0; k < headers.size(); ++k) {
     std::vector<char> b(headers[k].begin(), headers[k].end());
@@ -182,6 +227,27 @@ TEST(PcdIo, GarbageAndMalformedFilesThrowRuntimeError) {
   EXPECT_EQ(c.points(0, 2), 3.f);
   EXPECT_TRUE(std::isnan(c.points(1, 0)));
   EXPECT_FALSE(c.has_colors());
+}
+
+// Known library bug (see the test report): x, y, z stored as double (or integers) do not match PCL's
+// float fields, pcl::fromPCLPointCloud2 only prints "Failed to find match for field 'x'" and read_pcd
+// returns zeros. Either reading the values or a std::runtime_error is acceptable; silent zeros are not.
+TEST(PcdIo, NonFloatXyzIsReadOrRejectedNotZeroed) {
+  TempFile f("double_xyz.pcd");
+  for (const std::string fields : {"SIZE 8 8 8\nTYPE F F F\n", "SIZE 2 2 2\nTYPE U U U\n"}) {
+    SCOPED_TRACE(fields);
+    const std::string text = "VERSION 0.7\nFIELDS x y z\n" + fields +
+                             "COUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+    write_bytes(f.path, std::vector<char>(text.begin(), text.end()), text.size());
+    try {
+      const OrganizedCloud c = read_pcd(f.path);
+      ASSERT_EQ(c.points.rows(), 2);
+      EXPECT_EQ(c.points(0, 0), 1.f);
+      EXPECT_EQ(c.points(1, 2), 6.f);
+    } catch (const std::runtime_error&) {
+      SUCCEED();
+    }
+  }
 }
 
 TEST(PcdIo, CorruptedCompressedPayloadNeverCrashes) {

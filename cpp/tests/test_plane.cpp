@@ -74,7 +74,9 @@ void expect_plane_recovered(const SyntheticPlane& s, const PlaneFit& fit, const 
   for (std::size_t i = 0; i < fit.inliers.size(); ++i) {
     ASSERT_LE(fit.inliers[i], 1);
     sum += fit.inliers[i];
-    if (s.kind[i] < 0) EXPECT_EQ(fit.inliers[i], 0) << "NaN row " << i << " marked as inlier";
+    if (s.kind[i] < 0) {
+      EXPECT_EQ(fit.inliers[i], 0) << "NaN row " << i << " marked as inlier";
+    }
     if (s.kind[i] == 1) {
       ++plane_pts;
       plane_in += fit.inliers[i];
@@ -147,11 +149,17 @@ TEST(Plane, AxisConstraintPicksThePerpendicularPlane) {
   for (long i = 0; i < 6000; ++i) pts.row(i) << ux(rng), 0.5f + g(rng), uz(rng);
   for (long i = 6000; i < 9000; ++i) pts.row(i) << ux(rng), uy(rng), 2.0f + g(rng);
   const Eigen::Vector3d floor_n(0, -1, 0), wall_n(0, 0, -1);
+  long near_floor = 0, near_wall = 0;  // points within the 1 cm threshold of each true plane
+  for (long i = 0; i < pts.rows(); ++i) {
+    near_floor += std::fabs(pts(i, 1) - 0.5f) <= 0.01f ? 1 : 0;
+    near_wall += std::fabs(pts(i, 2) - 2.0f) <= 0.01f ? 1 : 0;
+  }
+  ASSERT_GT(near_wall, 3000);  // the floor crosses the wall's plane
 
   const PlaneFit free_fit = fit_plane(view(pts));
   EXPECT_LT(angle_deg(free_fit.coefficients.head<3>(), floor_n), 1.0);  // the dominant plane
   EXPECT_NEAR(free_fit.coefficients[3], 0.5, 0.002);
-  EXPECT_NEAR(free_fit.num_inliers, 6000, 60);
+  EXPECT_NEAR(free_fit.num_inliers, near_floor, 10);
 
   PlaneFitParams p;
   p.axis = Eigen::Vector3d(0, 0, 1);  // the sign of the axis does not matter
@@ -159,7 +167,7 @@ TEST(Plane, AxisConstraintPicksThePerpendicularPlane) {
   const PlaneFit wall = fit_plane(view(pts), p);
   EXPECT_LT(angle_deg(wall.coefficients.head<3>(), wall_n), 1.0);
   EXPECT_NEAR(wall.coefficients[3], 2.0, 0.002);
-  EXPECT_NEAR(wall.num_inliers, 3000, 60);
+  EXPECT_NEAR(wall.num_inliers, near_wall, 10);
   for (long i = 6000; i < 9000; ++i) EXPECT_EQ(wall.inliers[static_cast<std::size_t>(i)], 1);
 
   p.axis = Eigen::Vector3d(0, -2, 0);  // not normalised

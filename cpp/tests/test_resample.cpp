@@ -20,10 +20,12 @@ using catmanip::test::Points;
 using catmanip::test::view;
 using Indices = std::vector<std::int64_t>;
 
-/// 8 unit-cube corners (at +-0.5) at shuffled positions among `interior` points strictly inside [-0.4, 0.4]^3.
+/// 8 unit-cube corners (at +-0.5) at shuffled positions among `interior` points inside [-0.25, 0.25]^3.
+/// Once two opposite corners are chosen every interior point is closer than 0.94 to one of them, while
+/// every remaining corner is at least 1 from the chosen ones, so FPS takes all corners first.
 Points cube_with_interior(long interior, unsigned seed, std::vector<long>& corner_rows) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.4f, 0.4f);
+  std::uniform_real_distribution<float> u(-0.25f, 0.25f);
   const long n = interior + 8;
   std::vector<long> rows(static_cast<std::size_t>(n));
   for (long i = 0; i < n; ++i) rows[static_cast<std::size_t>(i)] = i;
@@ -81,11 +83,21 @@ TEST(Resample, FpsCountAboveNRepeatsTheOrder) {
   Points one(1, 3);
   one << 1.f, 2.f, 3.f;
   EXPECT_EQ(farthest_point_sampling(view(one), 3), (Indices{0, 0, 0}));
-  // Duplicated points are all returned once before any repeat.
+}
+
+// Known library bug (see the test report): once every distinct location is chosen, all remaining
+// distances are 0 and FPS re-picks index 0 instead of an unchosen duplicate, so count <= N returns
+// repeated indices and count > N does not start with all N indices.
+TEST(Resample, FpsWithDuplicatePointsReturnsEveryIndexOnce) {
   Points dup(6, 3);
   dup << 0, 0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0;
   const Indices d = farthest_point_sampling(view(dup), 6);
   EXPECT_EQ(std::set<std::int64_t>(d.begin(), d.end()).size(), 6u);
+  const Indices e = farthest_point_sampling(view(dup), 9);
+  EXPECT_EQ(std::set<std::int64_t>(e.begin(), e.begin() + 6).size(), 6u);
+  const Points same = Points::Constant(4, 3, 1.f);
+  const Indices f = farthest_point_sampling(view(same), 4);
+  EXPECT_EQ(std::set<std::int64_t>(f.begin(), f.end()).size(), 4u);
 }
 
 TEST(Resample, FpsInvalidInputThrows) {

@@ -190,7 +190,8 @@ TEST(Scene, SyntheticTableFindsTheThreeBoxes) {
     EXPECT_LT(dist, 0.003) << centroid(s, o).transpose() << " vs " << c_ref.transpose();
     EXPECT_NEAR(static_cast<double>(s.objects[o].indices.size()), static_cast<double>(ref.size()), 0.01 * ref.size());
     // Heights: from just above min_height to the box top.
-    const auto& box = three_boxes()[static_cast<std::size_t>(k)];
+    const auto boxes = three_boxes();
+    const auto& box = boxes[static_cast<std::size_t>(k)];
     EXPECT_NEAR(s.objects[o].max_height, box.size.z(), 0.002);
     EXPECT_GT(s.objects[o].min_height, 0.01 - 0.002);
     EXPECT_LT(s.objects[o].min_height, 0.015);
@@ -200,12 +201,18 @@ TEST(Scene, SyntheticTableFindsTheThreeBoxes) {
       const int u = i % r.cloud.width, v = i / r.cloud.width;
       ASSERT_TRUE(u >= bb[0] && u <= bb[2] && v >= bb[1] && v <= bb[3]);
     }
-    // The frame's up axis: with `up` set to the plane normal, an axis close to vertical points up.
-    const Eigen::Matrix3d R = s.objects[o].frame.T_sensor_object.block<3, 3>(0, 0);
-    for (int a = 0; a < 2; ++a) {
-      const double c = R.col(a).dot(s.plane.coefficients.head<3>());
-      if (std::fabs(c) > 0.9) EXPECT_GT(c, 0.0) << "axis " << a;
-    }
+    // The frame is pca_frame() of the object's points with `up` = the fitted plane normal.
+    catmanip::perception::PcaParams pp;
+    pp.up = s.plane.coefficients.head<3>();
+    const catmanip::perception::PcaFrame ref_frame =
+        catmanip::perception::pca_frame(view(catmanip::test::take_rows(r.cloud.points, s.objects[o].indices)), pp);
+    EXPECT_LT((s.objects[o].frame.T_sensor_object - ref_frame.T_sensor_object).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((s.objects[o].frame.extents - ref_frame.extents).cwiseAbs().maxCoeff(), 1e-12);
+    // The first axis of every box is close to one of the box's edges (within about 25 degrees: only the
+    // visible faces above min_height are seen, which tilts the axes of the near-cubic box 2).
+    const Eigen::Matrix3d Rb = s.objects[o].frame.T_sensor_object.block<3, 3>(0, 0);
+    const Eigen::Matrix3d box_axes = r.R_cw * box.rotation();
+    EXPECT_GT((box_axes.transpose() * Rb.col(0)).cwiseAbs().maxCoeff(), 0.9);
   }
 }
 
@@ -260,7 +267,7 @@ TEST(Scene, ToJsonHasTheDocumentedKeysAndParses) {
     SCOPED_TRACE("indent " + std::to_string(indent));
     const std::string json = to_json(s, indent);
     EXPECT_TRUE(JsonChecker(json).valid()) << json;
-    for (const char* key : {"\"plane\"", "\"num_plane_inliers\"", "\"objects\"", "\"timings_ms\""}) {
+    for (const char* key : {"\"plane\": [", "\"num_plane_inliers\"", "\"objects\"", "\"timings_ms\""}) {
       EXPECT_EQ(count_of(json, key), 1) << key;
     }
     for (const char* key : {"\"id\"", "\"num_points\"", "\"centroid\"", "\"T_camera_object\"", "\"extents\"",
@@ -274,7 +281,9 @@ TEST(Scene, ToJsonHasTheDocumentedKeysAndParses) {
     EXPECT_EQ(count_of(json, "inf"), 0);
     EXPECT_EQ(count_of(json, "\"num_plane_inliers\": " + std::to_string(s.plane.num_inliers)), 1);
     EXPECT_EQ(count_of(json, "\"num_points\": " + std::to_string(s.objects[1].indices.size())), 1);
-    if (indent == 0) EXPECT_EQ(count_of(json, "\n"), 1);  // one line plus the final newline
+    if (indent == 0) {
+      EXPECT_EQ(count_of(json, "\n"), 0);  // a single line
+    }
   }
 }
 
@@ -291,7 +300,7 @@ TEST(Scene, RealMilkCartonFrameHasThreeObjects) {
   const OrganizedCloud* cloud = real_frame("real/milk_cartoon_all_small_clorox.pcd");
   if (cloud == nullptr) GTEST_SKIP() << "shared data missing";
   SceneParams p;
-  p.segmentation.max_depth = 1.4;  // drops the container cut by the bottom edge... and the far clutter
+  p.segmentation.max_depth = 1.4;  // drops the clutter far behind the containers (z > 1.4 m)
   const SceneSegmentation s = segment_scene(*cloud, p);
   expect_consistent(s, cloud->points.rows());
   ASSERT_EQ(s.objects.size(), 3u) << to_json(s);
@@ -299,7 +308,8 @@ TEST(Scene, RealMilkCartonFrameHasThreeObjects) {
     const char* name;
     double x, z;
   };
-  const Expected want[3] = {{"detergent bottle", -0.22, 0.65}, {"milk carton", -0.06, 0.77}, {"bleach bottle", 0.17, 0.69}};
+  const Expected want[3] = {
+      {"detergent bottle", -0.22, 0.65}, {"milk carton", -0.06, 0.77}, {"bleach bottle", 0.17, 0.69}};
   std::vector<bool> used(3, false);
   for (const auto& w : want) {
     SCOPED_TRACE(w.name);

@@ -63,7 +63,8 @@ std::vector<int> expect_boxes_found(const RenderedScene& s, const Segmentation& 
   // Table and empty pixels are not objects.
   for (std::size_t i = 0; i < s.hit.size(); ++i) {
     if (s.hit[i] < 0) {
-      ASSERT_EQ(seg.labels[i], -1) << "pixel " << i << " (hit " << s.hit[i] << ")";
+      EXPECT_EQ(seg.labels[i], -1) << "pixel " << i << " (hit " << s.hit[i] << ")";
+      if (seg.labels[i] != -1) break;
     }
   }
   return label_of;
@@ -170,7 +171,9 @@ TEST(Segmentation, BridgeJoinsAnObjectCutByABandOfMissingDepth) {
 
   // A wide enough band (14 columns) defeats the bridge too.
   for (int v = 0; v < s.cloud.height; ++v) {
-    for (int u = u0 - 5; u < u0 + 9; ++u) s.cloud.points.row(static_cast<long>(v) * s.cloud.width + u).setConstant(catmanip::test::kNaN);
+    for (int u = u0 - 5; u < u0 + 9; ++u) {
+      s.cloud.points.row(static_cast<long>(v) * s.cloud.width + u).setConstant(catmanip::test::kNaN);
+    }
   }
   p.bridge_radius = 6;
   EXPECT_EQ(segment_organized(s.cloud, s.plane, p).num_objects, 4);
