@@ -21,37 +21,22 @@ asserted. Each method has one untimed warm-up call, then ``--repeats`` rounds in
 
 from __future__ import annotations
 
-import os
+from _one_core import PINNED as _PINNED  # first: restricts the process to one core
 
-# One core: set before numpy / scipy / torch are imported (their thread pools read these at start-up).
-for _var in (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-):
-    os.environ[_var] = "1"
-# Pin to one CPU before any library starts threads (threads inherit the affinity of their creator).
-_PINNED = "not pinned (no sched_setaffinity)"
-if hasattr(os, "sched_setaffinity"):
-    _cpu = min(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {_cpu})
-    _PINNED = f"pinned to cpu {_cpu}"
+# isort: split
+import argparse
+import gc
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
 
-import argparse  # noqa: E402
-import gc  # noqa: E402
-import statistics  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from typing import Any  # noqa: E402
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from scipy.spatial import cKDTree  # noqa: E402
-
-import catmanip.perception as cp  # noqa: E402
+import catmanip.perception as cp
 
 torch.set_num_threads(1)
 try:

@@ -24,42 +24,27 @@ no object on a frame, or on a synthetic frame it misses most ground-truth object
 
 from __future__ import annotations
 
-import os
+from _one_core import PINNED as _PINNED  # first: restricts the process to one core
 
-# One core: set before numpy / open3d are imported (their thread pools read these at start-up).
-for _var in (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-):
-    os.environ[_var] = "1"
-# Pin to one CPU before any library starts threads (threads inherit the affinity of their creator).
-_PINNED = "not pinned (no sched_setaffinity)"
-if hasattr(os, "sched_setaffinity"):
-    _cpu = min(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {_cpu})
-    _PINNED = f"pinned to cpu {_cpu}"
+# isort: split
+import argparse
+import gc
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-import argparse  # noqa: E402
-import gc  # noqa: E402
-import math  # noqa: E402
-import statistics  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
+import numpy as np
 
 # catmanip.perception first: some builds of the package hit a circular import when catmanip.io comes first.
-import catmanip.perception as cp  # noqa: E402
-from catmanip import _perception  # noqa: E402
-from catmanip.io import CameraIntrinsics, read_pcd  # noqa: E402
-from catmanip.synthetic import default_scene, render  # noqa: E402
+import catmanip.perception as cp
+from catmanip import _perception
+from catmanip.io import CameraIntrinsics, read_pcd
+from catmanip.synthetic import default_scene, render
 
 try:
     import open3d as o3d

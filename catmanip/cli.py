@@ -104,21 +104,13 @@ def cmd_segment(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """Renders a synthetic frame, writes it in the on-disk format, segments it back and compares."""
     from catmanip import synthetic
-    from catmanip.io import CameraIntrinsics, read_rgbd, write_camera_json, write_color_png, write_depth_png
-    from catmanip.perception import observe_scene
+    from catmanip.io import read_rgbd, write_camera_json, write_color_png, write_depth_png
+    from catmanip.perception import depth_to_cloud, observe_scene
 
     out = Path(args.out)
     scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
     frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
-    intrinsics = CameraIntrinsics(
-        width=640,
-        height=480,
-        fx=synthetic.DEFAULT_FX,
-        fy=synthetic.DEFAULT_FY,
-        cx=synthetic.DEFAULT_CX,
-        cy=synthetic.DEFAULT_CY,
-        depth_scale=1000.0,
-    )
+    intrinsics = synthetic.default_intrinsics()
     depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
     for sub in ("color", "depth"):
         (out / sub).mkdir(parents=True, exist_ok=True)
@@ -129,12 +121,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
     observation = observe_scene(rgbd, params=_scene_params(args))
     print(f"synthetic frame (seed {args.seed}, {len(scene.objects)} objects) written to {out}/")
     print(_object_table(observation))
-    # Compare with the known objects: the centroid of each object's visible surface, from the exact render.
+    # Compare with the known objects: the centroid of each object's rendered surface above min_height (what
+    # counts as the object), from the exact render.
     exact = synthetic.render(scene) if not args.no_noise else frame
-    from catmanip.perception import depth_to_cloud
-
-    cloud = depth_to_cloud(exact.depth, intrinsics)
-    truth = [cloud[exact.labels == i + 1].mean(axis=0) for i in range(len(scene.objects))]
+    cloud = depth_to_cloud(exact.depth, intrinsics).astype(np.float64)
+    height = cloud @ scene.plane()[:3] + scene.plane()[3]
+    params = _scene_params(args)
+    truth = [
+        cloud[(exact.labels == i + 1) & (height > params.min_height)].mean(axis=0)
+        for i in range(len(scene.objects))
+    ]
     matched = 0
     for i, t in enumerate(truth):
         d = [float(np.linalg.norm(o.centroid - t)) for o in observation.objects]

@@ -38,6 +38,7 @@ __all__ = [
     "Cylinder",
     "RenderedFrame",
     "SyntheticScene",
+    "default_intrinsics",
     "default_scene",
     "look_at",
     "render",
@@ -55,6 +56,22 @@ DEFAULT_CX: float = 319.5
 """Default principal point column in pixels."""
 DEFAULT_CY: float = 239.5
 """Default principal point row in pixels."""
+
+
+def default_intrinsics():  # -> catmanip.io.CameraIntrinsics (imported lazily: io loads the C++ core)
+    """The renderer's default camera as :class:`catmanip.io.CameraIntrinsics` (depth PNGs in millimetres)."""
+    from catmanip.io.camera import CameraIntrinsics
+
+    return CameraIntrinsics(
+        width=DEFAULT_WIDTH,
+        height=DEFAULT_HEIGHT,
+        fx=DEFAULT_FX,
+        fy=DEFAULT_FY,
+        cx=DEFAULT_CX,
+        cy=DEFAULT_CY,
+        depth_scale=1000.0,
+    )
+
 
 _RIGID_TOL = 1e-6
 _AMBIENT = 0.55
