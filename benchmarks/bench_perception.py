@@ -328,10 +328,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--peer-tolerance",
         type=float,
-        default=0.02,
-        help="stock PCL cluster tolerance and Open3D DBSCAN eps, metres (default 0.02)",
+        default=None,
+        help="stock PCL cluster tolerance and Open3D DBSCAN eps, metres (default: catmanip's own, so that "
+        "all methods look for the same objects)",
     )
     args = ap.parse_args(argv)
+    if args.peer_tolerance is None:
+        args.peer_tolerance = cp.SceneParams().cluster_tolerance
     repeats = args.repeats if args.repeats is not None else (2 if args.quick else 7)
     num_synthetic = args.frames if args.frames is not None else (1 if args.quick else 8)
     if repeats < 1 or num_synthetic < 0:

@@ -134,6 +134,7 @@ def test_bench_perception_exits_1_when_catmanip_finds_nothing() -> None:
             return real(points, colors, params=dataclasses.replace(params or cp.SceneParams(), min_points=9_000_000))
         cp.observe_scene = no_objects
         sys.argv = [{str(BENCH / "bench_perception.py")!r}, "--quick", "--no-real", "--no-open3d"]
+        sys.path.insert(0, {str(BENCH)!r})  # as `python benchmarks/bench_perception.py` would
         runpy.run_path(sys.argv[0], run_name="__main__")
         """
     )

@@ -116,15 +116,19 @@ PlaneFit fit_plane(const PointsView& points, const PlaneFitParams& params) {
   check_params(params);
   const long n = points.rows();
   const float* P = points.data();
-  // One pass: count the finite points and keep an evenly strided subset of them for RANSAC.
-  const long stride = std::max<long>(1, (n + params.max_samples - 1) / params.max_samples);
-  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  cloud->reserve(static_cast<std::size_t>(n / stride + 1));
-  long finite = 0;
-  for (long i = 0; i < n; ++i) {
+  auto is_finite = [P](long i) {
     const float* q = P + 3 * i;
-    if (!(std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]))) continue;
-    if (finite++ % stride == 0) cloud->push_back(pcl::PointXYZ(q[0], q[1], q[2]));
+    return std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]);
+  };
+  long finite = 0;
+  for (long i = 0; i < n; ++i) finite += is_finite(i) ? 1 : 0;
+  // RANSAC on an evenly strided subset of the finite points.
+  const long stride = std::max<long>(1, (finite + params.max_samples - 1) / params.max_samples);
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  cloud->reserve(static_cast<std::size_t>(finite / stride + 1));
+  for (long i = 0, k = 0; i < n; ++i) {
+    if (!is_finite(i)) continue;
+    if (k++ % stride == 0) cloud->push_back(pcl::PointXYZ(P[3 * i], P[3 * i + 1], P[3 * i + 2]));
   }
   if (finite < 3) {
     throw std::invalid_argument("fit_plane: expected at least 3 finite points, got " + std::to_string(finite));

@@ -63,6 +63,20 @@ std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long
   return out;
 }
 
+namespace {
+
+/// Uniform integer in [0, bound) from a 64-bit engine by rejection: the same sequence on every standard
+/// library (std::uniform_int_distribution is implementation-defined).
+std::uint64_t uniform_below(std::mt19937_64& rng, std::uint64_t bound) {
+  const std::uint64_t limit = std::numeric_limits<std::uint64_t>::max() -
+                              std::numeric_limits<std::uint64_t>::max() % bound;
+  std::uint64_t x = rng();
+  while (x >= limit) x = rng();
+  return x % bound;
+}
+
+}  // namespace
+
 std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint64_t seed) {
   if (num_points < 1) throw std::invalid_argument("random_sampling: expected at least 1 point, got 0");
   if (count < 1) throw std::invalid_argument("random_sampling: expected count >= 1, got " + std::to_string(count));
@@ -70,13 +84,13 @@ std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint
   std::vector<std::int64_t> idx(static_cast<std::size_t>(num_points));
   std::iota(idx.begin(), idx.end(), 0);
   const long m = std::min(num_points, count);
+  const auto total = static_cast<std::uint64_t>(num_points);
   for (long i = 0; i < m; ++i) {  // partial Fisher-Yates
-    std::uniform_int_distribution<long> pick(i, num_points - 1);
-    std::swap(idx[i], idx[pick(rng)]);
+    const auto j = static_cast<long>(static_cast<std::uint64_t>(i) + uniform_below(rng, total - static_cast<std::uint64_t>(i)));
+    std::swap(idx[i], idx[j]);
   }
   idx.resize(static_cast<std::size_t>(m));
-  std::uniform_int_distribution<long> any(0, num_points - 1);
-  for (long s = m; s < count; ++s) idx.push_back(any(rng));
+  for (long s = m; s < count; ++s) idx.push_back(static_cast<long>(uniform_below(rng, total)));
   return idx;
 }
 

@@ -27,8 +27,9 @@ class KdTree {
   /// \brief k nearest reference points of every query point (exact).
   /// \throws std::invalid_argument when k < 1, k > size(), or a query is not finite.
   KnnResult query(const PointsView& queries, int k) const;
-  /// \brief k nearest neighbours of every reference point among the reference points; the point itself
-  /// is included (first, distance 0) unless exclude_self, in which case k <= size()-1.
+  /// \brief k nearest neighbours of every reference point among the reference points. The point itself
+  /// is included (distance 0; first unless an exact duplicate has a smaller index) unless exclude_self,
+  /// in which case k <= size()-1 and only the point itself (not its duplicates) is left out.
   KnnResult query_self(int k, bool exclude_self = false) const;
 
  private:

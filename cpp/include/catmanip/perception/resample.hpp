@@ -17,7 +17,7 @@ namespace catmanip::perception {
 std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count);
 
 /// \brief Seeded uniform sampling without replacement (with replacement for the part beyond N when
-/// count > N). Same seed, same indices.
+/// count > N). Same seed, same indices, on every platform (mt19937_64 with rejection sampling).
 std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint64_t seed);
 
 }  // namespace catmanip::perception
