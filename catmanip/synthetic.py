@@ -22,10 +22,14 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from catmanip.exceptions import InputError
+
+if TYPE_CHECKING:
+    from catmanip.io.camera import CameraIntrinsics
 
 __all__ = [
     "DEFAULT_CX",
@@ -58,9 +62,9 @@ DEFAULT_CY: float = 239.5
 """Default principal point row in pixels."""
 
 
-def default_intrinsics():  # -> catmanip.io.CameraIntrinsics (imported lazily: io loads the C++ core)
+def default_intrinsics() -> CameraIntrinsics:
     """The renderer's default camera as :class:`catmanip.io.CameraIntrinsics` (depth PNGs in millimetres)."""
-    from catmanip.io.camera import CameraIntrinsics
+    from catmanip.io.camera import CameraIntrinsics  # lazily: catmanip.io loads the C++ core
 
     return CameraIntrinsics(
         width=DEFAULT_WIDTH,
