@@ -504,3 +504,37 @@ def test_empty_clouds():
     assert res.points.shape == (0, 3)
     labels, count = P.euclidean_clusters(empty)
     assert labels.shape == (0,) and count == 0
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3, 1.1])
+def test_pca_vertical_axis_points_up_from_every_view(yaw):
+    # A tall box: its long axis is vertical. Seen from low and from high above the skewness of the visible
+    # points changes sign and size; the up rule keeps the axis pointing up for every view.
+    box = synthetic.Box(center_xy=(0.0, 0.0), size=(0.06, 0.05, 0.20), yaw=yaw)
+    for eye in [(0, -0.8, 0.35), (0.2, -0.5, 0.8), (-0.3, -0.6, 0.5), (0.05, -0.25, 0.9)]:
+        scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at(eye, (0, 0, 0.05)), objects=(box,))
+        frame = synthetic.render(scene, noise_std=0.002, seed=1)
+        (obj,) = P.observe_scene(P.depth_to_cloud(frame.depth, INTRINSICS)).objects
+        assert obj.T_camera_object[:3, 0] @ scene.plane()[:3] > 0.97, f"view from {eye}"
+
+
+def test_pca_reference_axes_keep_a_tracked_object_from_flipping():
+    # A bar rotating in the image plane through the point where rule 4 (sensor x) would flip its sign.
+    rng = np.random.default_rng(0)
+    bar = np.stack(
+        [rng.uniform(-0.1, 0.1, 3000), rng.uniform(-0.01, 0.01, 3000), rng.uniform(-0.01, 0.01, 3000)], 1
+    )
+    previous = None
+    for angle in np.linspace(0.0, np.pi, 13):
+        c, s = np.cos(angle), np.sin(angle)
+        R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+        pts = (bar @ R.T + [0, 0, 1.0]).astype(np.float32)
+        free = P.pca_frame(pts)
+        tracked = P.pca_frame(pts, reference_axes=previous if previous is not None else free.T_sensor_object)
+        assert tracked.axes[:, 0] @ R[:, 0] > 0.99  # keeps the sense it started with through 180 degrees
+        previous = tracked.T_sensor_object
+    assert free.axes[:, 0] @ R[:, 0] < -0.99  # without the reference the last frame would have flipped
+    with pytest.raises(InputError, match="reference_axes"):
+        P.pca_frame(pts, reference_axes=np.eye(2))
+    with pytest.raises(InputError, match="orthonormal"):
+        P.pca_frame(pts, reference_axes=2 * np.eye(3))

@@ -342,10 +342,25 @@ class PcaFrame:
 
 
 def _pca_params(
-    up: object, skew_threshold: float, up_threshold: float, view_threshold: float
+    up: object,
+    skew_threshold: float,
+    up_threshold: float,
+    view_threshold: float,
+    reference_axes: object = None,
+    reference_threshold: float = 0.5,
 ) -> native.PcaParams:
     p = native.PcaParams()
     p.up = _vector3(up, "up")
+    if reference_axes is not None:
+        R = np.asarray(reference_axes, dtype=np.float64)
+        if R.shape == (4, 4):
+            R = R[:3, :3]
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise InputError(
+                f"reference_axes: expected a (3, 3) rotation or a (4, 4) pose, got shape {R.shape}"
+            )
+        p.reference_axes = R
+    p.reference_threshold = float(reference_threshold)
     p.skew_threshold = float(skew_threshold)
     p.up_threshold = float(up_threshold)
     p.view_threshold = float(view_threshold)
@@ -356,18 +371,23 @@ def pca_frame(
     points: np.ndarray,
     *,
     up: np.ndarray | None = None,
-    skew_threshold: float = 0.3,
+    reference_axes: np.ndarray | None = None,
     up_threshold: float = 0.5,
+    skew_threshold: float = 0.15,
     view_threshold: float = 0.25,
+    reference_threshold: float = 0.5,
 ) -> PcaFrame:
     """PCA frame of an object's points, with a deterministic sign rule.
 
     The axes are the covariance eigenvectors by decreasing eigenvalue; z = x cross y. The signs of x and y
     are set, each on its own, by the first rule that applies:
 
-    1. skewness: if the standardized third moment of the points along the axis has magnitude at least
-       ``skew_threshold``, the axis points toward the long thin tail (a bottle's axis toward its opening);
-    2. up: if ``up`` (the support normal) is given and ``|axis . up| >= up_threshold``, it points up;
+    0. continuity: if ``reference_axes`` (the same object's axes in the previous frame of a video) is given
+       and ``|axis . ref| >= reference_threshold`` for the same column, the axis keeps the reference's sense;
+    1. up: if ``up`` (the support normal) is given and ``|axis . up| >= up_threshold``, it points up (an
+       upright bottle's axis to its opening, a box's vertical axis to its top);
+    2. skewness: if the standardized third moment of the points along the axis has magnitude at least
+       ``skew_threshold``, the axis points toward the long thin tail (a lying bottle's axis to its neck);
     3. view: if ``|axis . v| >= view_threshold``, v the unit vector from the centroid to the sensor, it points
        toward the sensor;
     4. otherwise its first non-zero component along the sensor's x, y, z is positive.
@@ -377,16 +397,20 @@ def pca_frame(
     Args:
         points: (N, 3) float32, finite, N >= 3, not collinear. Metres, sensor frame.
         up: Optional (3,) support-plane normal in the sensor frame.
-        skew_threshold: See rule 1.
-        up_threshold: See rule 2.
+        reference_axes: Optional (3, 3) axes as columns, or a (4, 4) pose, of the same object in the
+            previous frame (sensor frame).
+        up_threshold: See rule 1.
+        skew_threshold: See rule 2.
         view_threshold: See rule 3.
+        reference_threshold: See rule 0.
 
     Raises:
-        InputError: fewer than 3 points, non-finite points, coincident or collinear points.
+        InputError: fewer than 3 points, non-finite points, coincident or collinear points, bad parameters.
     """
-    T, ev, ext, centre = native.pca_frame(
-        points, _pca_params(up, skew_threshold, up_threshold, view_threshold)
+    params = _pca_params(
+        up, skew_threshold, up_threshold, view_threshold, reference_axes, reference_threshold
     )
+    T, ev, ext, centre = native.pca_frame(points, params)
     return PcaFrame(
         _frozen(np.asarray(T)), _frozen(np.asarray(ev)), _frozen(np.asarray(ext)), _frozen(np.asarray(centre))
     )

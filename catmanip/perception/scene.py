@@ -43,7 +43,7 @@ class SceneParams:
     max_depth: float = math.inf
     max_pixel_gap: int = 2
     bridge_radius: int = 6
-    skew_threshold: float = 0.3
+    skew_threshold: float = 0.15
     up_threshold: float = 0.5
     view_threshold: float = 0.25
 

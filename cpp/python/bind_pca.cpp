@@ -8,6 +8,8 @@ namespace catmanip::bindings {
 void bind_pca(py::module_& m) {
   py::class_<perception::PcaParams>(m, "PcaParams")
       .def(py::init<>())
+      .def_readwrite("reference_axes", &perception::PcaParams::reference_axes)
+      .def_readwrite("reference_threshold", &perception::PcaParams::reference_threshold)
       .def_readwrite("up", &perception::PcaParams::up)
       .def_readwrite("skew_threshold", &perception::PcaParams::skew_threshold)
       .def_readwrite("up_threshold", &perception::PcaParams::up_threshold)

@@ -10,16 +10,20 @@
 namespace catmanip::perception {
 namespace {
 
-/// Sign (+1 or -1) that orients `axis` by the documented rule.
-double orient(const Eigen::Vector3d& axis, double m2, double m3, const Eigen::Vector3d& centroid,
+/// Sign (+1 or -1) that orients `axis` (column `col` of the frame) by the documented rule.
+double orient(const Eigen::Vector3d& axis, int col, double m2, double m3, const Eigen::Vector3d& centroid,
               const PcaParams& p) {
-  if (m2 > 0.0) {
-    const double skew = m3 / std::pow(m2, 1.5);
-    if (std::fabs(skew) >= p.skew_threshold) return skew > 0.0 ? 1.0 : -1.0;
+  if (p.reference_axes) {
+    const double c = axis.dot(p.reference_axes->col(col).normalized());
+    if (std::fabs(c) >= p.reference_threshold) return c > 0.0 ? 1.0 : -1.0;
   }
   if (p.up) {
     const double c = axis.dot(p.up->normalized());
     if (std::fabs(c) >= p.up_threshold) return c > 0.0 ? 1.0 : -1.0;
+  }
+  if (m2 > 0.0) {
+    const double skew = m3 / std::pow(m2, 1.5);
+    if (std::fabs(skew) >= p.skew_threshold) return skew > 0.0 ? 1.0 : -1.0;
   }
   const double dist = centroid.norm();
   if (dist > 0.0) {
@@ -40,8 +44,16 @@ PcaFrame pca_frame(const PointsView& points, const PcaParams& params) {
     throw std::invalid_argument("pca_frame: expected at least 3 points, got " + std::to_string(n));
   }
   if (!(params.skew_threshold > 0.0 && params.up_threshold > 0.0 && params.up_threshold <= 1.0 &&
-        params.view_threshold > 0.0 && params.view_threshold <= 1.0)) {
-    throw std::invalid_argument("pca_frame: expected skew_threshold > 0 and up/view thresholds in (0, 1]");
+        params.view_threshold > 0.0 && params.view_threshold <= 1.0 && params.reference_threshold > 0.0 &&
+        params.reference_threshold <= 1.0)) {
+    throw std::invalid_argument(
+        "pca_frame: expected skew_threshold > 0 and reference/up/view thresholds in (0, 1]");
+  }
+  if (params.reference_axes) {
+    const Eigen::Matrix3d& R = *params.reference_axes;
+    if (!R.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3) {
+      throw std::invalid_argument("pca_frame: expected reference_axes with orthonormal columns (a rotation matrix)");
+    }
   }
   if (params.up && (!params.up->allFinite() || params.up->norm() < 1e-9)) {
     throw std::invalid_argument("pca_frame: expected a finite, non-zero `up` vector");
@@ -87,8 +99,8 @@ PcaFrame pca_frame(const PointsView& points, const PcaParams& params) {
     hi = hi.cwiseMax(t);
   }
   const double inv_n = 1.0 / static_cast<double>(n);
-  const double sx = orient(x0, m2x * inv_n, m3x * inv_n, centroid, params);
-  const double sy = orient(y0, m2y * inv_n, m3y * inv_n, centroid, params);
+  const double sx = orient(x0, 0, m2x * inv_n, m3x * inv_n, centroid, params);
+  const double sy = orient(y0, 1, m2y * inv_n, m3y * inv_n, centroid, params);
   const Eigen::Vector3d signs(sx, sy, sx * sy);  // z = x cross y flips with either
   PcaFrame f;
   f.T_sensor_object.setIdentity();

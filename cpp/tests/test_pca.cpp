@@ -56,18 +56,19 @@ double skewness(const Points& pts, const Eigen::Vector3d& axis) {
 /// from the threshold at which an earlier rule would have taken over or this one would have let go.
 double rule_sign(const Eigen::Vector3d& axis, double skew, const Eigen::Vector3d& centroid, const PcaParams& p,
                  int& rule, double& margin) {
-  margin = std::fabs(std::fabs(skew) - p.skew_threshold);
-  if (std::fabs(skew) >= p.skew_threshold) {
-    rule = 1;
-    return skew > 0 ? 1.0 : -1.0;
-  }
+  margin = 1.0;
   if (p.up) {
     const double c = axis.dot(p.up->normalized());
     margin = std::min(margin, std::fabs(std::fabs(c) - p.up_threshold));
     if (std::fabs(c) >= p.up_threshold) {
-      rule = 2;
+      rule = 1;
       return c > 0 ? 1.0 : -1.0;
     }
+  }
+  margin = std::min(margin, std::fabs(std::fabs(skew) - p.skew_threshold));
+  if (std::fabs(skew) >= p.skew_threshold) {
+    rule = 2;
+    return skew > 0 ? 1.0 : -1.0;
   }
   const double c = axis.dot(-centroid.normalized());
   margin = std::min(margin, std::fabs(std::fabs(c) - p.view_threshold));
@@ -202,7 +203,7 @@ TEST(Pca, UpDecidesBeforeTheViewDirection) {
   const PcaFrame up = pca_frame(view(pts), with_up);
   expect_proper_frame(up);
   EXPECT_GT(axes(up).col(0).dot(Eigen::Vector3d(1, 0, 0)), 1 - 1e-6);     // rule 4: +sensor x
-  EXPECT_GT(axes(up).col(1).dot(R.col(1)), 1 - 1e-6);                     // rule 2: y . up = +0.87
+  EXPECT_GT(axes(up).col(1).dot(R.col(1)), 1 - 1e-6);                     // rule 1: y . up = +0.87
   EXPECT_GT(axes(up).col(2).dot(R.col(2)), 1 - 1e-6);
 
   const PcaFrame view_only = pca_frame(view(pts));
@@ -311,6 +312,38 @@ TEST(Pca, DegenerateInputThrows) {
   const PcaFrame f = pca_frame(view(tri));
   expect_proper_frame(f);
   EXPECT_EQ(f.num_points, 3);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Pca, ReferenceAxesKeepATrackedBarFromFlipping) {
+  // A bar in the image plane, rotated through 180 degrees in 15-degree steps: rule 4 (sensor x) alone
+  // flips its axis half-way, the reference (the previous frame's axes) keeps the sense it started with.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> along(-0.1f, 0.1f), across(-0.01f, 0.01f);
+  Points bar(2000, 3);
+  for (long i = 0; i < bar.rows(); ++i) bar.row(i) << along(rng), across(rng), across(rng);
+  PcaParams params;
+  Eigen::Vector3d last_free_x = Eigen::Vector3d::Zero(), last_dir = Eigen::Vector3d::Zero();
+  for (int step = 0; step <= 12; ++step) {
+    const double a = step * M_PI / 12.0;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    Points pts(bar.rows(), 3);
+    for (long i = 0; i < bar.rows(); ++i) {
+      pts.row(i) = (R * bar.row(i).transpose().cast<double>() + Eigen::Vector3d(0, 0, 1)).cast<float>().transpose();
+    }
+    const PcaFrame tracked = pca_frame(view(pts), params);
+    const Eigen::Vector3d x = tracked.T_sensor_object.block<3, 1>(0, 0);
+    EXPECT_GT(x.dot(R.col(0)), 0.99) << "step " << step;
+    params.reference_axes = tracked.T_sensor_object.block<3, 3>(0, 0);
+    last_free_x = pca_frame(view(pts)).T_sensor_object.block<3, 1>(0, 0);
+    last_dir = R.col(0);
+  }
+  EXPECT_LT(last_free_x.dot(last_dir), -0.99);  // without the reference the last frame is flipped
+  params.reference_axes = 2.0 * Eigen::Matrix3d::Identity();
+  EXPECT_THROW(pca_frame(view(bar), params), std::invalid_argument);
 }
 
 }  // namespace
