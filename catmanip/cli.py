@@ -67,6 +67,18 @@ def _write_json(path: Path, data: dict) -> None:
         raise InputError(f"cannot write '{path}': {err.strerror}") from None
 
 
+def _write_overlay(path: Path, observation, image) -> None:
+    from catmanip.io import write_color_png
+    from catmanip.viz import segmentation_overlay
+
+    if observation.image_size is None:
+        raise InputError("--overlay needs an organized frame (a depth image or an organized PCD)")
+    if image is not None and image.ndim == 3 and image.shape[2] == 3:
+        image = np.ascontiguousarray(image)
+    write_color_png(path, segmentation_overlay(observation, image))
+    print(f"wrote {path}")
+
+
 def cmd_segment(args: argparse.Namespace) -> int:
     from catmanip.io import read_camera_json, read_pcd, read_rgbd
     from catmanip.perception import observe_scene
@@ -93,6 +105,12 @@ def cmd_segment(args: argparse.Namespace) -> int:
         raise InputError(f"INPUT: expected an organized .pcd or a 16-bit depth .png, got '{source_path}'")
     observation = observe_scene(source, params=_scene_params(args))
     print(_object_table(observation))
+    if args.overlay:
+        _write_overlay(
+            Path(args.overlay),
+            observation,
+            getattr(source, "color", None) if suffix == ".png" else getattr(source, "colors", None),
+        )
     if args.json:
         data = observation.to_json_dict()
         data["input"] = str(source_path)
@@ -144,6 +162,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     data = observation.to_json_dict()
     data["input"] = str(out / "depth" / "000000.png")
     _write_json(out / "objects.json", data)
+    _write_overlay(out / "objects.png", observation, rgbd.color)
     print(f"wrote {out / 'objects.json'}; {matched}/{len(truth)} objects found")
     return 0 if matched == len(truth) and len(observation.objects) == len(truth) else 1
 
@@ -157,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--color", help="colour PNG matching a depth PNG")
     p.add_argument("--camera", help="camera.json of a depth PNG (default: beside it)")
     p.add_argument("--json", help="write the objects as JSON here")
+    p.add_argument("--overlay", help="write a PNG of the objects drawn over the image here")
     _add_segmentation_options(p)
     p.set_defaults(func=cmd_segment)
 

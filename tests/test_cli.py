@@ -24,7 +24,7 @@ def test_demo_writes_frame_and_finds_all_objects(tmp_path, capsys):
     assert len(data["objects"]) == 4
     for key in ("plane", "objects", "timings_ms"):
         assert key in data
-    for name in ("depth/000000.png", "color/000000.png", "camera.json"):
+    for name in ("depth/000000.png", "color/000000.png", "camera.json", "objects.png"):
         assert (tmp_path / "demo" / name).is_file()
 
 
@@ -58,8 +58,13 @@ def test_segment_depth_png_and_json_shape(tmp_path, capsys):
 
 
 def test_segment_real_pcd(milk_pcd, tmp_path, capsys):
-    assert main(["segment", str(milk_pcd), "--max-depth", "1.4", "--json", str(tmp_path / "m.json")]) == 0
+    args = ["segment", str(milk_pcd), "--max-depth", "1.4", "--json", str(tmp_path / "m.json")]
+    assert main([*args, "--overlay", str(tmp_path / "m.png")]) == 0
     assert "3 objects" in capsys.readouterr().out
+    from catmanip.io import read_color_png
+
+    overlay = read_color_png(tmp_path / "m.png")
+    assert overlay.shape == (480, 640, 3)
     assert len(json.loads((tmp_path / "m.json").read_text())["objects"]) == 3
 
 
