@@ -5,6 +5,7 @@
   ``T_world_camera``).
 - Images: 8-bit RGB PNG and 16-bit depth PNG (``depth_scale`` units per metre, 1000 for millimetres,
   0 = no measurement).
+- Recordings: a folder of numbered colour and depth PNGs with camera.json (:mod:`catmanip.io.recording`).
 - Point clouds: PCD (ascii, binary, binary_compressed; XYZ or XYZRGBA) through PCL's pcl_io.
 """
 
@@ -18,11 +19,15 @@ from catmanip.io.images import (
     write_depth_png,
 )
 from catmanip.io.pcd import PointCloud, read_pcd, write_pcd
+from catmanip.io.recording import Recording, RecordingWriter, open_recording
 
 __all__ = [
     "CameraIntrinsics",
     "PointCloud",
     "RGBDFrame",
+    "Recording",
+    "RecordingWriter",
+    "open_recording",
     "read_camera_json",
     "read_color_png",
     "read_depth_png",
