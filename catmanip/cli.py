@@ -3,6 +3,7 @@
 
 Subcommands:
     demo      render a synthetic table-top frame, segment it, print and check the objects
+    generate  demonstrations (train) or test scenes (test) of a task in the simulated MuJoCo world
     segment   segment an organized PCD or a 16-bit depth PNG into the support plane and its objects
 """
 
@@ -167,6 +168,46 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if matched == len(truth) and len(observation.objects) == len(truth) else 1
 
 
+def cmd_generate(args: argparse.Namespace) -> int:
+    """Generates demonstrations (train) or test scenes (test) of a task with the simulated world."""
+    from tqdm import tqdm
+
+    from catmanip.sim.generate import check_request, generate_dataset, summarize
+    from catmanip.sim.world import select_gl_backend
+
+    check_request(args.task, args.split, args.count, args.workers, args.out, args.overwrite)
+    select_gl_backend()  # fail early, with the fix, if no offscreen GL works
+    with tqdm(
+        total=args.count,
+        unit="demo" if args.split == "train" else "scene",
+        desc=f"{args.task}/{args.split}",
+        disable=args.quiet,
+    ) as bar:
+        last = [0]
+
+        def progress(done: int, total: int) -> None:
+            bar.update(done - last[0])
+            last[0] = done
+
+        results = generate_dataset(
+            args.task,
+            args.split,
+            args.count,
+            args.seed,
+            args.out,
+            workers=args.workers,
+            noise=not args.no_noise,
+            objects_json=args.objects,
+            overwrite=args.overwrite,
+            progress=progress,
+        )
+    for r in results:
+        if not r.ok:
+            print(f"skipped {r.name}: {r.message}", file=sys.stderr)
+    print(f"{args.out}: {summarize(results)}")
+    return 0 if all(r.ok for r in results) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="catmanip", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -179,6 +220,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overlay", help="write a PNG of the objects drawn over the image here")
     _add_segmentation_options(p)
     p.set_defaults(func=cmd_segment)
+
+    from catmanip.tasks import TASKS
+
+    p = sub.add_parser("generate", help="generate demonstrations or test scenes in the simulated world")
+    p.add_argument("--task", required=True, choices=TASKS)
+    p.add_argument("--split", required=True, choices=("train", "test"))
+    p.add_argument("--count", type=int, required=True, help="number of demonstrations / scenes")
+    p.add_argument("--seed", type=int, default=0, help="base seed (same seed, same files)")
+    p.add_argument("--out", required=True, help="dataset folder")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (1)")
+    p.add_argument("--no-noise", action="store_true", help="exact depth, no sensor noise")
+    p.add_argument("--objects", help="OBJECTS.json listing user meshes (path, category, scale, color)")
+    p.add_argument("--overwrite", action="store_true", help="replace a dataset folder that holds data")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="render a synthetic frame, segment it and check the objects")
     p.add_argument("--out", default="catmanip-demo", help="folder for the frame and objects.json")

@@ -37,6 +37,18 @@ def item_name(split: str, index: int) -> str:
     return f"{'demo' if split == 'train' else 'scene'}_{index:04d}"
 
 
+def check_request(task: str, split: str, count: int, workers: int, out: str | Path, overwrite: bool) -> None:
+    """Raises InputError for a request :func:`generate_dataset` would refuse (before any work starts)."""
+    _check(task, split, count, workers)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: '{out}' is a file; expected a dataset folder")
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise InputError(
+            f"'{out}' already holds data; pass --overwrite to replace it, or choose another --out"
+        )
+
+
 def _check(task: str, split: str, count: int, workers: int) -> None:
     if task not in TASKS:
         raise InputError(f"--task: expected one of {list(TASKS)}, got {task!r}")

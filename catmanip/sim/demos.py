@@ -1,0 +1,468 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Scripted demonstrations of the four tasks and static test scenes, written in the recording layout.
+
+A demonstration: the hand (an object in the scene like any other) moves to the object to grasp, closes on
+it (a weld: see :meth:`World.weld`), lifts it, carries it to the task's keypose relative to the target,
+then finishes the task: a stacked box is released and settles; a bottle (pouring) or a brush (painting) is
+held at the keypose, then put back down where it came from. The camera records ``frames`` RGB-D frames.
+
+Grasps follow the task: boxes from the top, the bottle from the side (the side away from the cup), the
+brush by its handle from above. Grasp and placement vary by a few millimetres and degrees per demo.
+
+truth.json (evaluation only) holds, per frame, every object's pose; the objects' categories, parameters,
+colours and instance ids; the two steps with their tool, target, key frame and keypose ``T_target_tool``
+(object-model frames, see :mod:`catmanip.sim.types`); and whether the result meets the task's criterion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from catmanip import tasks
+from catmanip.exceptions import InputError
+from catmanip.io.recording import RecordingWriter
+from catmanip.sim import objects as fam
+from catmanip.sim.types import DISTRACTOR_CATEGORIES, ObjectModel
+
+#: Frames of a demonstration.
+DEMO_FRAMES = 40
+#: Physics steps (2 ms) between two recorded frames.
+STEPS_PER_FRAME = 20
+#: Grasp and placement variation: position (metres) and angle (radians) standard deviations.
+POSITION_JITTER = 0.003
+ANGLE_JITTER = math.radians(2.0)
+#: Objects are laid out in this central part of the 1.2 x 0.8 m table (x, y extents, metres).
+LAYOUT_AREA = (0.8, 0.5)
+#: Gap between the objects' footprint circles: more than perception's clustering distance (2.5 cm), so the
+#: objects stand physically separated as the paper assumes.
+MIN_GAP = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class SceneSetup:
+    """A sampled scene: models (agent first), initial poses, camera, tool and target."""
+
+    models: tuple[ObjectModel, ...]
+    poses: tuple[np.ndarray, ...]
+    T_world_camera: np.ndarray
+    agent: str
+    tool: str
+    target: str
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+def _jitter(T: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+    """T perturbed by a small random rotation about z and translation."""
+    J = _pose(_rot_z(rng.normal(0, ANGLE_JITTER * scale)), rng.normal(0, POSITION_JITTER * scale, 3))
+    return T @ J
+
+
+def task_models(task: str, split: str, rng: np.random.Generator) -> tuple[list[ObjectModel], str, str]:
+    """The task's own objects for ``split``: (models, tool name, target name)."""
+    tasks.spec(task)
+    if task.startswith("stack"):
+        small = fam.sample_object("box", split, rng, name="box_small", size_class="small")
+        large = fam.sample_object("box", split, rng, name="box_large", size_class="large")
+        tool, target = (
+            ("box_small", "box_large") if task == "stack_small_on_large" else ("box_large", "box_small")
+        )
+        return [small, large], tool, target
+    if task == "pour":
+        return (
+            [
+                fam.sample_object("bottle", split, rng, name="bottle"),
+                fam.sample_object("cup", split, rng, name="cup"),
+            ],
+            "bottle",
+            "cup",
+        )
+    box = fam.sample_object("box", split, rng, name="box", size_class="large")
+    return [fam.sample_object("brush", split, rng, name="brush"), box], "brush", "box"
+
+
+def sample_scene(
+    task: str,
+    split: str,
+    rng: np.random.Generator,
+    *,
+    extra: tuple[ObjectModel, ...] = (),
+    num_distractors: int | None = None,
+    agent: str = "hand",
+) -> SceneSetup:
+    """A random scene of ``task``: its objects, 1-5 distractors (plus ``extra`` user objects), the agent."""
+    from catmanip.sim.world import sample_camera, sample_layout
+
+    models, tool, target = task_models(task, split, rng)
+    n = int(rng.integers(1, 6)) if num_distractors is None else int(num_distractors)
+    if not 0 <= n <= 8:
+        raise InputError(f"num_distractors: expected 0..8, got {n}")
+    for i in range(n):
+        category = DISTRACTOR_CATEGORIES[int(rng.integers(len(DISTRACTOR_CATEGORIES)))]
+        models.append(fam.sample_object(category, split, rng, name=f"{category}_{i}"))
+    models.extend(extra)
+    poses = sample_layout(models, rng, table_size=LAYOUT_AREA, min_gap=MIN_GAP)
+    agent_model = (
+        fam.sample_object("hand", split, rng, name=agent) if agent == "hand" else fam.make_gripper(agent)
+    )
+    rest = _pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
+    # A camera that sees every object (and the agent's rest pose) with a margin.
+    centre = np.mean([T[:3, 3] for T in poses], axis=0)
+    points = [T[:3, 3] + np.array([0.0, 0.0, m.height]) for m, T in zip(models, poses, strict=True)]
+    points += [T[:3, 3] for T in poses] + [rest[:3, 3]]
+    for _ in range(50):
+        T_world_camera = sample_camera(rng, target=(centre[0], centre[1], 0.05))
+        if _all_visible(T_world_camera, np.array(points)):
+            break
+    else:
+        raise InputError("no camera pose sees every object of the scene; use fewer objects")
+    return SceneSetup(
+        tuple([agent_model, *models]), tuple([rest, *poses]), T_world_camera, agent, tool, target
+    )
+
+
+def _all_visible(T_world_camera: np.ndarray, points: np.ndarray, margin: float = 40.0) -> bool:
+    """Whether all (N, 3) world points project inside the default image with ``margin`` pixels to spare."""
+    from catmanip.synthetic import default_intrinsics
+
+    K = default_intrinsics()
+    p = (np.linalg.inv(T_world_camera) @ np.c_[points, np.ones(len(points))].T)[:3]
+    if np.any(p[2] < 0.1):
+        return False
+    u = K.fx * p[0] / p[2] + K.cx
+    v = K.fy * p[1] / p[2] + K.cy
+    return bool(np.all((u > margin) & (u < K.width - margin) & (v > margin) & (v < K.height - margin)))
+
+
+def grasp_pose(
+    task: str, tool: ObjectModel, T_world_tool: np.ndarray, T_world_target: np.ndarray
+) -> np.ndarray:
+    """The hand pose (grasp frame, see :mod:`catmanip.tasks`) that grasps ``tool`` for ``task``."""
+    R_tool = T_world_tool[:3, :3]
+    if tool.category == "box":
+        sx, sy, sz = (tool.params[k] for k in ("sx", "sy", "sz"))
+        # From the top, closing across the narrower side; grasp centre 1.5 cm below the top.
+        close_axis = R_tool[:, 1] if sy <= sx else R_tool[:, 0]
+        z = np.array([0.0, 0.0, -1.0])
+        x = close_axis - np.dot(close_axis, z) * z
+        x /= np.linalg.norm(x)
+        centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, max(sz / 2, sz - 0.015)])
+        return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
+    if tool.category == "bottle":
+        # From the side away from the cup, at mid-body height, closing horizontally.
+        d = T_world_target[:2, 3] - T_world_tool[:2, 3]
+        u = np.array([d[0], d[1], 0.0]) / (np.linalg.norm(d) + 1e-12)
+        z = u  # approach toward the cup
+        x = np.cross([0.0, 0.0, 1.0], z)
+        centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, 0.5 * tool.params["body_height"]])
+        return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
+    if tool.category == "brush":
+        handle = T_world_tool[:3, :3] @ np.asarray(tool.keypoints["handle"], float) + T_world_tool[:3, 3]
+        z = np.array([0.0, 0.0, -1.0])
+        x = R_tool[:, 1]
+        return _pose(np.column_stack([x, np.cross(z, x), z]), handle)
+    raise InputError(f"grasp_pose: no grasp defined for a {tool.category!r}")
+
+
+def _interpolate(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
+    """Pose between A and B (s in [0, 1]): linear in position, shortest rotation about one axis."""
+    R_rel = A[:3, :3].T @ B[:3, :3]
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
+    if angle < 1e-9:
+        R = A[:3, :3]
+    else:
+        axis = np.array([R_rel[2, 1] - R_rel[1, 2], R_rel[0, 2] - R_rel[2, 0], R_rel[1, 0] - R_rel[0, 1]])
+        if np.linalg.norm(axis) < 1e-9:  # 180 degrees
+            _, v = np.linalg.eigh(R_rel + np.eye(3))
+            axis = v[:, -1]
+        R = A[:3, :3] @ _rot_axis(axis, s * angle)
+    return _pose(R, (1 - s) * A[:3, 3] + s * B[:3, 3])
+
+
+def _smooth(s: float) -> float:
+    return 0.5 - 0.5 * math.cos(math.pi * s)
+
+
+def _truth_objects(world, setup: SceneSetup) -> list[dict]:
+    return [
+        {
+            "name": m.name,
+            "category": m.category,
+            "instance_id": i + 1,
+            "params": m.params,
+            "color": list(m.color),
+            "keypoints": {k: np.asarray(v).tolist() for k, v in m.keypoints.items()},
+            "height": m.height,
+            "source": m.source,
+        }
+        for i, m in enumerate(world.models)
+    ]
+
+
+def _translate(T: np.ndarray, d: np.ndarray) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] = out[:3, 3] + d
+    return out
+
+
+class _Recorder:
+    """Moves the agent smoothly between poses, steps physics and records frames."""
+
+    def __init__(
+        self, world, setup: SceneSetup, writer: RecordingWriter | None, noise_rng: np.random.Generator | None
+    ):
+        from catmanip.sim.noise import apply_depth_noise
+
+        self.world = world
+        self.setup = setup
+        self.writer = writer
+        self.noise_rng = noise_rng
+        self._noise = apply_depth_noise
+        self.pose = world.object_poses()[setup.agent]
+        self.frames: list[dict[str, list]] = []
+
+    def record(self) -> int:
+        out = self.world.render(segmentation=False)
+        depth = self._noise(out.depth, self.noise_rng) if self.noise_rng is not None else out.depth
+        if self.writer is not None:
+            self.writer.add_frame(out.color, depth)
+        self.frames.append({n: T.tolist() for n, T in self.world.object_poses().items()})
+        return len(self.frames) - 1
+
+    def move(self, target: np.ndarray, frames: int) -> int:
+        start = self.pose
+        for f in range(frames):
+            for k in range(STEPS_PER_FRAME):
+                s = _smooth((f * STEPS_PER_FRAME + k + 1) / (frames * STEPS_PER_FRAME))
+                self.world.set_mocap_pose(self.setup.agent, _interpolate(start, target, s))
+                self.world.step(1)
+            self.record()
+        self.pose = target
+        return len(self.frames) - 1
+
+    def hold(self, frames: int) -> int:
+        return self.move(self.pose, frames)
+
+
+def run_demo(
+    task: str,
+    split: str,
+    rng: np.random.Generator,
+    writer: RecordingWriter | None = None,
+    *,
+    noise: bool = True,
+    extra: tuple[ObjectModel, ...] = (),
+) -> dict:
+    """Samples a scene of ``task`` and performs it with the hand, recording frames into ``writer``.
+
+    Returns:
+        The truth dictionary (also written to ``truth.json`` by :func:`write_item`).
+    """
+    from catmanip.sim.world import World
+
+    seeds = rng.spawn(3)
+    setup = sample_scene(task, split, seeds[0], extra=extra)
+    jitter, noise_rng = seeds[1], (seeds[2] if noise else None)
+    by_name = {m.name: m for m in setup.models}
+    tool, target = by_name[setup.tool], by_name[setup.target]
+    world = World(setup.models, setup.poses, T_world_camera=setup.T_world_camera)
+    if writer is not None:
+        writer.intrinsics.check_image((world.intrinsics.height, world.intrinsics.width), "camera")
+    try:
+        world.settle(max_time=1.0)
+        rec = _Recorder(world, setup, writer, noise_rng)
+        rec.record()
+        poses0 = world.object_poses()
+        T_tool0, T_target = poses0[tool.name], poses0[target.name]
+        G = _jitter(grasp_pose(task, tool, T_tool0, T_target), jitter)
+        approach = G[:3, 2]
+        pre = _translate(G, -0.10 * approach + np.array([0.0, 0.0, 0.05]))
+        rec.move(pre, 7)
+        rec.move(G, 4)
+        world.weld(setup.agent, tool.name)
+        poses = world.object_poses()
+        T_hand_tool = np.linalg.inv(poses[setup.agent]) @ poses[tool.name]
+        grasp_frame = rec.hold(1)
+        step1 = {
+            "step": 1,
+            "tool": setup.agent,
+            "target": tool.name,
+            "key_frame": grasp_frame,
+            "T_target_tool": (np.linalg.inv(poses[tool.name]) @ poses[setup.agent]).tolist(),
+        }
+        lift = _translate(G, np.array([0.0, 0.0, max(0.12, 0.28 - G[2, 3])]))
+        rec.move(lift, 4)
+        P_tool = tasks.place_pose(
+            task, tool.params, tool.keypoints, T_tool0, target.params, target.height, T_target
+        )
+        if task.startswith("stack"):
+            P_tool = _translate(P_tool, np.array([0.0, 0.0, 0.003]))  # release just above the top face
+        P_tool = _jitter(P_tool, jitter)
+        H_place = P_tool @ np.linalg.inv(T_hand_tool)
+        rec.move(_translate(H_place, np.array([0.0, 0.0, 0.10])), 8)
+        rec.move(H_place, 5)
+        key = rec.hold(2)
+        poses = world.object_poses()
+        step2 = {
+            "step": 2,
+            "tool": tool.name,
+            "target": target.name,
+            "key_frame": key,
+            "T_target_tool": (np.linalg.inv(poses[target.name]) @ poses[tool.name]).tolist(),
+        }
+        if task.startswith("stack"):
+            world.release(setup.agent, tool.name)
+            rec.move(_translate(H_place, np.array([0.0, 0.0, 0.12])), 4)
+            rec.move(setup.poses[0], 5)
+            world.settle(max_time=1.0)
+            rec.record()
+            judged = world.object_poses()
+        else:
+            judged = poses  # pouring and painting are judged at the keypose, while held
+            rec.move(_translate(H_place, np.array([0.0, 0.0, 0.10])), 3)
+            rec.move(lift, 5)
+            rec.move(_translate(G, np.array([0.0, 0.0, 0.01])), 4)
+            world.release(setup.agent, tool.name)
+            rec.move(pre, 3)
+            rec.move(setup.poses[0], 3)
+        outcome = tasks.evaluate(
+            task,
+            tool.params,
+            tool.keypoints,
+            tool.height,
+            judged[tool.name],
+            target.params,
+            target.height,
+            judged[target.name],
+        )
+        truth = {
+            "task": task,
+            "split": split,
+            "kind": "demonstration",
+            "agent": setup.agent,
+            "camera": {"T_world_camera": world.T_world_camera.tolist(), **world.intrinsics.to_dict()},
+            "objects": _truth_objects(world, setup),
+            "frames": rec.frames,
+            "steps": [step1, step2],
+            "ideal_place": {"T_target_tool": (np.linalg.inv(T_target) @ P_tool).tolist()},
+            "success": outcome.success,
+            "metrics": outcome.metrics,
+        }
+        return truth
+    finally:
+        world.close()
+
+
+def run_test_scene(
+    task: str,
+    split: str,
+    rng: np.random.Generator,
+    writer: RecordingWriter | None = None,
+    *,
+    noise: bool = True,
+    extra: tuple[ObjectModel, ...] = (),
+) -> dict:
+    """A static scene of ``task`` with the robot's gripper and the ideal keyposes of both steps in truth."""
+    from catmanip.sim.world import World
+
+    seeds = rng.spawn(3)
+    setup = sample_scene(task, split, seeds[0], extra=extra, agent="gripper")
+    by_name = {m.name: m for m in setup.models}
+    tool, target = by_name[setup.tool], by_name[setup.target]
+    world = World(setup.models, setup.poses, T_world_camera=setup.T_world_camera)
+    try:
+        world.settle(max_time=1.0)
+        rec = _Recorder(world, setup, writer, seeds[2] if noise else None)
+        rec.record()
+        poses = world.object_poses()
+        T_tool, T_target = poses[tool.name], poses[target.name]
+        G = grasp_pose(task, tool, T_tool, T_target)
+        P = tasks.place_pose(
+            task, tool.params, tool.keypoints, T_tool, target.params, target.height, T_target
+        )
+        return {
+            "task": task,
+            "split": split,
+            "kind": "test_scene",
+            "agent": setup.agent,
+            "camera": {"T_world_camera": world.T_world_camera.tolist(), **world.intrinsics.to_dict()},
+            "objects": _truth_objects(world, setup),
+            "frames": rec.frames,
+            "steps": [
+                {
+                    "step": 1,
+                    "tool": setup.agent,
+                    "target": tool.name,
+                    "T_target_tool": (np.linalg.inv(T_tool) @ G).tolist(),
+                },
+                {
+                    "step": 2,
+                    "tool": tool.name,
+                    "target": target.name,
+                    "T_target_tool": (np.linalg.inv(T_target) @ P).tolist(),
+                },
+            ],
+        }
+    finally:
+        world.close()
+
+
+def write_item(
+    task: str,
+    split: str,
+    seed: int,
+    index: int,
+    folder: str | Path,
+    *,
+    noise: bool = True,
+    objects_json: str | Path | None = None,
+    overwrite: bool = False,
+) -> bool | None:
+    """Generates item ``index`` of a batch (seed sequence ``(seed, index)``) into ``folder``.
+
+    Train items are demonstrations (returns whether the demonstration met the task criterion); test items
+    are static scenes (returns None).
+    """
+    from catmanip.sim.meshio import load_objects_json
+    from catmanip.synthetic import default_intrinsics
+
+    rng = np.random.default_rng([int(seed), int(index)])
+    extra: tuple[ObjectModel, ...] = ()
+    if objects_json is not None:
+        extra = tuple(load_objects_json(objects_json))
+        if extra:  # each user object joins this scene with probability 1/2
+            keep = rng.random(len(extra)) < 0.5
+            extra = tuple(m for m, k in zip(extra, keep, strict=True) if k)
+    intrinsics = default_intrinsics()
+    run = run_demo if split == "train" else run_test_scene
+    writer = RecordingWriter(folder, intrinsics, overwrite=overwrite)
+    truth = run(task, split, rng, writer, noise=noise, extra=extra)
+    # camera.json gets the pose too (the writer was opened before the camera was sampled).
+    from catmanip.io.camera import write_camera_json
+
+    write_camera_json(
+        writer.partial / "camera.json", intrinsics, np.asarray(truth["camera"]["T_world_camera"])
+    )
+    writer.write_truth(truth)
+    writer.close()
+    return truth.get("success")

@@ -1,0 +1,144 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Scripted demonstrations and test scenes: task criteria met, determinism, on-disk layout, perception."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from catmanip import InputError, tasks
+from catmanip.io import open_recording
+from catmanip.perception import observe_scene
+from catmanip.sim.world import select_gl_backend
+
+select_gl_backend()
+
+from catmanip.sim import demos  # noqa: E402
+from catmanip.sim.generate import generate_dataset  # noqa: E402
+
+
+def digest(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+@pytest.mark.parametrize("task", tasks.TASKS)
+def test_demonstration_meets_the_task_criterion(task, tmp_path):
+    success = demos.write_item(task, "train", 11, 0, tmp_path / "d")
+    assert success is True
+    rec = open_recording(tmp_path / "d")
+    truth = rec.truth()
+    assert 30 <= rec.num_frames <= 60 and len(truth["frames"]) == rec.num_frames
+    assert truth["success"] and truth["kind"] == "demonstration"
+    step1, step2 = truth["steps"]
+    assert (
+        step1["tool"] == "hand"
+        and step2["target"]
+        == tasks.choose_pair(
+            task,
+            {o["name"]: (o["category"], o["params"]) for o in truth["objects"] if o["category"] != "hand"},
+        )[1]
+    )
+    assert step1["target"] == step2["tool"] and 0 < step1["key_frame"] < step2["key_frame"] < rec.num_frames
+    # The grasped object moves with the hand between the two key frames: its pose in the hand is constant.
+    f1, f2 = truth["frames"][step1["key_frame"]], truth["frames"][step2["key_frame"]]
+    rel = [np.linalg.inv(np.array(f["hand"])) @ np.array(f[step2["tool"]]) for f in (f1, f2)]
+    np.testing.assert_allclose(rel[0], rel[1], atol=2e-3)
+    # Camera.json carries the pose; frames are the renderer's size.
+    assert rec.T_world_camera is not None and rec.frame(0).depth.shape == (480, 640)
+
+
+def test_demonstrations_vary_and_are_deterministic(tmp_path):
+    a = generate_dataset("stack_small_on_large", "train", 2, 5, tmp_path / "a", workers=1)
+    b = generate_dataset("stack_small_on_large", "train", 2, 5, tmp_path / "b", workers=2)
+    assert all(r.ok and r.success for r in a + b)
+    da, db = digest(tmp_path / "a"), digest(tmp_path / "b")
+    assert da == db  # same seed, same files, whatever the number of workers
+    t0 = json.loads((tmp_path / "a" / "demo_0000" / "truth.json").read_text())
+    t1 = json.loads((tmp_path / "a" / "demo_0001" / "truth.json").read_text())
+    assert t0["steps"][1]["T_target_tool"] != t1["steps"][1]["T_target_tool"]  # natural variation
+    index = json.loads((tmp_path / "a" / "index.json").read_text())
+    assert [i["name"] for i in index["items"]] == ["demo_0000", "demo_0001"]
+
+
+@pytest.mark.parametrize("task", tasks.TASKS)
+def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
+    assert demos.write_item(task, "test", 2, 0, tmp_path / "s") is None
+    rec = open_recording(tmp_path / "s")
+    truth = rec.truth()
+    assert rec.num_frames == 1 and truth["kind"] == "test_scene" and truth["agent"] == "gripper"
+    objects = {o["name"]: o for o in truth["objects"]}
+    poses = {n: np.array(T) for n, T in truth["frames"][0].items()}
+    step1, step2 = truth["steps"]
+    tool, target = objects[step2["tool"]], objects[step2["target"]]
+    placed = poses[target["name"]] @ np.array(step2["T_target_tool"])
+    kp = {k: np.array(v) for k, v in tool["keypoints"].items()}
+    out = tasks.evaluate(
+        task,
+        tool["params"],
+        kp,
+        tool["height"],
+        placed,
+        target["params"],
+        target["height"],
+        poses[target["name"]],
+    )
+    assert out.success, out.metrics
+    grasp = poses[tool["name"]] @ np.array(step1["T_target_tool"])
+    assert np.linalg.norm(grasp[:3, 3] - poses[tool["name"]][:3, 3]) < 0.15  # the gripper at the tool
+    # The perception core finds every object of the scene (the gripper included) near its true place.
+    obs = observe_scene(rec.frame(0))
+    assert len(obs.objects) == len(truth["objects"])
+    T_wc = rec.T_world_camera
+    found = np.array([(T_wc @ np.r_[o.centroid, 1.0])[:3] for o in obs.objects])
+    for name, T in poses.items():
+        d = np.linalg.norm(found[:, :2] - T[:2, 3], axis=1).min()
+        assert d < 0.06, f"{name} not found near {T[:3, 3]}"
+
+
+def test_bad_requests(tmp_path):
+    with pytest.raises(InputError, match="expected one of"):
+        generate_dataset("juggle", "train", 1, 0, tmp_path / "x")
+    with pytest.raises(InputError, match="--split"):
+        generate_dataset("pour", "validation", 1, 0, tmp_path / "x")
+    with pytest.raises(InputError, match="--count"):
+        generate_dataset("pour", "train", 0, 0, tmp_path / "x")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "keep.txt").write_text("data")
+    with pytest.raises(InputError, match="already holds data"):
+        generate_dataset("pour", "test", 1, 0, tmp_path / "full")
+    assert (tmp_path / "full" / "keep.txt").is_file()
+    res = generate_dataset("pour", "test", 1, 0, tmp_path / "full", overwrite=True)
+    assert res[0].ok and not (tmp_path / "full" / "keep.txt").exists()
+    with pytest.raises(InputError, match="does not exist"):
+        generate_dataset("pour", "test", 1, 0, tmp_path / "y", objects_json=tmp_path / "none.json")
+    with pytest.raises(InputError, match="0..8"):
+        demos.sample_scene("pour", "train", np.random.default_rng(0), num_distractors=20)
+
+
+def test_user_meshes_join_scenes(tmp_path):
+    obj = tmp_path / "cube.obj"
+    v = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    obj.write_text(
+        "".join(f"v {a} {b} {c}\n" for a, b, c in v) + "".join(f"f {' '.join(map(str, f))}\n" for f in faces)
+    )
+    spec = tmp_path / "objects.json"
+    spec.write_text(
+        json.dumps([{"path": "cube.obj", "category": "block", "scale": 0.05, "color": [10, 20, 200]}])
+    )
+    res = generate_dataset("pour", "test", 4, 1, tmp_path / "out", objects_json=spec)
+    assert all(r.ok for r in res)
+    sources = [
+        [o["source"] for o in json.loads((tmp_path / "out" / r.name / "truth.json").read_text())["objects"]]
+        for r in res
+    ]
+    with_cube = [s for s in sources if any(x.endswith("cube.obj") for x in s)]
+    assert 0 < len(with_cube) < 4  # each user object joins a scene with probability 1/2
