@@ -119,7 +119,7 @@ def test_bad_requests(tmp_path):
     assert res[0].ok and not (tmp_path / "full" / "keep.txt").exists()
     with pytest.raises(InputError, match="does not exist"):
         generate_dataset("pour", "test", 1, 0, tmp_path / "y", objects_json=tmp_path / "none.json")
-    with pytest.raises(InputError, match="0..8"):
+    with pytest.raises(InputError, match=r"0\.\.8"):
         demos.sample_scene("pour", "train", np.random.default_rng(0), num_distractors=20)
 
 
