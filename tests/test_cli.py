@@ -123,3 +123,35 @@ def test_cpp_tool_writes_the_same_json(milk_pcd, tmp_path):
         np.testing.assert_allclose(oa["extents"], ob["extents"], atol=1e-6)
     bad = subprocess.run([str(tool), str(tmp_path / "none.pcd")], capture_output=True, text=True, check=False)
     assert bad.returncode == 1 and "does not exist" in bad.stderr
+
+
+def test_generate_command(tmp_path, capsys):
+    args = [
+        "generate",
+        "--task",
+        "paint",
+        "--split",
+        "test",
+        "--count",
+        "2",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path / "g"),
+        "--quiet",
+    ]
+    assert main(args) == 0
+    assert "2/2 written, 0 failed" in capsys.readouterr().out
+    assert sorted(p.name for p in (tmp_path / "g").iterdir()) == ["index.json", "scene_0000", "scene_0001"]
+    assert main(args) == 2
+    assert "already holds data" in capsys.readouterr().err
+    assert main([*args, "--overwrite"]) == 0
+    with pytest.raises(SystemExit):
+        main(
+            ["generate", "--task", "juggle", "--split", "test", "--count", "1", "--out", str(tmp_path / "h")]
+        )
+    assert (
+        main(["generate", "--task", "pour", "--split", "test", "--count", "0", "--out", str(tmp_path / "h")])
+        == 2
+    )
+    assert "--count" in capsys.readouterr().err
