@@ -200,6 +200,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             objects_json=args.objects,
             overwrite=args.overwrite,
             progress=progress,
+            num_distractors=args.distractors,
         )
     for r in results:
         if not r.ok:
@@ -233,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-noise", action="store_true", help="exact depth, no sensor noise")
     p.add_argument("--objects", help="OBJECTS.json listing user meshes (path, category, scale, color)")
     p.add_argument("--overwrite", action="store_true", help="replace a dataset folder that holds data")
+    p.add_argument("--distractors", type=int, default=None, help="distractors per scene, 0..8 (default 1-5)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_generate)
 

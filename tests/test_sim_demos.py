@@ -142,3 +142,42 @@ def test_user_meshes_join_scenes(tmp_path):
     ]
     with_cube = [s for s in sources if any(x.endswith("cube.obj") for x in s)]
     assert 0 < len(with_cube) < 4  # each user object joins a scene with probability 1/2
+
+
+def test_masks_match_objects_and_perception(tmp_path):
+    demos.write_item("stack_small_on_large", "test", 4, 0, tmp_path / "s", noise=False, num_distractors=3)
+    rec = open_recording(tmp_path / "s")
+    truth, mask, frame = rec.truth(), rec.mask(0), rec.frame(0)
+    assert mask.shape == (480, 640) and mask.dtype == np.uint16
+    assert len(truth["objects"]) == 6  # gripper + 2 boxes + 3 distractors
+    # Every object's mask pixels back-project onto points within its bounding sphere.
+    from catmanip.perception import depth_to_cloud
+
+    cloud = depth_to_cloud(frame.depth, rec.intrinsics).reshape(-1, 3).astype(np.float64)
+    world = (rec.T_world_camera @ np.c_[cloud, np.ones(len(cloud))].T).T[:, :3]
+    poses = truth["frames"][0]
+    for o in truth["objects"]:
+        sel = (mask.reshape(-1) == o["mask_value"]) & np.isfinite(world[:, 0])
+        assert sel.sum() > 200, o["name"]
+        centre = np.array(poses[o["name"]])[:3, 3]
+        assert np.linalg.norm(world[sel] - centre, axis=1).max() < 0.2, o["name"]
+    # Perception's objects coincide with the masks (IoU against the best-overlapping object mask).
+    obs = observe_scene(frame)
+    assert len(obs.objects) == 6
+    for ob in obs.objects:
+        values, counts = np.unique(mask[ob.mask], return_counts=True)
+        best = values[np.argmax(counts)]
+        inter = counts.max()
+        union = ob.mask.sum() + (mask == best).sum() - inter
+        assert inter / union > 0.7  # the lowest 1 cm of each object belongs to the table
+
+
+def test_more_objects_than_fit_is_a_clear_error():
+    from catmanip.sim import objects as fam
+
+    rng = np.random.default_rng(0)
+    extra = tuple(
+        fam.sample_object("box", "train", rng, name=f"big_{i}", size_class="large") for i in range(30)
+    )
+    with pytest.raises(InputError, match="fit"):
+        demos.sample_scene("pour", "train", rng, extra=extra)

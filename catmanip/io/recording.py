@@ -5,6 +5,8 @@ simulator writes it::
     DIR/camera.json          intrinsics (+ T_world_camera when known)
     DIR/color/000000.png     8-bit RGB, one per frame
     DIR/depth/000000.png     16-bit depth in camera.json's depth_scale units per metre (1000: mm), 0 = none
+    DIR/masks/000000.png     16-bit instance masks (simulator only, evaluation only): 0 = nothing,
+                             1 = table, 2 + i = object i of truth.json
     DIR/truth.json           simulator ground truth, for evaluation only (absent in real recordings)
 
 Frames are numbered from 0 without gaps. Nothing on the learning path reads truth.json.
@@ -60,6 +62,14 @@ class Recording:
         color = read_color_png(color_path) if color_path.is_file() else None
         self.intrinsics.check_image(depth.shape, f"depth image '{self.path / 'depth' / name}'")
         return RGBDFrame(depth=depth, intrinsics=self.intrinsics, color=color)
+
+    def mask(self, index: int) -> np.ndarray:
+        """Instance mask of frame ``index`` (simulator recordings; evaluation only): (H, W) uint16,
+        0 = nothing, 1 = table, 2 + i = object i of truth.json."""
+        path = self.path / "masks" / frame_name(index)
+        if not path.is_file():
+            raise DataFileError(f"'{path}' does not exist: only simulated recordings have masks")
+        return read_depth_png(path)
 
     def frames(self) -> Iterator[RGBDFrame]:
         """All frames in order."""
@@ -145,14 +155,18 @@ class RecordingWriter:
         self.num_frames = 0
         self._closed = False
 
-    def add_frame(self, color: np.ndarray, depth_m: np.ndarray) -> int:
-        """Writes the next frame: (H, W, 3) uint8 RGB and (H, W) float metres (0 = none). Returns its index."""
+    def add_frame(self, color: np.ndarray, depth_m: np.ndarray, mask: np.ndarray | None = None) -> int:
+        """Writes the next frame: (H, W, 3) uint8 RGB, (H, W) float metres (0 = none) and optionally an
+        (H, W) uint16 instance mask (evaluation only). Returns the frame's index."""
         self.intrinsics.check_image(np.shape(depth_m), "depth")
         name = frame_name(self.num_frames)
         write_color_png(self.partial / "color" / name, color)
         write_depth_png(
             self.partial / "depth" / name, depth_to_png_units(depth_m, self.intrinsics.depth_scale)
         )
+        if mask is not None:
+            (self.partial / "masks").mkdir(exist_ok=True)
+            write_depth_png(self.partial / "masks" / name, mask)
         self.num_frames += 1
         return self.num_frames - 1
 

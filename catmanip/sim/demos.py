@@ -209,6 +209,7 @@ def _truth_objects(world, setup: SceneSetup) -> list[dict]:
             "name": m.name,
             "category": m.category,
             "instance_id": i + 1,
+            "mask_value": i + 2,
             "params": m.params,
             "color": list(m.color),
             "keypoints": {k: np.asarray(v).tolist() for k, v in m.keypoints.items()},
@@ -242,10 +243,11 @@ class _Recorder:
         self.frames: list[dict[str, list]] = []
 
     def record(self) -> int:
-        out = self.world.render(segmentation=False)
+        out = self.world.render(segmentation=True)
         depth = self._noise(out.depth, self.noise_rng) if self.noise_rng is not None else out.depth
         if self.writer is not None:
-            self.writer.add_frame(out.color, depth)
+            mask = (out.instance + 1).astype(np.uint16)  # 0 nothing, 1 table, 2 + i object i
+            self.writer.add_frame(out.color, depth, mask)
         self.frames.append({n: T.tolist() for n, T in self.world.object_poses().items()})
         return len(self.frames) - 1
 
@@ -272,6 +274,7 @@ def run_demo(
     *,
     noise: bool = True,
     extra: tuple[ObjectModel, ...] = (),
+    num_distractors: int | None = None,
 ) -> dict:
     """Samples a scene of ``task`` and performs it with the hand, recording frames into ``writer``.
 
@@ -281,7 +284,7 @@ def run_demo(
     from catmanip.sim.world import World
 
     seeds = rng.spawn(3)
-    setup = sample_scene(task, split, seeds[0], extra=extra)
+    setup = sample_scene(task, split, seeds[0], extra=extra, num_distractors=num_distractors)
     jitter, noise_rng = seeds[1], (seeds[2] if noise else None)
     by_name = {m.name: m for m in setup.models}
     tool, target = by_name[setup.tool], by_name[setup.target]
@@ -381,12 +384,13 @@ def run_test_scene(
     *,
     noise: bool = True,
     extra: tuple[ObjectModel, ...] = (),
+    num_distractors: int | None = None,
 ) -> dict:
     """A static scene of ``task`` with the robot's gripper and the ideal keyposes of both steps in truth."""
     from catmanip.sim.world import World
 
     seeds = rng.spawn(3)
-    setup = sample_scene(task, split, seeds[0], extra=extra, agent="gripper")
+    setup = sample_scene(task, split, seeds[0], extra=extra, agent="gripper", num_distractors=num_distractors)
     by_name = {m.name: m for m in setup.models}
     tool, target = by_name[setup.tool], by_name[setup.target]
     world = World(setup.models, setup.poses, T_world_camera=setup.T_world_camera)
@@ -437,8 +441,11 @@ def write_item(
     noise: bool = True,
     objects_json: str | Path | None = None,
     overwrite: bool = False,
+    num_distractors: int | None = None,
 ) -> bool | None:
     """Generates item ``index`` of a batch (seed sequence ``(seed, index)``) into ``folder``.
+
+    ``num_distractors`` fixes the number of distractors (0..8; default: 1 to 5 at random).
 
     Train items are demonstrations (returns whether the demonstration met the task criterion); test items
     are static scenes (returns None).
@@ -456,7 +463,7 @@ def write_item(
     intrinsics = default_intrinsics()
     run = run_demo if split == "train" else run_test_scene
     writer = RecordingWriter(folder, intrinsics, overwrite=overwrite)
-    truth = run(task, split, rng, writer, noise=noise, extra=extra)
+    truth = run(task, split, rng, writer, noise=noise, extra=extra, num_distractors=num_distractors)
     # camera.json gets the pose too (the writer was opened before the camera was sampled).
     from catmanip.io.camera import write_camera_json
 

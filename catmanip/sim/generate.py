@@ -61,7 +61,14 @@ def _check(task: str, split: str, count: int, workers: int) -> None:
 
 
 def _run_item(
-    task: str, split: str, seed: int, index: int, out: str, noise: bool, objects_json: str | None
+    task: str,
+    split: str,
+    seed: int,
+    index: int,
+    out: str,
+    noise: bool,
+    objects_json: str | None,
+    num_distractors: int | None = None,
 ) -> ItemResult:
     # Runs in a worker process: the simulator (and MuJoCo's GL backend) is imported here, not in the parent.
     from catmanip.sim import demos
@@ -69,7 +76,14 @@ def _run_item(
     name = item_name(split, index)
     try:
         success = demos.write_item(
-            task, split, seed, index, Path(out) / name, noise=noise, objects_json=objects_json
+            task,
+            split,
+            seed,
+            index,
+            Path(out) / name,
+            noise=noise,
+            objects_json=objects_json,
+            num_distractors=num_distractors,
         )
     except CatmanipError as err:
         return ItemResult(index, name, False, str(err))
@@ -88,6 +102,7 @@ def generate_dataset(
     objects_json: str | Path | None = None,
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    num_distractors: int | None = None,
 ) -> list[ItemResult]:
     """Generates ``count`` demonstrations (train) or test scenes (test) of ``task`` into ``out``.
 
@@ -103,25 +118,22 @@ def generate_dataset(
         objects_json: Optional OBJECTS.json of user meshes added to this split's object set.
         overwrite: Replace an existing dataset folder.
         progress: Called with (done, count) after each item.
+        num_distractors: Distractors per scene (0..8); default 1 to 5 at random.
 
     Returns:
         One :class:`ItemResult` per item, in index order.
     """
-    _check(task, split, count, workers)
-    out = Path(out)
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise InputError(
-                f"'{out}' already holds data; pass --overwrite to replace it, or choose another --out"
-            )
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_request(task, split, count, workers, out, overwrite)
+    if num_distractors is not None and not 0 <= num_distractors <= 8:
+        raise InputError(f"--distractors: expected 0..8, got {num_distractors}")
     if objects_json is not None and not Path(objects_json).is_file():
         raise InputError(f"--objects: '{objects_json}' does not exist")
-    args = [
-        (task, split, int(seed), i, str(out), bool(noise), str(objects_json) if objects_json else None)
-        for i in range(count)
-    ]
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        shutil.rmtree(out)  # check_request allowed it: overwrite
+    out.mkdir(parents=True, exist_ok=True)
+    user = str(objects_json) if objects_json else None
+    args = [(task, split, int(seed), i, str(out), bool(noise), user, num_distractors) for i in range(count)]
     results: dict[int, ItemResult] = {}
     if workers == 1:
         for a in args:
