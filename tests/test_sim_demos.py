@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 from pathlib import Path
 
@@ -181,3 +182,44 @@ def test_more_objects_than_fit_is_a_clear_error():
     )
     with pytest.raises(InputError, match="fit"):
         demos.sample_scene("pour", "train", rng, extra=extra)
+
+
+def _revolved_obj(path: Path, profile: list[tuple[float, float]], segments: int = 24) -> None:
+    """A closed surface of revolution about z from (radius, z) points, bottom to top, as an OBJ file."""
+    lines, rings = [], []
+    for r, z in profile:
+        ring = []
+        for k in range(segments):
+            a = 2 * np.pi * k / segments
+            lines.append(f"v {r * np.cos(a):.6f} {r * np.sin(a):.6f} {z:.6f}")
+            ring.append(len(lines))
+        rings.append(ring)
+    lines.append(f"v 0 0 {profile[0][1]}")
+    bottom = len(lines)
+    lines.append(f"v 0 0 {profile[-1][1]}")
+    top = len(lines)
+    for lo, hi in itertools.pairwise(rings):
+        for k in range(segments):
+            a, b, c, d = lo[k], lo[(k + 1) % segments], hi[(k + 1) % segments], hi[k]
+            lines.append(f"f {a} {b} {c} {d}")
+    for k in range(segments):
+        lines.append(f"f {bottom} {rings[0][(k + 1) % segments]} {rings[0][k]}")
+        lines.append(f"f {top} {rings[-1][k]} {rings[-1][(k + 1) % segments]}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_user_mesh_takes_a_task_role(tmp_path):
+    # A user's own bottle (body, shoulder, neck) becomes the tool of some pouring demonstrations.
+    _revolved_obj(tmp_path / "my_bottle.obj", [(0.03, 0.0), (0.03, 0.12), (0.012, 0.16), (0.012, 0.2)])
+    spec = tmp_path / "objects.json"
+    spec.write_text(json.dumps([{"path": "my_bottle.obj", "category": "bottle", "scale": 1.0}]))
+    res = generate_dataset("pour", "train", 4, 3, tmp_path / "out", objects_json=spec)
+    assert all(r.ok for r in res)
+    used = []
+    for r in res:
+        truth = json.loads((tmp_path / "out" / r.name / "truth.json").read_text())
+        bottle = next(o for o in truth["objects"] if o["name"] == "bottle")
+        if bottle["source"].endswith("my_bottle.obj"):
+            used.append(truth["success"])
+            assert bottle["keypoints"]["opening"] == pytest.approx([0.0, 0.0, 0.2], abs=1e-6)
+    assert used and all(used)  # it took the role at least once, and the demonstrations still succeed

@@ -17,7 +17,7 @@ colours and instance ids; the two steps with their tool, target, key frame and k
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +26,7 @@ from catmanip import tasks
 from catmanip.exceptions import InputError
 from catmanip.io.recording import RecordingWriter
 from catmanip.sim import objects as fam
-from catmanip.sim.types import DISTRACTOR_CATEGORIES, ObjectModel
+from catmanip.sim.types import DISTRACTOR_CATEGORIES, TASK_CATEGORIES, ObjectModel
 
 #: Frames of a demonstration.
 DEMO_FRAMES = 40
@@ -78,8 +78,59 @@ def _jitter(T: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.n
     return T @ J
 
 
-def task_models(task: str, split: str, rng: np.random.Generator) -> tuple[list[ObjectModel], str, str]:
-    """The task's own objects for ``split``: (models, tool name, target name)."""
+def as_role(model: ObjectModel, category: str) -> ObjectModel:
+    """A user mesh made fit for a task role: the parameters and keypoints the demonstrator and the task
+    criteria read, measured on its mesh (object frame: resting on z = 0, footprint centred at the origin).
+
+    - box: ``sx, sy, sz`` (bounding box) and ``top_center``;
+    - bottle: ``body_radius`` (largest radius about z), ``body_height`` (half the height), ``opening``
+      (centre of the top) and ``bottom_center``;
+    - cup: ``outer_radius``, ``height``, ``rim_center``;
+    - brush: ``tip`` (the +x end at its mean height), ``handle`` (a quarter of the length from the -x end).
+    """
+    v = np.asarray(model.visual.vertices, float)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    height = float(hi[2])
+    params = dict(model.params)
+    kp = {k: np.asarray(x, float) for k, x in model.keypoints.items()}
+    params.update(sx=float(hi[0] - lo[0]), sy=float(hi[1] - lo[1]), sz=height)
+    radius = float(np.max(np.hypot(v[:, 0], v[:, 1])))
+    if category == "box":
+        kp["top_center"] = np.array([0.0, 0.0, height])
+    elif category == "bottle":
+        params.update(body_radius=radius, body_height=0.5 * height)
+        kp.update(opening=np.array([0.0, 0.0, height]), bottom_center=np.zeros(3))
+    elif category == "cup":
+        params.update(outer_radius=radius, height=height)
+        kp.update(rim_center=np.array([0.0, 0.0, height]), bottom_center=np.zeros(3))
+    elif category == "brush":
+        end = v[v[:, 0] > hi[0] - 0.1 * (hi[0] - lo[0])]
+        kp.update(
+            tip=np.array([hi[0], 0.0, float(end[:, 2].mean())]),
+            handle=np.array([lo[0] + 0.25 * (hi[0] - lo[0]), 0.0, float(np.median(v[:, 2]))]),
+        )
+    else:
+        raise InputError(f"as_role: expected a task category (box, bottle, cup, brush), got {category!r}")
+    return replace(model, category=category, params=params, keypoints=kp)
+
+
+def task_models(
+    task: str, split: str, rng: np.random.Generator, user: tuple[ObjectModel, ...] = ()
+) -> tuple[list[ObjectModel], str, str]:
+    """The task's own objects for ``split``: (models, tool name, target name). A user mesh of a role's
+    category takes that role with probability 1/2 (see :func:`as_role`)."""
+    models, tool, target = _procedural_task_models(task, split, rng)
+    for i, m in enumerate(models):
+        mine = [u for u in user if u.category == m.category]
+        if mine and rng.random() < 0.5:
+            pick = mine[int(rng.integers(len(mine)))]
+            models[i] = replace(as_role(pick, m.category), name=m.name)
+    return models, tool, target
+
+
+def _procedural_task_models(
+    task: str, split: str, rng: np.random.Generator
+) -> tuple[list[ObjectModel], str, str]:
     tasks.spec(task)
     if task.startswith("stack"):
         small = fam.sample_object("box", split, rng, name="box_small", size_class="small")
@@ -113,14 +164,16 @@ def sample_scene(
     """A random scene of ``task``: its objects, 1-5 distractors (plus ``extra`` user objects), the agent."""
     from catmanip.sim.world import sample_camera, sample_layout
 
-    models, tool, target = task_models(task, split, rng)
+    roles = tuple(m for m in extra if m.category in TASK_CATEGORIES)
+    others = [m for m in extra if m.category not in TASK_CATEGORIES]
+    models, tool, target = task_models(task, split, rng, roles)
     n = int(rng.integers(1, 6)) if num_distractors is None else int(num_distractors)
     if not 0 <= n <= 8:
         raise InputError(f"num_distractors: expected 0..8, got {n}")
     for i in range(n):
         category = DISTRACTOR_CATEGORIES[int(rng.integers(len(DISTRACTOR_CATEGORIES)))]
         models.append(fam.sample_object(category, split, rng, name=f"{category}_{i}"))
-    models.extend(extra)
+    models.extend(m for m in others if rng.random() < 0.5)  # each joins with probability 1/2
     poses = sample_layout(models, rng, table_size=LAYOUT_AREA, min_gap=MIN_GAP)
     agent_model = (
         fam.sample_object("hand", split, rng, name=agent) if agent == "hand" else fam.make_gripper(agent)
@@ -457,9 +510,6 @@ def write_item(
     extra: tuple[ObjectModel, ...] = ()
     if objects_json is not None:
         extra = tuple(load_objects_json(objects_json))
-        if extra:  # each user object joins this scene with probability 1/2
-            keep = rng.random(len(extra)) < 0.5
-            extra = tuple(m for m, k in zip(extra, keep, strict=True) if k)
     intrinsics = default_intrinsics()
     run = run_demo if split == "train" else run_test_scene
     writer = RecordingWriter(folder, intrinsics, overwrite=overwrite)
