@@ -174,21 +174,27 @@ def sample_scene(
         category = DISTRACTOR_CATEGORIES[int(rng.integers(len(DISTRACTOR_CATEGORIES)))]
         models.append(fam.sample_object(category, split, rng, name=f"{category}_{i}"))
     models.extend(m for m in others if rng.random() < 0.5)  # each joins with probability 1/2
-    poses = sample_layout(models, rng, table_size=LAYOUT_AREA, min_gap=MIN_GAP)
     agent_model = (
         fam.sample_object("hand", split, rng, name=agent) if agent == "hand" else fam.make_gripper(agent)
     )
     rest = _pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
-    # A camera that sees every object (and the agent's rest pose) with a margin.
-    centre = np.mean([T[:3, 3] for T in poses], axis=0)
-    points = [T[:3, 3] + np.array([0.0, 0.0, m.height]) for m, T in zip(models, poses, strict=True)]
-    points += [T[:3, 3] for T in poses] + [rest[:3, 3]]
-    for _ in range(50):
-        T_world_camera = sample_camera(rng, target=(centre[0], centre[1], 0.05))
-        if _all_visible(T_world_camera, np.array(points)):
-            break
+    # A layout and a camera that sees every object (and the agent's rest pose) with a margin: a few
+    # layouts, each with many camera draws, moving the camera back a little after each layout.
+    for attempt in range(6):
+        poses = sample_layout(models, rng, table_size=LAYOUT_AREA, min_gap=MIN_GAP)
+        centre = np.mean([T[:3, 3] for T in poses], axis=0)
+        points = [T[:3, 3] + np.array([0.0, 0.0, m.height]) for m, T in zip(models, poses, strict=True)]
+        points += [T[:3, 3] for T in poses] + [rest[:3, 3]]
+        distance = (0.8 + 0.05 * attempt, 1.2 + 0.1 * attempt)
+        for _ in range(60):
+            T_world_camera = sample_camera(rng, target=(centre[0], centre[1], 0.05), distance=distance)
+            if _all_visible(T_world_camera, np.array(points)):
+                break
+        else:
+            continue
+        break
     else:
-        raise InputError("no camera pose sees every object of the scene; use fewer objects")
+        raise InputError("no camera pose sees every object of the scene; use fewer objects (--distractors)")
     return SceneSetup(
         tuple([agent_model, *models]), tuple([rest, *poses]), T_world_camera, agent, tool, target
     )
