@@ -2,12 +2,12 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Installs everything catmanip needs on a fresh Debian 12 machine with Python 3.11 (idempotent):
 # Debian packages (PCL, Eigen, MPI headers for PCL's VTK config, GoogleTest, Mesa for offscreen
-# rendering), a virtual environment at .venv and the package with its C++ build.
+# rendering, Chromium for headless screenshots of meshcat previews), a virtual environment at .venv and the package with its C++ build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 debs=(build-essential pkg-config libpcl-dev libeigen3-dev mpi-default-dev libgtest-dev
-      libegl1 libgl1-mesa-dri libosmesa6)
+      libegl1 libgl1-mesa-dri libosmesa6 chromium)
 missing=()
 for p in "${debs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
