@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Installs everything catmanip needs on a fresh Debian 12 machine with Python 3.11 (idempotent):
 # Debian packages (PCL, Eigen, MPI headers for PCL's VTK config, GoogleTest, Mesa for offscreen
-# rendering, Chromium for headless screenshots of meshcat previews), a virtual environment at .venv and the package with its C++ build.
+# rendering, Chromium for headless screenshots of meshcat previews), a virtual environment at .venv
+# and the package with its C++ build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
