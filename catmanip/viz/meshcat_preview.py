@@ -8,6 +8,8 @@ meshcat is imported lazily (its start-up pulls IPython and PIL): nothing here lo
 
 from __future__ import annotations
 
+import contextlib
+import io
 import shutil
 import subprocess
 import tempfile
@@ -50,7 +52,8 @@ class Preview:
             import meshcat.geometry
 
         self._meshcat = meshcat
-        self.vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; url() returns it
+            self.vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
         self.vis.delete()
 
     def url(self) -> str:
