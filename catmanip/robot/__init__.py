@@ -1,0 +1,26 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Robot models (iiwa14, panda): kinematics, limits, self-collision. See :mod:`catmanip.robot.model`."""
+
+from __future__ import annotations
+
+from catmanip.robot.model import (
+    PANDA_FINGER_OPENING,
+    ROBOTS_DIR,
+    RobotModel,
+    find_robot_data_share,
+    find_robots_dir,
+    load_iiwa14,
+    load_panda,
+    new_collision_data,
+)
+
+__all__ = [
+    "PANDA_FINGER_OPENING",
+    "ROBOTS_DIR",
+    "RobotModel",
+    "find_robot_data_share",
+    "find_robots_dir",
+    "load_iiwa14",
+    "load_panda",
+    "new_collision_data",
+]
