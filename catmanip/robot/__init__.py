@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Robot models (iiwa14, panda): kinematics, limits, self-collision. See :mod:`catmanip.robot.model`."""
+"""Robot models (iiwa14, panda): kinematics, limits, self-collision (:mod:`catmanip.robot.model`) and
+inverse kinematics with placo (:mod:`catmanip.robot.ik`)."""
 
 from __future__ import annotations
 
+from catmanip.robot.ik import IKResult, solve_ik
 from catmanip.robot.model import (
     PANDA_FINGER_OPENING,
     ROBOTS_DIR,
@@ -17,10 +19,12 @@ from catmanip.robot.model import (
 __all__ = [
     "PANDA_FINGER_OPENING",
     "ROBOTS_DIR",
+    "IKResult",
     "RobotModel",
     "find_robot_data_share",
     "find_robots_dir",
     "load_iiwa14",
     "load_panda",
     "new_collision_data",
+    "solve_ik",
 ]
