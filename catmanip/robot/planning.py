@@ -1,0 +1,516 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Collision-free joint-space motion for the arm: obstacle world, RRT-Connect, shortcutting, toppra retiming.
+
+:class:`CollisionWorld` checks the robot's collision geometry (pinocchio placements) against primitive
+obstacles with coal (cached GJK guess off, contacts on: see :func:`~catmanip.robot.model.new_collision_data`)
+plus the robot's self-collision. :func:`plan_path` runs a bidirectional RRT-Connect in the joint box of the
+robot limits, then shortcuts the path; :func:`retime` turns a waypoint polyline into a time-optimal trajectory
+under joint speed and acceleration limits (toppra) and verifies it; :func:`plan_motion` does both.
+
+Why RRT-Connect is written here rather than taken from OMPL 2.0.1: its Python bindings can seed the random
+generator only once per process (``ompl.util.RNG.setSeed`` errors after the first sample) and expose no
+state-sampler hook, so a ``seed`` argument could not make repeated calls reproducible. The algorithm is the
+same (Kuffner and LaValle 2000: extend one tree toward a random sample, connect the other tree greedily,
+swap); edges are checked at ``resolution`` times the joint-space extent (the same convention as OMPL's
+state-validity-checking resolution). Every path is re-checked at 1 ms of the final timed trajectory.
+
+Not thread-safe (uses the robot's mutable pinocchio data).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from catmanip.exceptions import InputError, PlanningError
+from catmanip.robot.model import RobotModel, new_collision_data
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import pinocchio as pin
+import coal
+
+__all__ = [
+    "CollisionWorld",
+    "JointTrajectory",
+    "Obstacle",
+    "plan_motion",
+    "plan_path",
+    "retime",
+]
+
+_BC = "natural"
+_KINDS = ("box", "cylinder", "sphere")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A primitive obstacle in the robot base frame.
+
+    Attributes:
+        kind: ``"box"``, ``"cylinder"`` (axis along its local z) or ``"sphere"``.
+        size: Box: half extents (3,); cylinder: (radius, length); sphere: (radius,). Metres.
+        T_base_obstacle: 4x4 pose of the primitive's centre in the base frame.
+        name: Label for messages.
+    """
+
+    kind: str
+    size: tuple[float, ...]
+    T_base_obstacle: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)
+    name: str = "obstacle"
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise InputError(f"Obstacle.kind: expected one of {_KINDS}, got {self.kind!r}")
+        n = {"box": 3, "cylinder": 2, "sphere": 1}[self.kind]
+        size = tuple(float(v) for v in np.atleast_1d(np.asarray(self.size, dtype=np.float64)))
+        if len(size) != n or not all(np.isfinite(v) and v > 0 for v in size):
+            raise InputError(
+                f"Obstacle.size: a {self.kind} needs {n} positive sizes (metres), got {self.size!r}"
+            )
+        T = np.array(self.T_base_obstacle, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise InputError(
+                f"Obstacle.T_base_obstacle: expected a finite 4x4 transform, got shape {T.shape}"
+            )
+        T.setflags(write=False)
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "T_base_obstacle", T)
+
+    @staticmethod
+    def box(half_extents: Sequence[float], T: np.ndarray | None = None, name: str = "box") -> Obstacle:
+        """A box with the given half extents (metres) at pose ``T`` (default identity)."""
+        return Obstacle("box", tuple(half_extents), np.eye(4) if T is None else T, name)
+
+    @staticmethod
+    def at(position: Sequence[float]) -> np.ndarray:
+        """A 4x4 pose with identity rotation at ``position`` (metres)."""
+        T = np.eye(4)
+        T[:3, 3] = position
+        return T
+
+    def geometry(self) -> coal.CollisionGeometry:
+        """The coal shape."""
+        if self.kind == "box":
+            return coal.Box(*(2.0 * v for v in self.size))
+        if self.kind == "cylinder":
+            return coal.Cylinder(self.size[0], self.size[1])
+        return coal.Sphere(self.size[0])
+
+
+class CollisionWorld:
+    """The robot among fixed primitive obstacles.
+
+    Args:
+        robot: The arm.
+        obstacles: Primitives in the base frame.
+        margin: Extra clearance kept between the robot and the obstacles (coal's ``security_margin``), metres.
+            Self-collision uses the robot's own model, without margin.
+    """
+
+    def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle] = (), margin: float = 0.0) -> None:
+        if not np.isfinite(margin) or margin < 0:
+            raise InputError(f"margin: expected a finite value >= 0 (metres), got {margin!r}")
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        self.margin = float(margin)
+        # one geometry model: the robot's (with its self-collision pairs) plus the obstacles on the universe
+        # joint, each paired with every robot geometry; pinocchio checks all pairs in C++
+        gm = copy.deepcopy(robot.collision_model)
+        n_robot = gm.ngeoms
+        self._obstacle_ids = []
+        for k, o in enumerate(self.obstacles):
+            placement = pin.SE3(o.T_base_obstacle[:3, :3].copy(), o.T_base_obstacle[:3, 3].copy())
+            gid = gm.addGeometryObject(
+                pin.GeometryObject(f"obstacle_{k}_{o.name}", 0, placement, o.geometry())
+            )
+            self._obstacle_ids.append(gid)
+            for i in range(n_robot):
+                gm.addCollisionPair(pin.CollisionPair(i, gid))
+        self.geometry_model = gm
+        self.geometry_data = new_collision_data(gm)
+        n_self = len(robot.collision_model.collisionPairs)
+        for k, req in enumerate(self.geometry_data.collisionRequests):
+            if k >= n_self:
+                req.security_margin = self.margin
+        self.n_checks = 0
+
+    def in_collision(self, q: object) -> bool:
+        """Whether the robot at ``q`` touches an obstacle (within ``margin``) or itself."""
+        qa = self.robot.check_q(q)
+        self.n_checks += 1
+        robot = self.robot
+        return bool(
+            pin.computeCollisions(robot.model, robot.data, self.geometry_model, self.geometry_data, qa, True)
+        )
+
+    def colliding_pairs(self, q: object) -> list[tuple[str, str]]:
+        """The geometry-name pairs in contact at ``q`` (obstacles are named ``obstacle_<k>_<name>``)."""
+        qa = self.robot.check_q(q)
+        gm, gd = self.geometry_model, self.geometry_data
+        pin.computeCollisions(self.robot.model, self.robot.data, gm, gd, qa, False)
+        objs = gm.geometryObjects
+        return [
+            (objs[p.first].name, objs[p.second].name)
+            for p, r in zip(gm.collisionPairs, gd.collisionResults, strict=True)
+            if r.isCollision()
+        ]
+
+    def check_path(self, qs: object) -> int | None:
+        """Index of the first colliding configuration of ``qs`` (shape (N, 7)), or None if all are free."""
+        arr = np.asarray(qs, dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] != self.robot.nq:
+            raise InputError(f"qs: expected shape (N, {self.robot.nq}), got {arr.shape}")
+        for i, q in enumerate(arr):
+            if self.in_collision(q):
+                return i
+        return None
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A timed joint trajectory sampled at regular times.
+
+    Attributes:
+        t: Times, shape (M,), seconds, from 0.
+        q, qd, qdd: Positions (rad), velocities (rad/s), accelerations (rad/s^2), shape (M, 7).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Last time, seconds."""
+        return float(self.t[-1])
+
+
+def _check_endpoint(world: CollisionWorld, q: object, name: str) -> np.ndarray:
+    robot = world.robot
+    qa = robot.check_q(q, name)
+    if not robot.in_limits(qa):
+        bad = [i for i in range(robot.nq) if not robot.q_min[i] <= qa[i] <= robot.q_max[i]]
+        raise InputError(
+            f"{name}: outside the joint limits of {robot.name} at joints {bad} "
+            f"(q={qa[bad].tolist()}, limits {robot.q_min[bad].tolist()}..{robot.q_max[bad].tolist()})"
+        )
+    if world.in_collision(qa):
+        raise InputError(f"{name}: configuration {qa.tolist()} is in collision (obstacles or self)")
+    return qa
+
+
+class _EdgeChecker:
+    def __init__(self, world: CollisionWorld, step: float) -> None:
+        self.world, self.step = world, step
+
+    def free(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the segment a..b is free (a assumed free; b checked)."""
+        d = float(np.linalg.norm(b - a))
+        n = max(1, int(np.ceil(d / self.step)))
+        for k in range(1, n + 1):
+            if self.world.in_collision(a + (b - a) * (k / n)):
+                return False
+        return True
+
+
+def _rrt_connect(
+    world: CollisionWorld,
+    qs: np.ndarray,
+    qg: np.ndarray,
+    rng: np.random.Generator,
+    deadline: float,
+    step: float,
+) -> list[np.ndarray] | None:
+    robot = world.robot
+    lo, hi = robot.q_min, robot.q_max
+    extent = float(np.linalg.norm(hi - lo))
+    rng_max = 0.2 * extent  # OMPL's default range
+    edges = _EdgeChecker(world, step)
+    # trees: node arrays + parent lists
+    trees = [([qs], [-1]), ([qg], [-1])]
+    arrays = [np.array([qs]), np.array([qg])]
+
+    def add(t: int, q: np.ndarray, parent: int) -> int:
+        trees[t][0].append(q)
+        trees[t][1].append(parent)
+        arrays[t] = np.vstack([arrays[t], q])
+        return len(trees[t][0]) - 1
+
+    def nearest(t: int, q: np.ndarray) -> int:
+        return int(np.argmin(np.sum((arrays[t] - q) ** 2, axis=1)))
+
+    def extend(t: int, q: np.ndarray) -> tuple[str, int]:
+        i = nearest(t, q)
+        qn = trees[t][0][i]
+        d = float(np.linalg.norm(q - qn))
+        reached = d <= rng_max
+        qnew = q if reached else qn + (q - qn) * (rng_max / d)
+        if not edges.free(qn, qnew):
+            return "trapped", i
+        j = add(t, qnew, i)
+        return ("reached" if reached else "advanced"), j
+
+    def branch(t: int, j: int) -> list[np.ndarray]:
+        out = []
+        while j >= 0:
+            out.append(trees[t][0][j])
+            j = trees[t][1][j]
+        return out
+
+    if edges.free(qs, qg):
+        return [qs, qg]
+    a = 0
+    while time.perf_counter() < deadline:
+        qr = rng.uniform(lo, hi)
+        status, j = extend(a, qr)
+        if status != "trapped":
+            qnew = trees[a][0][j]
+            b = 1 - a
+            while True:
+                st2, k = extend(b, qnew)
+                if st2 != "advanced" or time.perf_counter() >= deadline:
+                    break
+            if st2 == "reached":
+                pa, pb = branch(a, j), branch(b, k)
+                path = pa[::-1] + pb[1:] if a == 0 else pb[::-1] + pa[1:]
+                return path
+        a = 1 - a
+    return None
+
+
+def _shortcut(
+    path: list[np.ndarray], edges: _EdgeChecker, rng: np.random.Generator, deadline: float, tries: int
+) -> list[np.ndarray]:
+    # greedy vertex reduction, then random shortcuts between points on segments
+    pts = list(path)
+    i = 0
+    while i < len(pts) - 2:
+        if edges.free(pts[i], pts[i + 2]):
+            del pts[i + 1]
+        else:
+            i += 1
+    for _ in range(tries):
+        if len(pts) < 3 or time.perf_counter() >= deadline:
+            break
+        i, j = sorted(rng.choice(len(pts) - 1, size=2, replace=len(pts) - 1 < 2))
+        if i == j:
+            continue
+        u, v = rng.uniform(), rng.uniform()
+        a = pts[i] + u * (pts[i + 1] - pts[i])
+        b = pts[j] + v * (pts[j + 1] - pts[j])
+        old = sum(np.linalg.norm(pts[k + 1] - pts[k]) for k in range(i + 1, j))
+        old += np.linalg.norm(pts[i + 1] - a) + np.linalg.norm(b - pts[j])
+        if np.linalg.norm(b - a) < old - 1e-9 and edges.free(a, b):
+            pts = pts[: i + 1] + [a, b] + pts[j + 1 :]
+    # drop near-duplicate points
+    out = [pts[0]]
+    for p in pts[1:]:
+        if np.linalg.norm(p - out[-1]) > 1e-9:
+            out.append(p)
+    if len(out) == 1:
+        out.append(pts[-1])
+    return out
+
+
+def plan_path(
+    world: CollisionWorld,
+    q_start: object,
+    q_goal: object,
+    *,
+    timeout: float = 2.0,
+    seed: int = 0,
+    resolution: float = 0.002,
+    shortcut_tries: int = 100,
+) -> np.ndarray:
+    """A collision-free joint-space polyline from ``q_start`` to ``q_goal``.
+
+    RRT-Connect inside the joint limits, then vertex reduction and ``shortcut_tries`` random shortcuts.
+    Deterministic for a given ``seed`` (unless ``timeout`` cuts it short).
+
+    Args:
+        world: Robot and obstacles.
+        q_start, q_goal: Joint angles, shape (7,), radians; inside the limits and collision-free.
+        timeout: Planning budget, seconds (the shortcutting gets the same again at most).
+        seed: Seed of the sampler.
+        resolution: Edge checking step as a fraction of the joint box diagonal (0.002: 0.028 rad on iiwa14).
+
+    Returns:
+        Waypoints, shape (K, 7), K >= 2, first ``q_start``, last ``q_goal``, segments checked at ``resolution``.
+
+    Raises:
+        InputError: Start or goal out of limits or in collision (the message names which), bad arguments.
+        PlanningError: No path found within ``timeout``.
+    """
+    if not (np.isfinite(timeout) and timeout > 0):
+        raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
+    if not (np.isfinite(resolution) and 0 < resolution < 0.1):
+        raise InputError(f"resolution: expected a fraction in (0, 0.1), got {resolution!r}")
+    qs = _check_endpoint(world, q_start, "q_start")
+    qg = _check_endpoint(world, q_goal, "q_goal")
+    robot = world.robot
+    step = resolution * float(np.linalg.norm(robot.q_max - robot.q_min))
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    path = _rrt_connect(world, qs, qg, rng, t0 + timeout, step)
+    if path is None:
+        raise PlanningError(
+            f"plan_path: no collision-free path from q_start to q_goal found in {timeout:.3g} s "
+            f"({len(world.obstacles)} obstacles, margin {world.margin} m); the goal may be enclosed, "
+            "or give more time"
+        )
+    path = _shortcut(path, _EdgeChecker(world, step), rng, time.perf_counter() + timeout, shortcut_tries)
+    out = np.array(path)
+    out[0], out[-1] = qs, qg
+    return out
+
+
+def _densify(W: np.ndarray, max_step: float) -> np.ndarray:
+    pts = [W[0]]
+    for a, b in itertools.pairwise(W):
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
+        for k in range(1, n + 1):
+            pts.append(a + (b - a) * (k / n))
+    return np.array(pts)
+
+
+def retime(
+    robot: RobotModel,
+    waypoints: object,
+    *,
+    vel_scale: float = 0.9,
+    acc_scale: float = 0.9,
+    grid: int = 1000,
+    dt: float = 0.01,
+    max_step: float = 0.05,
+    world: CollisionWorld | None = None,
+    check_dt: float | None = None,
+) -> JointTrajectory:
+    """A time-optimal trajectory along the polyline ``waypoints`` under joint speed/acceleration limits (toppra).
+
+    The polyline is densified (at most ``max_step`` rad per joint per step) so that the cubic spline through it
+    stays within a few mrad of the polyline; toppra runs on ``grid`` grid points with the limits scaled by
+    ``vel_scale``/``acc_scale`` (headroom: constraints hold only at the grid points). The result is sampled at
+    ``dt`` (plus the exact end time) and verified: within ``v_max``/``a_max`` (+5 % on acceleration) and, with
+    ``world``, collision-free at every sample (and also at every ``check_dt`` seconds, when given and finer).
+
+    Args:
+        robot: Limits come from it.
+        waypoints: Shape (K, 7), K >= 2, radians.
+
+    Raises:
+        InputError: Bad arguments.
+        PlanningError: toppra failed, or the result breaks a limit or collides.
+    """
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    W = np.asarray(waypoints, dtype=np.float64)
+    if W.ndim != 2 or W.shape[0] < 2 or W.shape[1] != robot.nq or not np.all(np.isfinite(W)):
+        raise InputError(f"waypoints: expected finite shape (K>=2, {robot.nq}), got {W.shape}")
+    for nm, v in (("vel_scale", vel_scale), ("acc_scale", acc_scale)):
+        if not 0 < v <= 1:
+            raise InputError(f"{nm}: expected a value in (0, 1], got {v!r}")
+    if grid < 10 or not dt > 0:
+        raise InputError(f"grid >= 10 and dt > 0 expected, got grid={grid!r}, dt={dt!r}")
+    D = _densify(W, max_step)
+    seg = np.linalg.norm(np.diff(D, axis=0), axis=1)
+    keep = np.r_[True, seg > 1e-12]
+    D = D[keep]
+    if len(D) < 2:  # start == goal: a zero-length trajectory
+        z = np.zeros((1, robot.nq))
+        return JointTrajectory(np.zeros(1), W[:1].copy(), z, z.copy())
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(D, axis=0), axis=1))]
+    s /= s[-1]
+    path = ta.SplineInterpolator(s, D, bc_type=_BC)
+    vmax, amax = robot.v_max * vel_scale, robot.a_max * acc_scale
+    cons = [
+        constraint.JointVelocityConstraint(np.stack([-vmax, vmax], 1)),
+        constraint.JointAccelerationConstraint(np.stack([-amax, amax], 1)),
+    ]
+    fine = dt if check_dt is None else min(dt, check_dt)
+    for attempt in range(3):  # constraints hold at grid points only: refine the grid if samples break them
+        g = grid * 2**attempt
+        inst = algo.TOPPRA(
+            cons, path, gridpoints=np.linspace(*path.path_interval, g), parametrizer="ParametrizeConstAccel"
+        )
+        traj = inst.compute_trajectory(0, 0)
+        if traj is None:
+            raise PlanningError(
+                f"retime: toppra found no feasible parametrisation of the {len(W)}-waypoint path ({g} grid points)"
+            )
+        T = float(traj.duration)
+        dense = _sample(traj, T, fine, W)
+        if _limit_violation(robot, dense) is None:
+            break
+    msg = _limit_violation(robot, dense)
+    if msg is not None:
+        raise PlanningError(f"retime: trajectory breaks the limits with {g} grid points: {msg}")
+    if world is not None:
+        i = world.check_path(dense.q)
+        if i is not None:
+            raise PlanningError(f"retime: timed trajectory collides at t = {dense.t[i]:.4f} s (sample {i})")
+    return dense if fine == dt else _sample(traj, T, dt, W)
+
+
+def _limit_violation(robot: RobotModel, traj: JointTrajectory) -> str | None:
+    vr = float(np.max(np.abs(traj.qd) / robot.v_max))
+    ar = float(np.max(np.abs(traj.qdd) / robot.a_max))
+    if vr > 1.0 + 1e-3 or ar > 1.05:
+        return f"max |qd|/v_max {vr:.4f}, max |qdd|/a_max {ar:.4f}"
+    if not np.all((traj.q >= robot.q_min - 1e-6) & (traj.q <= robot.q_max + 1e-6)):
+        return "leaves the joint position limits"
+    return None
+
+
+def _sample(traj: object, T: float, dt: float, W: np.ndarray) -> JointTrajectory:
+    t = np.arange(0.0, T, dt)
+    t = np.r_[t, T] if t.size == 0 or T - t[-1] > 1e-9 else t
+    q, qd, qdd = (np.asarray(traj(t, k), dtype=np.float64) for k in range(3))  # type: ignore[operator]
+    q[0], q[-1] = W[0], W[-1]
+    qd[0] = qd[-1] = 0.0
+    return JointTrajectory(t, q, qd, qdd)
+
+
+def plan_motion(
+    world: CollisionWorld,
+    q_start: object,
+    q_goal: object,
+    *,
+    check_dt: float | None = 0.001,
+    timeout: float = 2.0,
+    seed: int = 0,
+    resolution: float = 0.002,
+    plan_margin: float = 0.02,
+    **retime_kw: object,
+) -> JointTrajectory:
+    """:func:`plan_path` then :func:`retime`, re-checked against ``world`` every ``check_dt`` seconds
+    (None: only at the returned samples).
+
+    The path is planned with ``plan_margin`` metres of extra clearance (the edge checks are discrete and the
+    spline leaves the polyline by a few mrad), unless the start or goal lies inside that padding; the timed
+    trajectory is checked against ``world`` itself.
+
+    Returns the trajectory sampled at ``retime_kw['dt']`` (default 0.01 s). Raises as those two do.
+    """
+    if not (np.isfinite(plan_margin) and plan_margin >= 0):
+        raise InputError(f"plan_margin: expected metres >= 0, got {plan_margin!r}")
+    padded = (
+        CollisionWorld(world.robot, world.obstacles, margin=world.margin + plan_margin)
+        if plan_margin
+        else world
+    )
+    qs = _check_endpoint(world, q_start, "q_start")
+    qg = _check_endpoint(world, q_goal, "q_goal")
+    if padded is not world and (padded.in_collision(qs) or padded.in_collision(qg)):
+        padded = world  # an endpoint inside the padding: plan against the exact world, re-check all the same
+    W = plan_path(padded, qs, qg, timeout=timeout, seed=seed, resolution=resolution)
+    return retime(world.robot, W, world=world, check_dt=check_dt, **retime_kw)  # type: ignore[arg-type]

@@ -1,0 +1,170 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""catmanip.robot.planning: obstacle world, RRT-Connect with shortcutting, toppra retiming, checks, errors."""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+import numpy as np
+import pytest
+
+from catmanip.exceptions import InputError, PlanningError
+from catmanip.robot import load_iiwa14
+from catmanip.robot.planning import (
+    CollisionWorld,
+    JointTrajectory,
+    Obstacle,
+    plan_motion,
+    plan_path,
+    retime,
+)
+
+Q_A = np.array([-0.9, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
+Q_B = np.array([0.9, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_iiwa14()
+
+
+@pytest.fixture(scope="module")
+def wall_world(robot):
+    wall = Obstacle.box((0.3, 0.03, 0.25), Obstacle.at((0.65, 0.0, 0.25)), name="wall")
+    return CollisionWorld(robot, [wall])
+
+
+def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world):
+    assert not wall_world.in_collision(Q_A) and not wall_world.in_collision(Q_B)
+    line = np.linspace(Q_A, Q_B, 200)
+    assert wall_world.check_path(line) is not None
+    t0 = time.perf_counter()
+    traj = plan_motion(wall_world, Q_A, Q_B, seed=1, dt=0.001)
+    elapsed_ms = 1e3 * (time.perf_counter() - t0)
+    print(f"plan_motion (wall detour, iiwa14): {elapsed_ms:.0f} ms, duration {traj.duration:.2f} s")
+    assert isinstance(traj, JointTrajectory)
+    assert np.allclose(np.diff(traj.t)[:-1], 0.001)
+    assert traj.q.shape == traj.qd.shape == traj.qdd.shape == (len(traj.t), 7)
+    assert wall_world.check_path(traj.q) is None  # 1 ms density, exact model (no margin)
+    assert np.abs(traj.q[0] - Q_A).max() <= 1e-6 and np.abs(traj.q[-1] - Q_B).max() <= 1e-6
+    assert np.abs(traj.qd[0]).max() <= 1e-6 and np.abs(traj.qd[-1]).max() <= 1e-6
+    assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
+    assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
+    assert np.all((traj.q >= robot.q_min) & (traj.q <= robot.q_max))
+
+
+def test_plan_path_is_deterministic_per_seed(wall_world):
+    a = plan_path(wall_world, Q_A, Q_B, seed=7)
+    b = plan_path(wall_world, Q_A, Q_B, seed=7)
+    assert a.shape[1] == 7 and len(a) >= 3  # a detour has at least one corner
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a[0], Q_A)
+    np.testing.assert_array_equal(a[-1], Q_B)
+
+
+def test_plan_path_with_margin_is_free_between_checks(robot, wall_world):
+    # edges are checked every resolution step only: plan with a margin, re-check densely without one
+    padded = CollisionWorld(robot, wall_world.obstacles, margin=0.02)
+    W = plan_path(padded, Q_A, Q_B, seed=2)
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(W)])
+    assert wall_world.check_path(dense) is None
+
+
+def test_free_straight_line_is_one_segment(robot):
+    world = CollisionWorld(robot, [])
+    W = plan_path(world, Q_A, Q_B)
+    assert W.shape == (2, 7)
+
+
+def test_start_in_collision_names_start(robot, wall_world):
+    blocker = Obstacle("sphere", (0.1,), robot.fk(Q_A), name="blocker")
+    world = CollisionWorld(robot, [blocker])
+    with pytest.raises(InputError, match="q_start"):
+        plan_path(world, Q_A, Q_B)
+    with pytest.raises(InputError, match="q_goal"):
+        plan_motion(world, Q_B, Q_A)
+
+
+def test_goal_outside_limits(wall_world, robot):
+    q = Q_B.copy()
+    q[1] = robot.q_max[1] + 0.1
+    with pytest.raises(InputError, match=r"q_goal.*limits"):
+        plan_path(wall_world, Q_A, q)
+    with pytest.raises(InputError):
+        plan_path(wall_world, Q_A, np.zeros(6))
+
+
+def _split_world(robot) -> CollisionWorld:
+    """The plane y = 0 walled off except a slot around the base below z = 0.6: the elbow cannot cross."""
+    obstacles = [
+        Obstacle.box((0.93, 0.01, 1.25), Obstacle.at((1.07, 0.0, 0.75)), name="wall_pos_x"),
+        Obstacle.box((0.93, 0.01, 1.25), Obstacle.at((-1.07, 0.0, 0.75)), name="wall_neg_x"),
+        Obstacle.box((0.14, 0.01, 0.7), Obstacle.at((0.0, 0.0, 1.3)), name="lintel"),
+    ]
+    return CollisionWorld(robot, obstacles)
+
+
+def test_impossible_problem_raises_planning_error_in_time(robot):
+    world = _split_world(robot)
+    qs = np.array([np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
+    qg = np.array([-np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
+    assert not world.in_collision(qs) and not world.in_collision(qg)
+    t0 = time.perf_counter()
+    with pytest.raises(PlanningError, match="no collision-free path"):
+        plan_path(world, qs, qg, timeout=0.05)
+    assert time.perf_counter() - t0 < 1.0
+    with pytest.raises(PlanningError):
+        plan_motion(world, qs, qg, timeout=0.05)
+
+
+def test_deep_overlap_is_reported_despite_cached_gjk_pitfall(robot):
+    # link 3 is a cylinder of radius 0.07 m on the z axis at q = 0, centre at z = 0.6445 m
+    box = Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 - 0.03, 0.0, 0.6445)), name="bite")
+    world = CollisionWorld(robot, [box])
+    far = CollisionWorld(
+        robot, [Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0, 0.6445)))]
+    )
+    hits = 0
+    for q1 in np.linspace(-2.5, 2.5, 300):  # joint 1 spins link 3 about its own axis: the overlap stays 3 cm
+        q = np.zeros(7)
+        q[0] = q1
+        assert not far.in_collision(q)
+        hits += world.in_collision(q)
+    assert hits == 300
+    assert any("bite" in b for _, b in world.colliding_pairs(np.zeros(7)))
+
+
+def test_margin_inflates_obstacles(robot):
+    box = Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0.0, 0.6445)))
+    assert not CollisionWorld(robot, [box]).in_collision(np.zeros(7))
+    assert CollisionWorld(robot, [box], margin=0.02).in_collision(np.zeros(7))
+
+
+def test_retime_straight_segment_and_inputs(robot):
+    traj = retime(robot, np.stack([Q_A, Q_B]), dt=0.001)
+    assert np.abs(traj.q[-1] - Q_B).max() <= 1e-6
+    assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
+    assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
+    # joint 0 moves 1.8 rad at <= 0.9 v_max: at least 1.8 / (0.9 * 1.4835) s
+    assert traj.duration >= 1.8 / (0.9 * robot.v_max[0])
+    with pytest.raises(InputError):
+        retime(robot, Q_A[None, :])
+    with pytest.raises(InputError):
+        retime(robot, np.stack([Q_A, Q_B]), vel_scale=1.5)
+
+
+def test_retime_detects_collision_of_unchecked_path(robot, wall_world):
+    with pytest.raises(PlanningError, match="collides"):
+        retime(robot, np.stack([Q_A, Q_B]), world=wall_world)
+
+
+def test_obstacle_validation():
+    with pytest.raises(InputError):
+        Obstacle("cone", (1.0,))
+    with pytest.raises(InputError):
+        Obstacle("box", (0.1, 0.1))
+    with pytest.raises(InputError):
+        Obstacle("sphere", (-1.0,))
+    cyl = Obstacle("cylinder", (0.1, 0.5))
+    assert cyl.size == (0.1, 0.5)
