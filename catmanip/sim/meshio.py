@@ -311,7 +311,8 @@ def load_mesh(path: str | Path) -> Mesh:
 # --------------------------------------------------------------------------------------------------
 
 
-def _check_color(color: object, what: str) -> tuple[int, int, int]:
+def check_color(color: object, what: str) -> tuple[int, int, int]:
+    """An RGB colour as three ints in 0..255; raises InputError naming ``what`` otherwise."""
     if isinstance(color, np.ndarray):
         color = color.tolist()
     if (
@@ -424,7 +425,7 @@ def user_object(
         isinstance(n_slabs, bool) or not isinstance(n_slabs, numbers.Integral) or not 1 <= n_slabs <= 16
     ):
         raise InputError(f"n_slabs: expected an integer in 1..16 or None, got {n_slabs!r}")
-    rgb = DEFAULT_USER_COLOR if color is None else _check_color(color, "color")
+    rgb = DEFAULT_USER_COLOR if color is None else check_color(color, "color")
     p = Path(path)
     if name is not None and (not isinstance(name, str) or not name.strip()):
         raise InputError(f"name: expected a non-empty string or None, got {name!r}")
@@ -536,7 +537,7 @@ def load_objects_json(path: str | Path) -> list[ObjectModel]:
         color = entry.get("color")
         if color is not None:
             try:
-                color = _check_color(color, f"{where}: 'color'")
+                color = check_color(color, f"{where}: 'color'")
             except InputError as exc:
                 raise DataFileError(str(exc)) from exc
         name = entry.get("name")

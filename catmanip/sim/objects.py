@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from catmanip.exceptions import InputError
-from catmanip.sim.meshio import convex_hull_mesh, signed_volume
+from catmanip.sim.meshio import check_color, convex_hull_mesh, signed_volume
 from catmanip.sim.types import (
     AGENT_CATEGORIES,
     DISTRACTOR_CATEGORIES,
@@ -293,19 +293,7 @@ def _check_name(name: object) -> str:
 
 
 def _check_color(color: object, category: str) -> tuple[int, int, int]:
-    if isinstance(color, np.ndarray):
-        color = color.tolist()
-    if (
-        not isinstance(color, Sequence)
-        or isinstance(color, str)
-        or len(color) != 3
-        or any(
-            isinstance(c, bool) or not isinstance(c, numbers.Integral) or not 0 <= int(c) <= 255
-            for c in color
-        )
-    ):
-        raise InputError(f"{category} color: expected 3 integers in 0..255 (RGB), got {color!r}")
-    return (int(color[0]), int(color[1]), int(color[2]))
+    return check_color(color, f"{category} color")
 
 
 def _check_params(
