@@ -10,17 +10,28 @@ from __future__ import annotations
 
 import contextlib
 import io
+import logging
 import shutil
 import subprocess
 import tempfile
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from catmanip.exceptions import CatmanipError, InputError
 from catmanip.perception.scene import SceneObservation
 from catmanip.viz.overlay import PALETTE
+
+if TYPE_CHECKING:
+    from catmanip.robot.model import RobotModel
+    from catmanip.robot.planning import JointTrajectory
+
+_log = logging.getLogger(__name__)
+
+#: meshcat cylinders run along their local y axis, coal/URDF ones along z: this maps y onto z.
+_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
 
 
 def _hex(rgb: np.ndarray | tuple[int, int, int]) -> int:
@@ -55,6 +66,10 @@ class Preview:
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; url() returns it
             self.vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
         self.vis.delete()
+        # id(robot) -> (robot, visual GeometryModel, GeometryData, [(geometry index, fixed local transform, meshcat geometry)])
+        self._robots: dict[int, tuple[object, object, object, list[tuple[int, np.ndarray, object]]]] = {}
+        # meshcat path prefix -> (robot id, T_world_base)
+        self._robot_names: dict[str, tuple[int, np.ndarray]] = {}
 
     def url(self) -> str:
         """The live viewer's address (loopback)."""
@@ -154,6 +169,172 @@ class Preview:
                 g.LineBasicMaterial(color=_hex(color), linewidth=3),
             )
         )
+
+    def _visual(
+        self, robot: RobotModel
+    ) -> tuple[object, object, object, list[tuple[int, np.ndarray, object]]]:
+        """The robot's visual GeometryModel (built once per robot), its data and the drawable geometries."""
+        entry = self._robots.get(id(robot))
+        if entry is not None and entry[0] is robot:
+            return entry
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            import pinocchio as pin
+        try:
+            gmodel = pin.buildGeomFromUrdf(
+                robot.model,
+                str(robot.urdf_path),
+                pin.GeometryType.VISUAL,
+                package_dirs=list(robot.package_dirs),
+            )
+        except (RuntimeError, ValueError) as err:
+            raise InputError(f"cannot build the visual model of '{robot.urdf_path}': {err}") from None
+        entry = (robot, gmodel, pin.GeometryData(gmodel), [])
+        self._robots[id(robot)] = entry
+        return entry
+
+    def _geometry(self, go: object) -> tuple[object, np.ndarray] | None:
+        """A meshcat geometry for a pinocchio GeometryObject and its fixed local transform, or None."""
+        import coal
+
+        g = self._meshcat.geometry
+        shape = go.geometry
+        local = np.eye(4)
+        if isinstance(shape, coal.Box):
+            return g.Box((2.0 * np.asarray(shape.halfSide, float)).tolist()), local
+        if isinstance(shape, coal.Cylinder):
+            return g.Cylinder(2.0 * float(shape.halfLength), float(shape.radius)), _Y_TO_Z
+        if isinstance(shape, coal.Sphere):
+            return g.Sphere(float(shape.radius)), local
+        path = str(getattr(go, "meshPath", ""))
+        suffix = Path(path).suffix.lower()
+        loaders = {".dae": g.DaeMeshGeometry, ".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry}
+        if suffix in loaders and Path(path).is_file():
+            scale = np.asarray(getattr(go, "meshScale", np.ones(3)), float)
+            local = np.diag([*scale, 1.0])
+            return loaders[suffix].from_file(path), local
+        _log.warning("meshcat preview: skipping visual geometry %r (%s)", go.name, type(shape).__name__)
+        return None
+
+    def add_robot(
+        self,
+        robot: RobotModel,
+        q: object,
+        *,
+        name: str = "robot",
+        T_world_base: np.ndarray | None = None,
+    ) -> None:
+        """Draws ``robot``'s URDF visual geometry (primitives or meshes, in their URDF colours) at ``q``.
+
+        Args:
+            robot: A :class:`~catmanip.robot.RobotModel`.
+            q: Joint angles, shape (7,), radians.
+            name: meshcat path prefix (one robot per name).
+            T_world_base: (4, 4) pose of the robot base in the world; identity if None.
+
+        Raises:
+            InputError: Bad ``q`` or pose.
+        """
+        qa = robot.check_q(q)
+        T = np.eye(4) if T_world_base is None else _check_pose(T_world_base, "T_world_base")
+        g = self._meshcat.geometry
+        _, gmodel, _, drawn = self._visual(robot)
+        if not drawn:
+            for i, go in enumerate(gmodel.geometryObjects):
+                made = self._geometry(go)
+                if made is not None:
+                    drawn.append((i, made[1], made[0]))
+        self.vis[name].delete()
+        for i, _, geom in drawn:
+            go = gmodel.geometryObjects[i]
+            rgba = np.clip(np.asarray(go.meshColor, float), 0.0, 1.0)
+            material = g.MeshLambertMaterial(
+                color=_hex(np.round(rgba[:3] * 255)), opacity=float(rgba[3]), transparent=bool(rgba[3] < 1.0)
+            )
+            self.vis[name][go.name].set_object(geom, material)
+        self._robot_names[name] = (id(robot), T)
+        self.set_robot_configuration(robot, qa, name=name)
+
+    def _placements(self, robot: RobotModel, q: np.ndarray, T: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        import pinocchio as pin
+
+        _, gmodel, gdata, drawn = self._visual(robot)
+        pin.forwardKinematics(robot.model, robot.data, q)
+        pin.updateGeometryPlacements(robot.model, robot.data, gmodel, gdata)
+        return [
+            (gmodel.geometryObjects[i].name, T @ np.asarray(gdata.oMg[i].homogeneous) @ local)
+            for i, local, _ in drawn
+        ]
+
+    def _robot_pose(self, robot: RobotModel, name: str, T_world_base: np.ndarray | None) -> np.ndarray:
+        known = self._robot_names.get(name)
+        if known is None or known[0] != id(robot):
+            raise InputError(f"no robot {robot.name!r} named {name!r} in this preview: call add_robot first")
+        if T_world_base is None:
+            return known[1]
+        return _check_pose(T_world_base, "T_world_base")
+
+    def set_robot_configuration(self, robot: RobotModel, q: object, *, name: str = "robot") -> None:
+        """Moves the robot drawn by :meth:`add_robot` under ``name`` to ``q`` (radians, shape (7,)).
+
+        Raises:
+            InputError: Bad ``q``, or no such robot in this preview.
+        """
+        qa = robot.check_q(q)
+        T = self._robot_pose(robot, name, None)
+        for gname, M in self._placements(robot, qa, T):
+            self.vis[name][gname].set_transform(M)
+
+    def animate_trajectory(
+        self,
+        robot: RobotModel,
+        trajectory: JointTrajectory,
+        *,
+        name: str = "robot",
+        fps: float = 30,
+        T_world_base: np.ndarray | None = None,
+        repetitions: int = 1,
+    ) -> None:
+        """Animates the robot along ``trajectory`` (one keyframe per ``1 / fps`` s of trajectory time; q
+        linearly interpolated). Adds the robot at the trajectory's start first if ``name`` is not drawn yet.
+        The animation plays in the live viewer and is kept in :meth:`static_html`.
+
+        Raises:
+            InputError: Bad trajectory, ``fps`` or pose.
+        """
+        from meshcat.animation import Animation
+
+        t = np.asarray(trajectory.t, dtype=np.float64).reshape(-1)
+        qs = np.asarray(trajectory.q, dtype=np.float64)
+        if (
+            qs.ndim != 2
+            or qs.shape != (len(t), robot.nq)
+            or len(t) < 1
+            or not np.all(np.isfinite(t))
+            or not np.all(np.isfinite(qs))
+            or np.any(np.diff(t) < 0)
+        ):
+            raise InputError(
+                f"trajectory: expected increasing finite t (M,) and q (M, {robot.nq}), "
+                f"got shapes {t.shape} and {qs.shape}"
+            )
+        if not (np.isfinite(fps) and fps > 0):
+            raise InputError(f"fps: expected a positive frame rate, got {fps!r}")
+        known = self._robot_names.get(name)
+        if known is None or known[0] != id(robot) or T_world_base is not None:
+            self.add_robot(robot, qs[0], name=name, T_world_base=T_world_base)
+        T = self._robot_pose(robot, name, None)
+        duration = float(t[-1] - t[0])
+        n_frames = int(np.floor(duration * fps + 1e-9)) + 1
+        rate = max(1, round(fps))
+        anim = Animation(default_framerate=rate)
+        for k in range(n_frames):
+            tk = t[0] + min(k / fps, duration)
+            q = np.array([np.interp(tk, t, qs[:, j]) for j in range(robot.nq)])
+            with anim.at_frame(self.vis, k * rate / fps) as frame:
+                for gname, M in self._placements(robot, q, T):
+                    frame[name][gname].set_transform(M)
+        self.vis.set_animation(anim, play=True, repetitions=repetitions)
 
     def set_camera(self, eye: np.ndarray, target: np.ndarray) -> None:
         """Points the viewer's camera from ``eye`` at ``target`` (world, z up; meshcat's three.js camera is
