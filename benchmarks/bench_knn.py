@@ -25,15 +25,12 @@ from _one_core import PINNED as _PINNED  # first: restricts the process to one c
 
 # isort: split
 import argparse
-import gc
-import statistics
 import sys
-import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import torch
+from _timing import timed_interleaved
 from scipy.spatial import cKDTree
 
 import catmanip.perception as cp
@@ -46,27 +43,6 @@ except RuntimeError:  # already set (parallel work has started)
 
 K = 20
 CHUNK_BYTES = 512 * 1024**2  # float32 distances per torch chunk (cdist's own temporaries stay well < 2 GB)
-
-
-def timed_interleaved(
-    fns: dict[str, Callable[[], Any]], repeats: int
-) -> tuple[dict[str, float], dict[str, Any]]:
-    """One untimed warm-up call each, then ``repeats`` rounds in which every method runs once in turn
-    (interleaved, so that a burst of load from other processes hits all methods alike), with the GC off.
-    Returns (median ms per method, last result per method)."""
-    results = {name: fn() for name, fn in fns.items()}
-    times: dict[str, list[float]] = {name: [] for name in fns}
-    gc.collect()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for name, fn in fns.items():
-                t0 = time.perf_counter()
-                results[name] = fn()
-                times[name].append((time.perf_counter() - t0) * 1e3)
-    finally:
-        gc.enable()
-    return {name: statistics.median(t) for name, t in times.items()}, results
 
 
 def torch_knn(pts: torch.Tensor, k: int, chunk: int, starts: list[int]) -> torch.Tensor:

@@ -34,19 +34,17 @@ from _one_core import PINNED as _PINNED  # first: restricts the process to one c
 
 # isort: split
 import argparse
-import gc
 import importlib.util
 import json
 import os
-import statistics
 import subprocess
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _timing import timed_interleaved
 
 from catmanip.sim import objects as fam
 from catmanip.sim.world import World, look_at, sample_camera, sample_layout, select_gl_backend
@@ -68,26 +66,6 @@ _THREAD_VARS = (
     "NUMEXPR_NUM_THREADS",
     "VECLIB_MAXIMUM_THREADS",
 )
-
-
-def timed_interleaved(
-    fns: dict[str, Callable[[], Any]], repeats: int
-) -> tuple[dict[str, float], dict[str, Any]]:
-    """One untimed warm-up call each, then ``repeats`` rounds in which every method runs once in turn
-    (interleaved), with the GC off. Returns (median ms per method, last result per method)."""
-    results = {name: fn() for name, fn in fns.items()}
-    times: dict[str, list[float]] = {name: [] for name in fns}
-    gc.collect()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for name, fn in fns.items():
-                t0 = time.perf_counter()
-                results[name] = fn()
-                times[name].append((time.perf_counter() - t0) * 1e3)
-    finally:
-        gc.enable()
-    return {name: statistics.median(t) for name, t in times.items()}, results
 
 
 # --------------------------------------------------------------------------------------------------
