@@ -5,6 +5,7 @@ planning and retiming (:mod:`catmanip.robot.planning`)."""
 
 from __future__ import annotations
 
+from catmanip.robot.collision import CollisionWorld, Obstacle
 from catmanip.robot.ik import IKResult, solve_ik
 from catmanip.robot.model import (
     PANDA_FINGER_OPENING,
@@ -17,9 +18,7 @@ from catmanip.robot.model import (
     new_collision_data,
 )
 from catmanip.robot.planning import (
-    CollisionWorld,
     JointTrajectory,
-    Obstacle,
     plan_motion,
     plan_path,
     retime,
