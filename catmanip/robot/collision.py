@@ -122,6 +122,12 @@ class CollisionWorld:
                 req.security_margin = self.margin
         self.n_checks = 0
 
+    def padded(self, extra_margin: float) -> CollisionWorld:
+        """The same world with ``extra_margin`` metres more clearance on robot-vs-environment pairs."""
+        if not (np.isfinite(extra_margin) and extra_margin >= 0):
+            raise InputError(f"extra_margin: expected metres >= 0, got {extra_margin!r}")
+        return CollisionWorld(self.robot, self.obstacles, margin=self.margin + float(extra_margin))
+
     def in_collision(self, q: object) -> bool:
         """Whether the robot at ``q`` touches an obstacle (within ``margin``) or itself."""
         qa = self.robot.check_q(q)

@@ -375,11 +375,7 @@ def plan_motion(
     """
     if not (np.isfinite(plan_margin) and plan_margin >= 0):
         raise InputError(f"plan_margin: expected metres >= 0, got {plan_margin!r}")
-    padded = (
-        CollisionWorld(world.robot, world.obstacles, margin=world.margin + plan_margin)
-        if plan_margin
-        else world
-    )
+    padded = world.padded(plan_margin) if plan_margin else world
     qs = _check_endpoint(world, q_start, "q_start")
     qg = _check_endpoint(world, q_goal, "q_goal")
     if padded is not world and (padded.in_collision(qs) or padded.in_collision(qg)):
