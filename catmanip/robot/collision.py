@@ -11,6 +11,7 @@ Not thread-safe (uses the robot's mutable pinocchio data).
 from __future__ import annotations
 
 import copy
+import fnmatch
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -25,31 +26,34 @@ with warnings.catch_warnings():
     import pinocchio as pin
 import coal
 
-__all__ = ["CollisionWorld", "Obstacle"]
+__all__ = ["Attachment", "CollisionWorld", "Obstacle"]
 
-_KINDS = ("box", "cylinder", "sphere")
+_KINDS = ("box", "cylinder", "sphere", "convex")
 
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A primitive obstacle in the robot base frame.
+    """An obstacle shape at a pose in the robot base frame (or, attached, in a robot frame).
 
     Attributes:
-        kind: ``"box"``, ``"cylinder"`` (axis along its local z) or ``"sphere"``.
-        size: Box: half extents (3,); cylinder: (radius, length); sphere: (radius,). Metres.
-        T_base_obstacle: 4x4 pose of the primitive's centre in the base frame.
-        name: Label for messages.
+        kind: ``"box"``, ``"cylinder"`` (axis along its local z), ``"sphere"`` or ``"convex"`` (the convex
+            hull of ``vertices``).
+        size: Box: half extents (3,); cylinder: (radius, length); sphere: (radius,); convex: (). Metres.
+        T_base_obstacle: 4x4 pose of the shape's frame in the base frame (in the parent frame when attached).
+        name: Label for messages and for :class:`CollisionWorld`'s ``allowed`` patterns.
+        vertices: Convex only: (N, 3) float64 points in the shape's frame, N >= 4, not all in one plane.
     """
 
     kind: str
     size: tuple[float, ...]
     T_base_obstacle: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)
     name: str = "obstacle"
+    vertices: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind not in _KINDS:
             raise InputError(f"Obstacle.kind: expected one of {_KINDS}, got {self.kind!r}")
-        n = {"box": 3, "cylinder": 2, "sphere": 1}[self.kind]
+        n = {"box": 3, "cylinder": 2, "sphere": 1, "convex": 0}[self.kind]
         size = tuple(float(v) for v in np.atleast_1d(np.asarray(self.size, dtype=np.float64)))
         if len(size) != n or not all(np.isfinite(v) and v > 0 for v in size):
             raise InputError(
@@ -63,11 +67,37 @@ class Obstacle:
         T.setflags(write=False)
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "T_base_obstacle", T)
+        if self.kind == "convex":
+            V = np.array(self.vertices if self.vertices is not None else np.zeros((0, 3)), dtype=np.float64)
+            if V.ndim != 2 or V.shape[1] != 3 or len(V) < 4 or not np.all(np.isfinite(V)):
+                raise InputError(
+                    f"Obstacle {self.name!r}: a convex obstacle needs finite vertices of shape (N>=4, 3), got "
+                    f"{V.shape}; use a box for fewer points"
+                )
+            sv = np.linalg.svd(V - V.mean(axis=0), compute_uv=False)
+            if sv[2] < 1e-6 * max(sv[0], 1e-12):
+                raise InputError(
+                    f"Obstacle {self.name!r}: the {len(V)} vertices lie in one plane (or line); a convex hull "
+                    "needs volume: add points off the plane or use a thin box"
+                )
+            V.setflags(write=False)
+            object.__setattr__(self, "vertices", V)
+        elif self.vertices is not None:
+            raise InputError(
+                f"Obstacle {self.name!r}: vertices are for kind 'convex' only, got a {self.kind}"
+            )
 
     @staticmethod
     def box(half_extents: Sequence[float], T: np.ndarray | None = None, name: str = "box") -> Obstacle:
         """A box with the given half extents (metres) at pose ``T`` (default identity)."""
         return Obstacle("box", tuple(half_extents), np.eye(4) if T is None else T, name)
+
+    @staticmethod
+    def hull(points: object, T: np.ndarray | None = None, name: str = "hull") -> Obstacle:
+        """The convex hull of (N, 3) ``points`` (metres, in the frame ``T`` places; default the base frame)."""
+        return Obstacle(
+            "convex", (), np.eye(4) if T is None else T, name, np.asarray(points, dtype=np.float64)
+        )
 
     @staticmethod
     def at(position: Sequence[float]) -> np.ndarray:
@@ -82,29 +112,100 @@ class Obstacle:
             return coal.Box(*(2.0 * v for v in self.size))
         if self.kind == "cylinder":
             return coal.Cylinder(self.size[0], self.size[1])
-        return coal.Sphere(self.size[0])
+        if self.kind == "sphere":
+            return coal.Sphere(self.size[0])
+        pts = coal.StdVec_Vec3s()
+        for p in self.vertices:  # type: ignore[union-attr]
+            pts.append(np.ascontiguousarray(p))
+        return coal.Convex.convexHull(pts, False, None)
+
+    def moved(self, T: np.ndarray, name: str | None = None) -> Obstacle:
+        """The same shape at pose ``T`` (and optionally another name)."""
+        return Obstacle(self.kind, self.size, T, self.name if name is None else name, self.vertices)
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """An object carried by the robot: it moves with ``frame`` and collides with the obstacles and with the
+    robot's links except those it may touch.
+
+    Attributes:
+        obstacle: Its shape; ``obstacle.T_base_obstacle`` is read as ``T_frame_object`` (pose in ``frame``).
+        frame: A robot frame (default the tool centre point ``"tcp"``).
+        touch: fnmatch patterns of robot geometry names allowed to touch it; empty: the geometries on the
+            same joint as ``frame`` (the hand, its fingers and the last link).
+    """
+
+    obstacle: Obstacle
+    frame: str = "tcp"
+    touch: tuple[str, ...] = ()
+
+
+def _matches(name: str, patterns: Sequence[str]) -> bool:
+    return any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
 
 class CollisionWorld:
-    """The robot among fixed primitive obstacles.
+    """The robot among fixed obstacles, optionally carrying objects.
 
     Args:
         robot: The arm.
-        obstacles: Primitives in the base frame.
-        margin: Extra clearance kept between the robot and the obstacles (coal's ``security_margin``), metres.
-            Self-collision uses the robot's own model, without margin.
+        obstacles: Shapes in the base frame.
+        margin: Extra clearance kept between the robot (and what it carries) and the obstacles (coal's
+            ``security_margin``), metres. Self-collision uses the robot's own model, without margin.
+        attached: Objects carried by the robot (see :class:`Attachment`).
+        allowed: Pairs of fnmatch patterns ``(a, b)``: a pair of geometries whose names match ``a`` and ``b``
+            (either order) is not checked. Names: robot geometries as in the robot's collision model,
+            obstacles and attachments by their ``name``. E.g. ``("gripper_*", "box_0")`` lets the hand touch
+            the box it is about to grasp, ``("box_0", "table")`` lets a grasped box leave the table.
+
+    Raises:
+        InputError: A bad margin, an unknown attachment frame, or a malformed ``allowed`` entry.
     """
 
-    def __init__(self, robot: RobotModel, obstacles: Sequence[Obstacle] = (), margin: float = 0.0) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        obstacles: Sequence[Obstacle] = (),
+        margin: float = 0.0,
+        *,
+        attached: Sequence[Attachment] = (),
+        allowed: Sequence[tuple[str, str]] = (),
+    ) -> None:
         if not np.isfinite(margin) or margin < 0:
             raise InputError(f"margin: expected a finite value >= 0 (metres), got {margin!r}")
+        for k, o in enumerate(obstacles):
+            if not isinstance(o, Obstacle):
+                raise InputError(f"obstacles[{k}]: expected an Obstacle, got {type(o).__name__}")
+        for k, a in enumerate(attached):
+            if not isinstance(a, Attachment):
+                raise InputError(f"attached[{k}]: expected an Attachment, got {type(a).__name__}")
+            if not robot.model.existFrame(a.frame):
+                raise InputError(f"attached[{k}]: {robot.name} has no frame {a.frame!r}")
+        allowed = tuple(tuple(p) for p in allowed)
+        if not all(len(p) == 2 and all(isinstance(x, str) for x in p) for p in allowed):
+            raise InputError(f"allowed: expected (pattern, pattern) string pairs, got {allowed!r}")
         self.robot = robot
         self.obstacles = tuple(obstacles)
+        self.attached = tuple(attached)
+        self.allowed: tuple[tuple[str, str], ...] = allowed  # type: ignore[assignment]
         self.margin = float(margin)
-        # one geometry model: the robot's (with its self-collision pairs) plus the obstacles on the universe
-        # joint, each paired with every robot geometry; pinocchio checks all pairs in C++
+        # one geometry model: the robot's (with its self-collision pairs), the obstacles on the universe joint
+        # and the attachments on their frames' joints; pinocchio checks all pairs in C++
         gm = copy.deepcopy(robot.collision_model)
-        n_robot = gm.ngeoms
+        # names and joints copied out: references into the geometry vector dangle once it grows
+        robot_names = [g.name for g in gm.geometryObjects]
+        robot_joints = [int(g.parentJoint) for g in gm.geometryObjects]
+        n_robot = len(robot_names)
+
+        def skip(a: str, b: str) -> bool:
+            return any(
+                (fnmatch.fnmatchcase(a, p) and fnmatch.fnmatchcase(b, r))
+                or (fnmatch.fnmatchcase(b, p) and fnmatch.fnmatchcase(a, r))
+                for p, r in allowed
+            )
+
+        env_pairs: list[tuple[int, int]] = []
         self._obstacle_ids = []
         for k, o in enumerate(self.obstacles):
             placement = pin.SE3(o.T_base_obstacle[:3, :3].copy(), o.T_base_obstacle[:3, 3].copy())
@@ -112,24 +213,87 @@ class CollisionWorld:
                 pin.GeometryObject(f"obstacle_{k}_{o.name}", 0, placement, o.geometry())
             )
             self._obstacle_ids.append(gid)
-            for i in range(n_robot):
-                gm.addCollisionPair(pin.CollisionPair(i, gid))
+            env_pairs += [(i, gid) for i in range(n_robot) if not skip(robot_names[i], o.name)]
+        for k, a in enumerate(self.attached):
+            fid = robot.model.getFrameId(a.frame)
+            frame = robot.model.frames[fid]
+            T = a.obstacle.T_base_obstacle
+            placement = frame.placement * pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+            gid = gm.addGeometryObject(
+                pin.GeometryObject(
+                    f"attached_{k}_{a.obstacle.name}",
+                    frame.parentJoint,
+                    fid,
+                    placement,
+                    a.obstacle.geometry(),
+                )
+            )
+            for i, (gname, joint) in enumerate(zip(robot_names, robot_joints, strict=True)):
+                touching = _matches(gname, a.touch) if a.touch else joint == frame.parentJoint
+                if not touching and not skip(gname, a.obstacle.name):
+                    env_pairs.append((i, gid))
+            for j, o in enumerate(self.obstacles):
+                if not skip(a.obstacle.name, o.name):
+                    env_pairs.append((gid, self._obstacle_ids[j]))
+        # self pairs first (no margin), then the environment pairs (margin); allowed filters self pairs too
+        keep_self = [
+            (int(p.first), int(p.second))
+            for p in gm.collisionPairs
+            if not skip(robot_names[p.first], robot_names[p.second])
+        ]
+        gm.removeAllCollisionPairs()
+        for i, j in keep_self + env_pairs:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
         self.geometry_model = gm
         self.geometry_data = new_collision_data(gm)
-        n_self = len(robot.collision_model.collisionPairs)
+        n_self = len(keep_self)
         for k, req in enumerate(self.geometry_data.collisionRequests):
             if k >= n_self:
                 req.security_margin = self.margin
         self.n_checks = 0
 
+    def _with(self, **changes: object) -> CollisionWorld:
+        kw: dict[str, object] = {
+            "obstacles": self.obstacles,
+            "margin": self.margin,
+            "attached": self.attached,
+            "allowed": self.allowed,
+        }
+        kw.update(changes)
+        return CollisionWorld(self.robot, **kw)  # type: ignore[arg-type]
+
     def padded(self, extra_margin: float) -> CollisionWorld:
         """The same world with ``extra_margin`` metres more clearance on robot-vs-environment pairs."""
         if not (np.isfinite(extra_margin) and extra_margin >= 0):
             raise InputError(f"extra_margin: expected metres >= 0, got {extra_margin!r}")
-        return CollisionWorld(self.robot, self.obstacles, margin=self.margin + float(extra_margin))
+        return self._with(margin=self.margin + float(extra_margin))
+
+    def without(self, *names: str) -> CollisionWorld:
+        """The same world without the obstacles named ``names`` (all must exist)."""
+        have = {o.name for o in self.obstacles}
+        missing = [n for n in names if n not in have]
+        if missing:
+            raise InputError(f"without: no obstacles named {missing}; the world has {sorted(have)}")
+        return self._with(obstacles=tuple(o for o in self.obstacles if o.name not in names))
+
+    def with_obstacles(self, *obstacles: Obstacle) -> CollisionWorld:
+        """The same world with more obstacles."""
+        return self._with(obstacles=self.obstacles + tuple(obstacles))
+
+    def attach(self, attachment: Attachment) -> CollisionWorld:
+        """The same world with the robot carrying ``attachment`` too."""
+        return self._with(attached=self.attached + (attachment,))
+
+    def detach(self) -> CollisionWorld:
+        """The same world with nothing carried."""
+        return self._with(attached=())
+
+    def allow(self, *pairs: tuple[str, str]) -> CollisionWorld:
+        """The same world with more unchecked pairs (see the ``allowed`` argument)."""
+        return self._with(allowed=self.allowed + tuple(pairs))
 
     def in_collision(self, q: object) -> bool:
-        """Whether the robot at ``q`` touches an obstacle (within ``margin``) or itself."""
+        """Whether the robot at ``q`` (or what it carries) touches an obstacle (within ``margin``) or itself."""
         qa = self.robot.check_q(q)
         self.n_checks += 1
         robot = self.robot
@@ -138,7 +302,8 @@ class CollisionWorld:
         )
 
     def colliding_pairs(self, q: object) -> list[tuple[str, str]]:
-        """The geometry-name pairs in contact at ``q`` (obstacles are named ``obstacle_<k>_<name>``)."""
+        """The geometry-name pairs in contact at ``q`` (obstacles are named ``obstacle_<k>_<name>``,
+        attachments ``attached_<k>_<name>``)."""
         qa = self.robot.check_q(q)
         gm, gd = self.geometry_model, self.geometry_data
         pin.computeCollisions(self.robot.model, self.robot.data, gm, gd, qa, False)

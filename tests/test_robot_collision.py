@@ -1,0 +1,104 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""catmanip.robot.collision: convex hulls, attached objects, allowed pairs, derived worlds."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from catmanip.exceptions import InputError
+from catmanip.robot import load_iiwa14
+from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_iiwa14()
+
+
+def _corners(half: np.ndarray) -> np.ndarray:
+    return np.array([np.multiply(s, half) for s in itertools.product((-1, 1), repeat=3)], dtype=np.float64)
+
+
+def test_hull_of_box_corners_matches_the_box(robot):
+    half = np.array([0.08, 0.2, 0.15])
+    T = Obstacle.at((0.55, 0.1, 0.45))
+    box = CollisionWorld(robot, [Obstacle.box(half, T)])
+    hull = CollisionWorld(robot, [Obstacle.hull(_corners(half), T)])
+    rng = np.random.default_rng(3)
+    qs = rng.uniform(robot.q_min, robot.q_max, size=(300, 7))
+    a = np.array([box.in_collision(q) for q in qs])
+    b = np.array([hull.in_collision(q) for q in qs])
+    assert 0.05 < a.mean() < 0.95  # the sample sees both outcomes
+    assert np.array_equal(a, b)
+
+
+def test_hull_validation():
+    with pytest.raises(InputError, match="N>=4"):
+        Obstacle.hull(np.zeros((3, 3)))
+    with pytest.raises(InputError, match="one plane"):
+        Obstacle.hull(np.c_[np.random.default_rng(0).random((20, 2)), np.zeros(20)])
+    with pytest.raises(InputError, match="finite"):
+        Obstacle.hull(np.full((5, 3), np.nan))
+    with pytest.raises(InputError, match="convex. only"):
+        Obstacle("box", (0.1, 0.1, 0.1), vertices=np.zeros((4, 3)))
+
+
+def test_attached_object_collides_and_touches_its_own_hand(robot):
+    q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.1, 0.0])
+    T_tcp = robot.frame_pose(q, "tcp")
+    # a wall 12 cm beyond the tcp along its approach axis: the bare arm is clear of it
+    wall_T = T_tcp.copy()
+    wall_T[:3, 3] = T_tcp[:3, 3] + 0.12 * T_tcp[:3, 2]
+    wall = Obstacle.box((0.2, 0.2, 0.01), wall_T, name="wall")
+    world = CollisionWorld(robot, [wall])
+    assert not world.in_collision(q)
+    # a 30 cm long stick held in the gripper, along the approach axis, reaches through the wall
+    stick = Obstacle.box((0.01, 0.01, 0.15), Obstacle.at((0.0, 0.0, 0.1)), name="stick")
+    carrying = world.attach(Attachment(stick))
+    assert carrying.in_collision(q)
+    assert any("stick" in a and "wall" in b for a, b in carrying.colliding_pairs(q))
+    # it overlaps the fingers and the palm, which is allowed: without the wall it is free
+    assert not CollisionWorld(robot, attached=[Attachment(stick)]).in_collision(q)
+    # unless the hand is not allowed to touch it
+    strict = CollisionWorld(robot, attached=[Attachment(stick, touch=("nothing",))])
+    assert strict.in_collision(q)
+    # allowed pairs switch the stick-wall pair off; padding keeps the attachment
+    assert not carrying.allow(("stick", "wall")).in_collision(q)
+    assert carrying.padded(0.01).attached == carrying.attached
+    assert not carrying.detach().in_collision(q)
+
+
+def test_allowed_patterns_and_without(robot):
+    q = np.zeros(7)
+    T_tcp = robot.frame_pose(q, "tcp")
+    touching = Obstacle("sphere", (0.05,), T_tcp, name="ball_7")
+    world = CollisionWorld(robot, [touching, Obstacle.box((0.1, 0.1, 0.1), Obstacle.at((1, 1, 0)), name="far")])
+    assert world.in_collision(q)
+    assert not world.allow(("gripper_*", "ball_*")).in_collision(q)
+    assert not world.without("ball_7").in_collision(q)
+    assert [o.name for o in world.without("ball_7").obstacles] == ["far"]
+    with pytest.raises(InputError, match="no obstacles named"):
+        world.without("nope")
+    with pytest.raises(InputError, match="pattern"):
+        CollisionWorld(robot, allowed=[("a",)])  # type: ignore[list-item]
+    with pytest.raises(InputError, match="no frame"):
+        CollisionWorld(robot, attached=[Attachment(touching, frame="no_such_frame")])
+    with pytest.raises(InputError, match="Obstacle"):
+        CollisionWorld(robot, [object()])  # type: ignore[list-item]
+
+
+def test_attachment_moves_with_the_arm(robot):
+    ball = Obstacle("sphere", (0.05,), Obstacle.at((0.0, 0.0, 0.3)), name="ball")  # 30 cm past the tcp
+    world = CollisionWorld(robot, attached=[Attachment(ball)])
+    rng = np.random.default_rng(5)
+    probe_hits = 0
+    for q in rng.uniform(robot.q_min, robot.q_max, size=(40, 7)):
+        p = robot.frame_pose(q, "tcp") @ np.array([0.0, 0.0, 0.3, 1.0])
+        probe = CollisionWorld(robot, [Obstacle("sphere", (0.01,), Obstacle.at(p[:3]), name="probe")])
+        carrying = probe.attach(Attachment(ball))
+        probe_hits += carrying.in_collision(q) and not probe.in_collision(q)
+    assert probe_hits >= 30  # every configuration where only the ball can touch the probe
+    assert len(world.attached) == 1
