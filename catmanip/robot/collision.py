@@ -213,7 +213,10 @@ class CollisionWorld:
                 pin.GeometryObject(f"obstacle_{k}_{o.name}", 0, placement, o.geometry())
             )
             self._obstacle_ids.append(gid)
-            env_pairs += [(i, gid) for i in range(n_robot) if not skip(robot_names[i], o.name)]
+            # geometries of the fixed base (joint 0) never move: their pairs with obstacles are left out
+            env_pairs += [
+                (i, gid) for i in range(n_robot) if robot_joints[i] != 0 and not skip(robot_names[i], o.name)
+            ]
         for k, a in enumerate(self.attached):
             fid = robot.model.getFrameId(a.frame)
             frame = robot.model.frames[fid]
