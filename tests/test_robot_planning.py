@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.planning: obstacle world, RRT-Connect with shortcutting, toppra retiming, checks, errors."""
+"""catmanip.robot.planning: obstacle world, OMPL and builtin RRT-Connect with shortcutting, toppra retiming,
+checks, errors."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 from catmanip.exceptions import InputError, PlanningError
 from catmanip.robot import load_iiwa14
 from catmanip.robot.planning import (
+    PLANNERS,
     CollisionWorld,
     JointTrajectory,
     Obstacle,
@@ -35,14 +37,23 @@ def wall_world(robot):
     return CollisionWorld(robot, [wall])
 
 
-def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world):
+@pytest.mark.parametrize("planner", ["RRTConnect", "builtin"])
+def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world, planner):
     assert not wall_world.in_collision(Q_A) and not wall_world.in_collision(Q_B)
     line = np.linspace(Q_A, Q_B, 200)
     assert wall_world.check_path(line) is not None
-    t0 = time.perf_counter()
-    traj = plan_motion(wall_world, Q_A, Q_B, seed=1, dt=0.001)
-    elapsed_ms = 1e3 * (time.perf_counter() - t0)
-    print(f"plan_motion (wall detour, iiwa14): {elapsed_ms:.0f} ms, duration {traj.duration:.2f} s")
+    plan_motion(wall_world, Q_A, Q_B, planner=planner, seed=99)  # warm-up (toppra import)
+    times = []
+    for seed in range(5):
+        t0 = time.perf_counter()
+        traj = plan_motion(wall_world, Q_A, Q_B, planner=planner, seed=seed, dt=0.01)
+        times.append(1e3 * (time.perf_counter() - t0))
+        assert wall_world.check_path(traj.q) is None
+    print(
+        f"plan_motion {planner} (wall detour, iiwa14, plan + shortcut + retime + 1 ms re-check): "
+        f"median {np.median(times):.0f} ms, max {np.max(times):.0f} ms over 5 seeds"
+    )
+    traj = plan_motion(wall_world, Q_A, Q_B, planner=planner, seed=1, dt=0.001)
     assert isinstance(traj, JointTrajectory)
     assert np.allclose(np.diff(traj.t)[:-1], 0.001)
     assert traj.q.shape == traj.qd.shape == traj.qdd.shape == (len(traj.t), 7)
@@ -52,15 +63,54 @@ def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world):
     assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
     assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
     assert np.all((traj.q >= robot.q_min) & (traj.q <= robot.q_max))
+    # the detour is longer than the blocked straight line (1.8 rad on joint 0)
+    assert np.sum(np.linalg.norm(np.diff(traj.q, axis=0), axis=1)) > np.linalg.norm(Q_B - Q_A)
 
 
-def test_plan_path_is_deterministic_per_seed(wall_world):
-    a = plan_path(wall_world, Q_A, Q_B, seed=7)
-    b = plan_path(wall_world, Q_A, Q_B, seed=7)
+@pytest.mark.parametrize("planner", ["RRTConnect", "builtin"])
+def test_plan_path_is_deterministic_per_seed(wall_world, planner):
+    a = plan_path(wall_world, Q_A, Q_B, planner=planner, seed=7)
+    plan_path(wall_world, Q_B, Q_A, planner=planner, seed=3)  # sampling in between changes nothing
+    b = plan_path(wall_world, Q_A, Q_B, planner=planner, seed=7)
     assert a.shape[1] == 7 and len(a) >= 3  # a detour has at least one corner
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(a[0], Q_A)
     np.testing.assert_array_equal(a[-1], Q_B)
+
+
+@pytest.mark.parametrize("planner", ["RRTConnect", "builtin"])
+def test_different_seeds_give_different_raw_paths(wall_world, planner):
+    raws = [plan_path(wall_world, Q_A, Q_B, planner=planner, seed=s, shortcut_tries=0) for s in range(4)]
+    assert all(len(r) >= 3 for r in raws)
+    distinct = {r.tobytes() for r in raws}
+    assert len(distinct) >= 3
+
+
+def test_planner_names(wall_world):
+    assert PLANNERS[0] == "RRTConnect" and "builtin" in PLANNERS
+    assert {"RRT", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "RRTstar", "BITstar", "AORRTC"} <= set(PLANNERS)
+    with pytest.raises(InputError, match=r"planner: expected one of .*RRTConnect.*builtin.*got 'EST'"):
+        plan_path(wall_world, Q_A, Q_B, planner="EST")
+    with pytest.raises(InputError, match="planner"):
+        plan_motion(wall_world, Q_A, Q_B, planner="rrtconnect")
+    for bad in (-1, 1.5, True, "0"):
+        with pytest.raises(InputError, match="seed"):
+            plan_path(wall_world, Q_A, Q_B, seed=bad)
+    with pytest.raises(InputError, match="shortcut_tries"):
+        plan_path(wall_world, Q_A, Q_B, shortcut_tries=-1)
+
+
+@pytest.mark.parametrize("planner", [p for p in PLANNERS if p not in ("RRTConnect", "builtin")])
+def test_every_ompl_planner_finds_a_free_detour(robot, wall_world, planner):
+    padded = wall_world.padded(0.02)
+    t0 = time.perf_counter()
+    W = plan_path(padded, Q_A, Q_B, planner=planner, timeout=1.0 if planner in ("RRT",) else 0.3, seed=1)
+    elapsed = time.perf_counter() - t0
+    assert W.shape[1] == 7 and len(W) >= 3 and elapsed < 3.0
+    np.testing.assert_array_equal(W[[0, -1]], np.stack([Q_A, Q_B]))
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(W)])
+    assert wall_world.check_path(dense) is None
+    assert np.all((W >= robot.q_min) & (W <= robot.q_max))
 
 
 def test_plan_path_with_margin_is_free_between_checks(robot, wall_world):
@@ -105,17 +155,25 @@ def _split_world(robot) -> CollisionWorld:
     return CollisionWorld(robot, obstacles)
 
 
-def test_impossible_problem_raises_planning_error_in_time(robot):
+@pytest.mark.parametrize("planner", ["RRTConnect", "KPIECE1", "builtin"])
+def test_impossible_problem_raises_planning_error_in_time(robot, planner):
     world = _split_world(robot)
     qs = np.array([np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
     qg = np.array([-np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
     assert not world.in_collision(qs) and not world.in_collision(qg)
     t0 = time.perf_counter()
-    with pytest.raises(PlanningError, match="no collision-free path"):
-        plan_path(world, qs, qg, timeout=0.05)
-    assert time.perf_counter() - t0 < 1.0
-    with pytest.raises(PlanningError):
-        plan_motion(world, qs, qg, timeout=0.05)
+    with pytest.raises(PlanningError, match="no collision-free path") as info:
+        plan_path(world, qs, qg, planner=planner, timeout=0.2)
+    elapsed = time.perf_counter() - t0
+    assert 0.2 <= elapsed < 1.0
+    msg = str(info.value)
+    assert f"by {planner} in 0.2 s" in msg
+    assert "status: Timeout" in msg or "status: Approximate solution" in msg
+    checks = int(msg.split(" validity checks")[0].rsplit(" ", 1)[1])
+    assert checks > 100
+    assert "more time" in msg and "enclosed" in msg
+    with pytest.raises(PlanningError, match=planner):
+        plan_motion(world, qs, qg, planner=planner, timeout=0.05)
 
 
 def test_deep_overlap_is_reported_despite_cached_gjk_pitfall(robot):

@@ -1,20 +1,23 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Collision-free joint-space motion for the arm: obstacle world, RRT-Connect, shortcutting, toppra retiming.
+"""Collision-free joint-space motion for the arm: OMPL 2.0.1 planning, shortcutting, toppra retiming.
 
-:class:`CollisionWorld` checks the robot's collision geometry (pinocchio placements) against primitive
-obstacles with coal (cached GJK guess off, contacts on: see :func:`~catmanip.robot.model.new_collision_data`)
-plus the robot's self-collision. :func:`plan_path` runs a bidirectional RRT-Connect in the joint box of the
-robot limits, then shortcuts the path; :func:`retime` turns a waypoint polyline into a time-optimal trajectory
-under joint speed and acceleration limits (toppra) and verifies it; :func:`plan_motion` does both.
+:func:`plan_path` plans in the joint box of the robot limits with an OMPL 2.0.1 geometric planner
+(RRT-Connect by default; any of :data:`PLANNERS`), checking states with
+:meth:`CollisionWorld.in_collision <catmanip.robot.collision.CollisionWorld.in_collision>` and motions at
+``resolution`` times the joint-space extent (OMPL's state-validity-checking resolution), then shortcuts the
+path; :func:`retime` turns a waypoint polyline into a time-optimal trajectory under joint speed and
+acceleration limits (toppra) and verifies it; :func:`plan_motion` does both. Every path is re-checked at
+1 ms of the final timed trajectory. :class:`JointTrajectory` is the timed result (with gripper commands),
+written to JSON or CSV.
 
-Why RRT-Connect is written here rather than taken from OMPL 2.0.1: its Python bindings can seed the random
-generator only once per process (``ompl.util.RNG.setSeed`` errors after the first sample) and expose no
-state-sampler hook, so a ``seed`` argument could not make repeated calls reproducible. The algorithm is the
-same (Kuffner and LaValle 2000: extend one tree toward a random sample, connect the other tree greedily,
-swap); edges are checked at ``resolution`` times the joint-space extent (the same convention as OMPL's
-state-validity-checking resolution). Every path is re-checked at 1 ms of the final timed trajectory.
+Seeding: ``ompl.util.RNG.setSeed`` called right before the planner is built makes each plan reproducible,
+even after sampling has started in the process (OMPL then logs "Random number generation already
+started", which is silenced here, but it does reseed the generator of the seeds of every RNG created
+afterwards). ``planner="builtin"`` runs a bidirectional RRT-Connect written here in numpy (Kuffner and
+LaValle 2000: extend one tree toward a random sample, connect the other tree greedily, swap), kept as a
+cross-check of the OMPL result.
 
-Not thread-safe (uses the robot's mutable pinocchio data).
+Not thread-safe (uses the robot's mutable pinocchio data and OMPL's process-wide seed).
 """
 
 from __future__ import annotations
@@ -32,8 +35,14 @@ from catmanip.robot.model import RobotModel
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)
+    import ompl.base as ob
+    import ompl.geometric as og
+    import ompl.util as ou
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the wheel's default is LOG_DEBUG
 
 __all__ = [
+    "PLANNERS",
     "CollisionWorld",
     "JointTrajectory",
     "Obstacle",
@@ -43,6 +52,28 @@ __all__ = [
 ]
 
 _BC = "natural"
+
+#: OMPL 2.0.1 geometric planners that solve a single query within a time budget. RRTConnect, RRT and the
+#: KPIECE family stop at the first exact solution; PRM and the asymptotically optimal ones (RRTstar,
+#: InformedRRTstar, SORRTstar, PRMstar, BITstar, AORRTC) keep improving the path for the whole budget.
+#: FMT and BFMT are left out: they draw a fixed batch of samples and overrun or ignore the budget.
+_OMPL_PLANNERS = (
+    "RRTConnect",
+    "RRT",
+    "PRM",
+    "KPIECE1",
+    "BKPIECE1",
+    "LBKPIECE1",
+    "RRTstar",
+    "InformedRRTstar",
+    "SORRTstar",
+    "PRMstar",
+    "BITstar",
+    "AORRTC",
+)
+#: Valid ``planner`` names of :func:`plan_path`: the OMPL planners present in this OMPL build, plus
+#: ``"builtin"`` (the numpy RRT-Connect of this module).
+PLANNERS: tuple[str, ...] = (*(n for n in _OMPL_PLANNERS if hasattr(og, n)), "builtin")
 
 
 @dataclass(frozen=True)
@@ -82,12 +113,32 @@ def _check_endpoint(world: CollisionWorld, q: object, name: str) -> np.ndarray:
 class _EdgeChecker:
     def __init__(self, world: CollisionWorld, step: float) -> None:
         self.world, self.step = world, step
+        self._orders: dict[int, list[int]] = {}
+
+    def _order(self, n: int) -> list[int]:
+        # 1..n with the end point first, then breadth-first midpoints (as OMPL's discrete motion validator):
+        # a colliding edge is usually rejected after a few checks
+        order = self._orders.get(n)
+        if order is None:
+            order, seen, spans = [n], {n}, [(0, n)]
+            while spans:
+                nxt = []
+                for lo, hi in spans:
+                    if hi - lo > 1:
+                        mid = (lo + hi) // 2
+                        if mid not in seen:
+                            seen.add(mid)
+                            order.append(mid)
+                        nxt += [(lo, mid), (mid, hi)]
+                spans = nxt
+            self._orders[n] = order
+        return order
 
     def free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """Whether the segment a..b is free (a assumed free; b checked)."""
+        """Whether the segment a..b is free (a assumed free; b and every ``step`` between checked)."""
         d = float(np.linalg.norm(b - a))
         n = max(1, int(np.ceil(d / self.step)))
-        for k in range(1, n + 1):
+        for k in self._order(n):
             if self.world.in_collision(a + (b - a) * (k / n)):
                 return False
         return True
@@ -158,17 +209,23 @@ def _rrt_connect(
     return None
 
 
-def _shortcut(
-    path: list[np.ndarray], edges: _EdgeChecker, rng: np.random.Generator, deadline: float, tries: int
-) -> list[np.ndarray]:
-    # greedy vertex reduction, then random shortcuts between points on segments
-    pts = list(path)
+def _reduce_vertices(pts: list[np.ndarray], edges: _EdgeChecker) -> list[np.ndarray]:
     i = 0
     while i < len(pts) - 2:
         if edges.free(pts[i], pts[i + 2]):
             del pts[i + 1]
         else:
             i += 1
+    return pts
+
+
+def _shortcut(
+    path: list[np.ndarray], edges: _EdgeChecker, rng: np.random.Generator, deadline: float, tries: int
+) -> list[np.ndarray]:
+    # greedy vertex reduction, random shortcuts between points on segments, vertex reduction again (a shortcut
+    # ending near a vertex leaves a corner with a tiny segment, which the retiming spline turns into an
+    # acceleration spike)
+    pts = _reduce_vertices(list(path), edges)
     for _ in range(tries):
         if len(pts) < 3 or time.perf_counter() >= deadline:
             break
@@ -182,6 +239,7 @@ def _shortcut(
         old += np.linalg.norm(pts[i + 1] - a) + np.linalg.norm(b - pts[j])
         if np.linalg.norm(b - a) < old - 1e-9 and edges.free(a, b):
             pts = pts[: i + 1] + [a, b] + pts[j + 1 :]
+    pts = _reduce_vertices(pts, edges)
     # drop near-duplicate points
     out = [pts[0]]
     for p in pts[1:]:
@@ -192,11 +250,57 @@ def _shortcut(
     return out
 
 
+def _ompl_seed(seed: int) -> None:
+    # OMPL wants a seed > 0 and logs an error (but reseeds all the same) once sampling has started
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    try:
+        ou.RNG.setSeed(seed + 1)
+    finally:
+        ou.setLogLevel(level)
+
+
+def _ompl_plan(
+    world: CollisionWorld, qs: np.ndarray, qg: np.ndarray, planner: str, timeout: float, resolution: float
+) -> tuple[list[np.ndarray] | None, str, int]:
+    """Runs the OMPL planner: (waypoints or None without an exact solution, status text, validity checks)."""
+    robot = world.robot
+    nq = robot.nq
+    space = ob.RealVectorStateSpace(nq)
+    bounds = ob.RealVectorBounds(nq)
+    for i in range(nq):
+        bounds.setLow(i, float(robot.q_min[i]))
+        bounds.setHigh(i, float(robot.q_max[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    checks = [0]
+
+    def valid(state: ob.State) -> bool:
+        checks[0] += 1
+        return not world.in_collision(np.array(state[0:nq]))
+
+    ss.setStateValidityChecker(valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(resolution)
+    start, goal = space.allocState(), space.allocState()  # uninitialised memory: every coordinate is set
+    start[0:nq] = qs.tolist()
+    goal[0:nq] = qg.tolist()
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(getattr(og, planner)(si))
+    status = ss.solve(timeout)
+    text = status.asString()
+    if not ss.haveExactSolutionPath():
+        return None, text, checks[0]
+    path = [np.array(s[0:nq], dtype=np.float64) for s in ss.getSolutionPath().getStates()]
+    return path, text, checks[0]
+
+
 def plan_path(
     world: CollisionWorld,
     q_start: object,
     q_goal: object,
     *,
+    planner: str = "RRTConnect",
     timeout: float = 2.0,
     seed: int = 0,
     resolution: float = 0.002,
@@ -204,41 +308,64 @@ def plan_path(
 ) -> np.ndarray:
     """A collision-free joint-space polyline from ``q_start`` to ``q_goal``.
 
-    RRT-Connect inside the joint limits, then vertex reduction and ``shortcut_tries`` random shortcuts.
-    Deterministic for a given ``seed`` (unless ``timeout`` cuts it short).
+    An OMPL 2.0.1 geometric planner (or the numpy RRT-Connect with ``planner="builtin"``) inside the joint
+    limits, accepting exact solutions only, then vertex reduction and ``shortcut_tries`` random shortcuts.
+    Deterministic for a given ``seed`` (unless ``timeout`` cuts it short; PRM and the asymptotically
+    optimal planners use the whole ``timeout``, so their result depends on the machine's speed).
 
     Args:
         world: Robot and obstacles.
-        q_start, q_goal: Joint angles, shape (7,), radians; inside the limits and collision-free.
+        q_start, q_goal: Joint angles, shape (nq,), radians; inside the limits and collision-free.
+        planner: One of :data:`PLANNERS` (OMPL planner class name, or ``"builtin"``).
         timeout: Planning budget, seconds (the shortcutting gets the same again at most).
-        seed: Seed of the sampler.
+        seed: Seed of the sampler and of the shortcutting, an int >= 0.
         resolution: Edge checking step as a fraction of the joint box diagonal (0.002: 0.028 rad on iiwa14).
+        shortcut_tries: Random shortcut attempts after the vertex reduction, >= 0.
 
     Returns:
-        Waypoints, shape (K, 7), K >= 2, first ``q_start``, last ``q_goal``, segments checked at ``resolution``.
+        Waypoints, shape (K, nq), float64, radians, K >= 2, first ``q_start``, last ``q_goal``, segments
+        checked at ``resolution``.
 
     Raises:
         InputError: Start or goal out of limits or in collision (the message names which), bad arguments.
-        PlanningError: No path found within ``timeout``.
+        PlanningError: No exact solution within ``timeout`` (the message gives the planner's status).
     """
+    if planner not in PLANNERS:
+        raise InputError(f"planner: expected one of {list(PLANNERS)}, got {planner!r}")
     if not (np.isfinite(timeout) and timeout > 0):
         raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
     if not (np.isfinite(resolution) and 0 < resolution < 0.1):
         raise InputError(f"resolution: expected a fraction in (0, 0.1), got {resolution!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed: expected an int >= 0, got {seed!r}")
+    if (
+        isinstance(shortcut_tries, bool)
+        or not isinstance(shortcut_tries, int | np.integer)
+        or shortcut_tries < 0
+    ):
+        raise InputError(f"shortcut_tries: expected an int >= 0, got {shortcut_tries!r}")
+    seed = int(seed)
     qs = _check_endpoint(world, q_start, "q_start")
     qg = _check_endpoint(world, q_goal, "q_goal")
     robot = world.robot
     step = resolution * float(np.linalg.norm(robot.q_max - robot.q_min))
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    path = _rrt_connect(world, qs, qg, rng, t0 + timeout, step)
+    if planner == "builtin":
+        n0 = world.n_checks
+        path = _rrt_connect(world, qs, qg, rng, t0 + timeout, step)
+        status, checks = ("Exact solution" if path is not None else "Timeout"), world.n_checks - n0
+    else:
+        _ompl_seed(seed)
+        path, status, checks = _ompl_plan(world, qs, qg, planner, timeout, resolution)
     if path is None:
         raise PlanningError(
-            f"plan_path: no collision-free path from q_start to q_goal found in {timeout:.3g} s "
-            f"({len(world.obstacles)} obstacles, margin {world.margin} m); the goal may be enclosed, "
-            "or give more time"
+            f"plan_path: no collision-free path from q_start to q_goal found by {planner} in {timeout:.3g} s "
+            f"(status: {status}; {checks} validity checks; {len(world.obstacles)} obstacles, margin "
+            f"{world.margin} m). Give more time, remove obstacles or lower the margin, or check that the goal "
+            "is not enclosed"
         )
-    path = _shortcut(path, _EdgeChecker(world, step), rng, time.perf_counter() + timeout, shortcut_tries)
+    path = _shortcut(path, _EdgeChecker(world, step), rng, time.perf_counter() + timeout, int(shortcut_tries))
     out = np.array(path)
     out[0], out[-1] = qs, qg
     return out
@@ -358,6 +485,7 @@ def plan_motion(
     q_goal: object,
     *,
     check_dt: float | None = 0.001,
+    planner: str = "RRTConnect",
     timeout: float = 2.0,
     seed: int = 0,
     resolution: float = 0.002,
@@ -371,7 +499,9 @@ def plan_motion(
     spline leaves the polyline by a few mrad), unless the start or goal lies inside that padding; the timed
     trajectory is checked against ``world`` itself.
 
-    Returns the trajectory sampled at ``retime_kw['dt']`` (default 0.01 s). Raises as those two do.
+    ``planner``, ``timeout``, ``seed`` and ``resolution`` go to :func:`plan_path`, the rest to :func:`retime`.
+    Returns the trajectory sampled at ``retime_kw['dt']`` (default 0.01 s), with ``joint_names`` of the robot
+    and the gripper open. Raises as those two do.
     """
     if not (np.isfinite(plan_margin) and plan_margin >= 0):
         raise InputError(f"plan_margin: expected metres >= 0, got {plan_margin!r}")
@@ -380,5 +510,5 @@ def plan_motion(
     qg = _check_endpoint(world, q_goal, "q_goal")
     if padded is not world and (padded.in_collision(qs) or padded.in_collision(qg)):
         padded = world  # an endpoint inside the padding: plan against the exact world, re-check all the same
-    W = plan_path(padded, qs, qg, timeout=timeout, seed=seed, resolution=resolution)
+    W = plan_path(padded, qs, qg, planner=planner, timeout=timeout, seed=seed, resolution=resolution)
     return retime(world.robot, W, world=world, check_dt=check_dt, **retime_kw)  # type: ignore[arg-type]
