@@ -33,7 +33,7 @@ import os
 import subprocess
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from html import escape
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -47,6 +47,8 @@ if TYPE_CHECKING:
     from catmanip.io.camera import CameraIntrinsics
 
 __all__ = [
+    "KinematicBody",
+    "KinematicGeom",
     "RenderOutput",
     "RendererError",
     "World",
@@ -469,6 +471,57 @@ class _Renderer:
 
 
 # --------------------------------------------------------------------------------------------------
+# Kinematic (position-controlled) bodies, e.g. the links of a robot arm
+# --------------------------------------------------------------------------------------------------
+
+#: Primitive kinds of :class:`KinematicGeom` and the number of ``size`` values each takes.
+_KINEMATIC_SIZES = {"box": 3, "cylinder": 2, "sphere": 1, "mesh": 0}
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicGeom:
+    """One geometry of a :class:`KinematicBody`, in MuJoCo's conventions.
+
+    Attributes:
+        kind: ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"mesh"``.
+        size: MuJoCo's sizes, metres: box half-extents (3), cylinder (radius, half-length) with the axis
+            along the geom's z, centred on its origin (2), sphere (radius,) (1); empty for a mesh.
+        T_body_geom: (4, 4) pose of the geometry in its body's frame.
+        vertices: (V >= 4, 3) mesh vertices in the geometry frame (metres), only for ``"mesh"``; MuJoCo
+            renders and collides their convex hull.
+    """
+
+    kind: str
+    size: tuple[float, ...] = ()
+    T_body_geom: np.ndarray = field(default_factory=lambda: np.eye(4))
+    vertices: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicBody:
+    """A body whose pose is set, never simulated: a MuJoCo mocap body with contact geometry.
+
+    It is infinitely stiff: it pushes objects it moves into (contacts with objects and agents' targets,
+    like the agents' collision geometry: not with the table or other kinematic bodies) and is rendered in
+    ``color``. Gravity and contacts do not move it; :meth:`World.set_kinematic_poses` does.
+
+    Attributes:
+        name: Unique among the world's objects and kinematic bodies (e.g. ``"robot/iiwa_link_3_0"``).
+        geoms: Its geometries (none for a bare frame, e.g. a grasp frame objects are welded to).
+        T_world_body: (4, 4) initial pose.
+        color: RGB 0-255 of its geometries.
+        weldable: Compile a weld equality to every free object, so that :meth:`World.weld` can attach
+            objects to it.
+    """
+
+    name: str
+    geoms: tuple[KinematicGeom, ...] = ()
+    T_world_body: np.ndarray = field(default_factory=lambda: np.eye(4))
+    color: tuple[int, int, int] = (235, 125, 40)
+    weldable: bool = False
+
+
+# --------------------------------------------------------------------------------------------------
 # The world
 # --------------------------------------------------------------------------------------------------
 
@@ -511,9 +564,16 @@ class World:
             rendered.
         shadows: Let the light cast shadows in the colour image (slower).
         table_color: RGB 0-255 of the table.
+        kinematic_bodies: Extra position-controlled bodies (e.g. a robot's links, see
+            :mod:`catmanip.sim.execute`): mocap bodies after the objects, moved by
+            :meth:`set_kinematic_poses`. Their geometries are rendered and collide with the objects (not
+            the table, agents or each other); in :attr:`RenderOutput.instance` they all have the id
+            :attr:`kinematic_instance_id` (``1 + len(models)``). Weldable ones get a weld equality to every
+            free object, named ``"weld:<body>:<object>"``, compiled after the agents' welds.
 
     Raises:
-        InputError: bad models, poses or camera arguments, or MuJoCo rejects the compiled model.
+        InputError: bad models, poses, kinematic bodies or camera arguments, or MuJoCo rejects the
+            compiled model.
     """
 
     VISUAL_GROUP = 0
@@ -531,6 +591,7 @@ class World:
         depth_range: tuple[float, float] = (0.02, 10.0),
         shadows: bool = False,
         table_color: tuple[int, int, int] = (150, 111, 82),
+        kinematic_bodies: Sequence[KinematicBody] = (),
     ) -> None:
         self._renderer: _Renderer | None = None
         self._closed = False
@@ -547,6 +608,7 @@ class World:
         if len(set(names)) != len(names) or "table" in names or any(not n for n in names):
             raise InputError(f"models: expected unique non-empty names other than 'table', got {names}")
         self.models: tuple[ObjectModel, ...] = tuple(models)
+        self.kinematic_bodies: tuple[KinematicBody, ...] = self._check_kinematic(kinematic_bodies, names)
         self.table_size = (float(table_size[0]), float(table_size[1]))
         self.table_thickness = float(table_thickness)
         if not (self.table_size[0] > 0 and self.table_size[1] > 0 and self.table_thickness > 0):
@@ -655,6 +717,10 @@ class World:
                         f'<weld name="weld:{a}:{n}" body1="{a}" body2="{n}" active="false" '
                         'solref="0.004 1" solimp="0.95 0.99 0.001"/>'
                     )
+        kin_assets, kin_bodies, kin_welds = self._kinematic_mjcf()
+        assets += kin_assets
+        bodies += kin_bodies
+        welds += kin_welds
         Rm = self._T_world_camera[:3, :3] @ np.diag([1.0, -1.0, -1.0])
         fovy = math.degrees(2.0 * math.atan(k.height / (2.0 * k.fy)))
         light_shadow = "true" if self.shadows else "false"
@@ -690,6 +756,84 @@ class World:
             ]
         )
 
+    @staticmethod
+    def _check_kinematic(bodies: Sequence[KinematicBody], names: list[str]) -> tuple[KinematicBody, ...]:
+        out = tuple(bodies)
+        seen = set(names) | {"table"}
+        for i, kb in enumerate(out):
+            if not isinstance(kb, KinematicBody):
+                raise InputError(
+                    f"kinematic_bodies[{i}]: expected a catmanip.sim.world.KinematicBody, got {type(kb).__name__}"
+                )
+            if not kb.name or kb.name in seen:
+                raise InputError(
+                    f"kinematic_bodies[{i}]: expected a non-empty name unique among the objects and kinematic "
+                    f"bodies (and not 'table'), got {kb.name!r}"
+                )
+            seen.add(kb.name)
+            _check_pose(kb.T_world_body, f"kinematic_bodies[{i}].T_world_body")
+            for j, g in enumerate(kb.geoms):
+                what = f"kinematic_bodies[{i}] ({kb.name}).geoms[{j}]"
+                if not isinstance(g, KinematicGeom) or g.kind not in _KINEMATIC_SIZES:
+                    raise InputError(f"{what}: expected a KinematicGeom of kind {list(_KINEMATIC_SIZES)}")
+                _check_pose(g.T_body_geom, f"{what}.T_body_geom")
+                size = np.asarray(g.size, dtype=np.float64).reshape(-1)
+                if (
+                    len(size) != _KINEMATIC_SIZES[g.kind]
+                    or not np.all(size > 0)
+                    or not np.all(np.isfinite(size))
+                ):
+                    raise InputError(
+                        f"{what}: a {g.kind} takes {_KINEMATIC_SIZES[g.kind]} positive sizes, got {size.tolist()}"
+                    )
+                if g.kind == "mesh":
+                    v = None if g.vertices is None else np.asarray(g.vertices, dtype=np.float64)
+                    if (
+                        v is None
+                        or v.ndim != 2
+                        or v.shape[1] != 3
+                        or len(v) < 4
+                        or not np.all(np.isfinite(v))
+                    ):
+                        raise InputError(f"{what}: a mesh needs (V >= 4, 3) finite vertices")
+        return out
+
+    def _kinematic_mjcf(self) -> tuple[list[str], list[str], list[str]]:
+        """Assets, bodies and weld equalities of the kinematic bodies."""
+        assets: list[str] = []
+        bodies: list[str] = []
+        welds: list[str] = []
+        free = [m.name for m, a in zip(self.models, self._is_agent, strict=True) if not a]
+        for kb in self.kinematic_bodies:
+            n = escape(kb.name, quote=True)
+            rgba = _floats([*(c / 255.0 for c in kb.color), 1.0])
+            geoms = []
+            for j, g in enumerate(kb.geoms):
+                gp, gq = _floats(g.T_body_geom[:3, 3]), _floats(_quat_from_matrix(g.T_body_geom[:3, :3]))
+                if g.kind == "mesh":
+                    assets.append(f'<mesh name="{n}/mesh_{j}" vertex="{_floats(np.asarray(g.vertices))}"/>')
+                    shape = f'type="mesh" mesh="{n}/mesh_{j}"'
+                else:
+                    shape = f'type="{g.kind}" size="{_floats(np.asarray(g.size))}"'
+                geoms.append(
+                    f'<geom name="{n}/geom_{j}" {shape} pos="{gp}" quat="{gq}" rgba="{rgba}" '
+                    f'group="{self.VISUAL_GROUP}" contype="2" conaffinity="0" condim="4" '
+                    'friction="1.5 0.02 0.0001" mass="0"/>'
+                )
+            T = np.asarray(kb.T_world_body, dtype=np.float64)
+            pos, quat = _floats(T[:3, 3]), _floats(_quat_from_matrix(T[:3, :3]))
+            bodies.append(
+                f'<body name="{n}" pos="{pos}" quat="{quat}" mocap="true">' + "".join(geoms) + "</body>"
+            )
+            if kb.weldable:
+                for o in free:
+                    self._weld_pairs.append((kb.name, o))
+                    welds.append(
+                        f'<weld name="weld:{n}:{escape(o, quote=True)}" body1="{n}" body2="{escape(o, quote=True)}" '
+                        'active="false" solref="0.004 1" solimp="0.95 0.99 0.001"/>'
+                    )
+        return assets, bodies, welds
+
     def _index_model(self) -> None:
         mj = _mujoco()
         m = self.model
@@ -718,6 +862,12 @@ class World:
         self._welds: dict[tuple[str, str], int] = {
             (a, o): name2id(mj.mjtObj.mjOBJ_EQUALITY, f"weld:{a}:{o}") for a, o in self._weld_pairs
         }
+        self._kin_mocap: dict[str, int] = {}
+        for kb in self.kinematic_bodies:
+            b = name2id(mj.mjtObj.mjOBJ_BODY, kb.name)
+            self._kin_mocap[kb.name] = int(m.body_mocapid[b])
+            for j in range(len(kb.geoms)):
+                geom2inst[name2id(mj.mjtObj.mjOBJ_GEOM, f"{kb.name}/geom_{j}")] = self.kinematic_instance_id
 
     # ---------------------------------------------------------------------------------------------- camera
 
@@ -804,6 +954,65 @@ class World:
         if agent is False and self._is_agent[i]:
             raise InputError(f"{name!r} is an agent; expected an object with a free joint")
         return i
+
+    @property
+    def kinematic_instance_id(self) -> int:
+        """Instance id of every kinematic body's geometry in :attr:`RenderOutput.instance`: ``1 + len(models)``."""
+        return 1 + len(self.models)
+
+    @property
+    def kinematic_names(self) -> tuple[str, ...]:
+        """Names of the kinematic bodies, in the order given."""
+        return tuple(kb.name for kb in self.kinematic_bodies)
+
+    def set_kinematic_poses(self, names: Sequence[str], T_world_bodies: np.ndarray) -> None:
+        """Sets the poses of kinematic bodies; they take effect at the next step or render.
+
+        Like agents, they are teleported: move them in small increments between steps (an object they
+        penetrate is pushed out by the contact, harder the deeper).
+
+        Args:
+            names: N kinematic body names.
+            T_world_bodies: (N, 4, 4) poses, world frame (rotations are not re-orthonormalised; pass
+                proper rotations).
+
+        Raises:
+            InputError: unknown name or wrong shape / non-finite poses.
+        """
+        T = np.asarray(T_world_bodies, dtype=np.float64)
+        names = list(names)
+        if T.shape != (len(names), 4, 4) or not np.all(np.isfinite(T)):
+            raise InputError(
+                f"T_world_bodies: expected finite poses of shape ({len(names)}, 4, 4), got {T.shape}"
+            )
+        mj = _mujoco()
+        quat = np.empty(4)
+        for name, Ti in zip(names, T, strict=True):
+            k = self._kin_mocap.get(name)
+            if k is None:
+                raise InputError(
+                    f"unknown kinematic body {name!r}; the world has {list(self.kinematic_names)}"
+                )
+            self.data.mocap_pos[k] = Ti[:3, 3]
+            mj.mju_mat2Quat(quat, np.ascontiguousarray(Ti[:3, :3]).ravel())
+            self.data.mocap_quat[k] = quat
+
+    def kinematic_poses(self) -> dict[str, np.ndarray]:
+        """``{name: (4, 4) float64 T_world_body}`` of the kinematic bodies (their mocap poses)."""
+        return {n: _pose(self.data.mocap_pos[k], self.data.mocap_quat[k]) for n, k in self._kin_mocap.items()}
+
+    def kinematic_geom_ids(self) -> np.ndarray:
+        """(G,) int MuJoCo geom ids of all kinematic bodies' geometries."""
+        return np.flatnonzero(self._geom2inst == self.kinematic_instance_id)
+
+    def collision_geom_ids(self, name: str) -> list[int]:
+        """MuJoCo geom ids of an object's collision parts (in the order of ``ObjectModel.collision``)."""
+        self._check_name(name)
+        return list(self._collision_geoms[name])
+
+    def max_object_speed(self) -> float:
+        """Upper bound of the speed of any point of any free object (``|v| + |omega| r``), m/s."""
+        return self._max_point_speed()
 
     def step(self, n: int = 1) -> None:
         """Advances the physics by ``n`` timesteps (2 ms each)."""
@@ -913,15 +1122,16 @@ class World:
         pose to within about 0.01 mm when the agent moves 1 mm per 4 ms.
 
         Args:
-            hand_name: An agent (``"hand"`` / ``"gripper"`` category).
+            hand_name: An agent (``"hand"`` / ``"gripper"`` category) or a weldable kinematic body.
             object_name: A free object.
         """
-        self._check_name(hand_name, agent=True)
+        self._check_welder(hand_name)
         self._check_name(object_name, agent=False)
         mj = _mujoco()
         e = self._welds[(hand_name, object_name)]
         poses = self.object_poses()
-        T_rel = np.linalg.inv(poses[hand_name]) @ poses[object_name]
+        T_hand = poses[hand_name] if hand_name in poses else self.kinematic_poses()[hand_name]
+        T_rel = np.linalg.inv(T_hand) @ poses[object_name]
         # eq_data of a weld: anchor (3), relpos (3), relquat (4), torquescale (1); relpose = pose of body2
         # in body1's frame.
         self.model.eq_data[e, 0:3] = 0.0
@@ -935,7 +1145,7 @@ class World:
 
     def release(self, hand_name: str, object_name: str | None = None) -> None:
         """Deactivates the weld of ``object_name`` (all objects when None) to ``hand_name``."""
-        self._check_name(hand_name, agent=True)
+        self._check_welder(hand_name)
         if object_name is not None:
             self._check_name(object_name, agent=False)
         for (agent, obj), e in self._welds.items():
@@ -944,6 +1154,12 @@ class World:
                 if not any(self.data.eq_active[e2] for (_, o2), e2 in self._welds.items() if o2 == obj):
                     for g in self._collision_geoms[obj]:
                         self.model.geom_conaffinity[g] = 3
+
+    def _check_welder(self, name: str) -> None:
+        """An agent, or a weldable kinematic body."""
+        if any(kb.name == name and kb.weldable for kb in self.kinematic_bodies):
+            return
+        self._check_name(name, agent=True)
 
     def welded(self) -> list[tuple[str, str]]:
         """The active (agent, object) welds."""

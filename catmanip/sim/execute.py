@@ -1,0 +1,704 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Executing a robot's joint trajectory in the simulated world: grasp, carry, release, settle, judge.
+
+The robot in MuJoCo (the choice): **kinematic replay**. Every collision geometry of the arm and its
+gripper becomes one MuJoCo mocap body (a :class:`~catmanip.sim.world.KinematicBody`) whose pose is set
+from the forward kinematics of ``q(t)`` before every 2 ms physics step, ``q`` interpolated linearly
+between the trajectory's samples. The arm is thus position-controlled and infinitely stiff: it follows
+the trajectory exactly, whatever it touches, and an arm that sweeps through an object pushes it out of
+the way (the contact solver resolves the penetration of a teleported mocap body within a few steps).
+The alternative, the URDF as an articulated MuJoCo body driven by high-gain position actuators, would
+add tracking error, gain tuning and the need for the links' inertias without telling the caller more
+about whether a planned trajectory works; the replay is exact, simple and robust.
+
+Geometry: coal primitives map one to one -- ``Box(halfSide)`` to a MuJoCo box of half-sizes ``halfSide``,
+``Cylinder(radius, halfLength)`` (centred, axis z, as in MuJoCo) to a cylinder of size
+``(radius, halfLength)``, ``Sphere(radius)`` to a sphere; meshes (the Panda's BVH models / convex hulls
+read from STL) become MuJoCo mesh geoms from their vertices, of which MuJoCo renders and collides the
+convex hull. Robot geometries collide with the objects, not with the table (the base may stand beside
+or on it) and not with each other (self-collision is the planner's business). They are rendered in
+``robot_color`` and all carry the instance id :attr:`World.kinematic_instance_id` (``1 + len(models)``),
+so the instance mask written per frame (``instance + 1``, the demo format) holds ``2 + len(models)`` on
+the robot: 0 nothing, 1 table, ``2 + i`` object i, ``2 + len(models)`` the robot.
+
+The gripper: the fingers stay where the model has them (fixed open). At a 0 -> 1 transition of the
+gripper command the fingers "close": the object whose collision geometry overlaps the space between the
+finger pads (a box in the tcp frame spanning the pads' inner faces and their common extent along y and
+z, from the fingers' collision geometry) is welded to a bare kinematic body at the tcp, keeping its
+present relative pose (:meth:`World.weld`; while welded its contacts with the robot are off). The test
+is geometric, on the object's convex collision parts: points on a grid in that box inside a part, or a
+part's vertex inside the box. When several objects overlap, the one with the most grid points inside
+wins; when none does, nothing is grasped and the result says so. At a 1 -> 0 transition the weld is
+released and the object falls under gravity and contacts.
+
+Frames, units: poses 4x4 float64 ``T_a_b``; metres, radians, seconds. ``T_world_base`` is the robot
+base (the root of the URDF) in the world frame of :class:`~catmanip.sim.world.World` (z up, table top at
+z = 0). The tcp and grasp frame convention is :mod:`catmanip.tasks`' (+z approach, +x closing, origin
+between the finger pads).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from catmanip import tasks
+from catmanip.exceptions import InputError
+from catmanip.sim.types import ObjectModel
+from catmanip.sim.world import KinematicBody, KinematicGeom, World, _check_pose, _mujoco
+
+if TYPE_CHECKING:
+    from catmanip.io.recording import RecordingWriter
+    from catmanip.robot.model import RobotModel
+
+__all__ = [
+    "ExecutionResult",
+    "GraspEvent",
+    "build_world",
+    "execute",
+    "execute_trajectory",
+    "judge",
+    "robot_bodies",
+]
+
+#: Default colour of the robot's geometry (RGB 0-255).
+ROBOT_COLOR = (235, 125, 40)
+#: Tolerance on the joint limits, radians.
+LIMIT_TOL = 1e-6
+#: Grid points per axis of the box between the finger pads (the grasp test).
+_GRID = 7
+
+
+# --------------------------------------------------------------------------------------------------
+# Robot geometry as kinematic bodies
+# --------------------------------------------------------------------------------------------------
+
+
+def _geom_of(obj: Any) -> KinematicGeom:
+    """MuJoCo geometry of one pinocchio GeometryObject (in its own frame)."""
+    g = obj.geometry
+    kind = type(g).__name__
+    scale = np.asarray(getattr(obj, "meshScale", np.ones(3)), dtype=np.float64)
+    if kind == "Box":
+        return KinematicGeom("box", tuple(float(v) for v in np.asarray(g.halfSide) * scale))
+    if kind == "Cylinder":
+        return KinematicGeom("cylinder", (float(g.radius), float(g.halfLength)))
+    if kind == "Sphere":
+        return KinematicGeom("sphere", (float(g.radius),))
+    if hasattr(g, "vertices"):
+        v = np.asarray(g.vertices() if callable(g.vertices) else g.vertices, dtype=np.float64)
+        if v.ndim == 2 and v.shape[1] == 3 and len(v) >= 4:
+            return KinematicGeom("mesh", (), vertices=v * scale)
+    raise InputError(
+        f"robot geometry {obj.name!r}: coal type {kind} is not supported (expected Box, Cylinder, Sphere or a "
+        "mesh with vertices)"
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Kinematics:
+    """Forward kinematics of a robot's collision geometries and tcp, placed in the world."""
+
+    robot: RobotModel
+    T_world_base: np.ndarray
+    prefix: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_data", self.robot.model.createData())
+        object.__setattr__(self, "_gdata", pin.GeometryData(self.robot.collision_model))
+        object.__setattr__(self, "_tcp", int(self.robot.model.getFrameId(self.robot.tcp_frame)))
+
+    @property
+    def geom_names(self) -> list[str]:
+        return [f"{self.prefix}/{g.name}" for g in self.robot.collision_model.geometryObjects]
+
+    @property
+    def tcp_name(self) -> str:
+        return f"{self.prefix}/tcp"
+
+    @property
+    def names(self) -> list[str]:
+        return [*self.geom_names, self.tcp_name]
+
+    def poses(self, q: np.ndarray) -> np.ndarray:
+        """(G + 1, 4, 4) world poses of every collision geometry, then the tcp."""
+        m, d, gd = self.robot.model, self._data, self._gdata  # type: ignore[attr-defined]
+        pin.forwardKinematics(m, d, q)
+        pin.updateGeometryPlacements(m, d, self.robot.collision_model, gd)
+        tcp = pin.updateFramePlacement(m, d, self._tcp).homogeneous  # type: ignore[attr-defined]
+        out = np.empty((len(gd.oMg) + 1, 4, 4))
+        for i, M in enumerate(gd.oMg):
+            out[i] = M.homogeneous
+        out[-1] = tcp
+        return np.einsum("ij,njk->nik", self.T_world_base, out)
+
+
+def robot_bodies(
+    robot: RobotModel,
+    T_world_base: np.ndarray,
+    q: Any = None,
+    *,
+    color: tuple[int, int, int] = ROBOT_COLOR,
+    prefix: str = "robot",
+) -> tuple[KinematicBody, ...]:
+    """The robot's collision geometry as kinematic bodies for :class:`~catmanip.sim.world.World`.
+
+    One body per geometry object of ``robot.collision_model`` (named ``"<prefix>/<geometry name>"``, its
+    geometry at the body origin), then a bare weldable body ``"<prefix>/tcp"`` at the tcp, to which grasped
+    objects are welded.
+
+    Args:
+        robot: The arm (:func:`~catmanip.robot.model.load_iiwa14`, :func:`~catmanip.robot.model.load_panda`).
+        T_world_base: (4, 4) pose of the robot base in the world.
+        q: (7,) initial joint angles, radians; default ``robot.q_home``.
+        color: RGB 0-255 of the robot's geometry.
+        prefix: Body name prefix (must not clash with object names).
+
+    Returns:
+        The bodies, geometries first, tcp last.
+
+    Raises:
+        InputError: bad pose or ``q``, or an unsupported geometry type.
+    """
+    T = _check_pose(T_world_base, "T_world_base")
+    qa = robot.q_home if q is None else robot.check_q(q)
+    kin = _Kinematics(robot, T, prefix)
+    poses = kin.poses(np.asarray(qa, dtype=np.float64))
+    objs = robot.collision_model.geometryObjects
+    bodies = [
+        KinematicBody(name, (_geom_of(o),), poses[i], color=color)
+        for i, (name, o) in enumerate(zip(kin.geom_names, objs, strict=True))
+    ]
+    bodies.append(KinematicBody(kin.tcp_name, (), poses[-1], color=color, weldable=True))
+    return tuple(bodies)
+
+
+def build_world(
+    models: Sequence[ObjectModel],
+    poses: Sequence[np.ndarray],
+    robot: RobotModel,
+    T_world_base: np.ndarray,
+    q0: Any = None,
+    *,
+    robot_color: tuple[int, int, int] = ROBOT_COLOR,
+    prefix: str = "robot",
+    **world_kwargs: Any,
+) -> World:
+    """A :class:`~catmanip.sim.world.World` of the objects with the robot's kinematic bodies in it.
+
+    Args:
+        models: The objects (see :class:`World`).
+        poses: Their initial (4, 4) ``T_world_object``.
+        robot: The arm.
+        T_world_base: (4, 4) robot base pose in the world.
+        q0: (7,) initial joint angles (the trajectory's first sample is a good choice); default ``q_home``.
+        robot_color: RGB 0-255 of the robot.
+        prefix: Name prefix of the robot's bodies.
+        **world_kwargs: Passed on to :class:`World` (camera, table size, ...).
+
+    Returns:
+        The world (close it, or use it as a context manager).
+    """
+    bodies = robot_bodies(robot, T_world_base, q0, color=robot_color, prefix=prefix)
+    return World(models, poses, kinematic_bodies=bodies, **world_kwargs)
+
+
+# --------------------------------------------------------------------------------------------------
+# The grasp test
+# --------------------------------------------------------------------------------------------------
+
+
+def _finger_box(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) corners, tcp frame, of the box between the finger pads (from the fingers' geometry).
+
+    The fingers are the collision geometries whose name contains ``"finger"``; the side of each is the
+    sign of its centre's x in the tcp frame. The box spans, along x, from the -x finger's innermost point to
+    the +x finger's, and along y and z the extent the two fingers share.
+    """
+    q = np.asarray(robot.q_home, dtype=np.float64)
+    kin = _Kinematics(robot, np.eye(4), "r")
+    poses = kin.poses(q)
+    T_tcp_base = np.linalg.inv(poses[-1])
+    sides: dict[int, list[np.ndarray]] = {1: [], -1: []}
+    for i, obj in enumerate(robot.collision_model.geometryObjects):
+        if "finger" not in obj.name:
+            continue
+        g = _geom_of(obj)
+        if g.kind == "box":
+            h = np.asarray(g.size)
+            pts = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        elif g.kind == "mesh":
+            pts = np.asarray(g.vertices)
+        else:
+            r = g.size[0]
+            hl = g.size[1] if g.kind == "cylinder" else r
+            pts = np.array([[sx * r, sy * r, sz * hl] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        T = T_tcp_base @ poses[i]
+        p = pts @ T[:3, :3].T + T[:3, 3]
+        sides[1 if p[:, 0].mean() > 0 else -1].append(p)
+    if not sides[1] or not sides[-1]:
+        raise InputError(
+            f"{robot.name}: expected finger collision geometries (names containing 'finger') on both sides "
+            "of the tcp's x axis"
+        )
+    pos, neg = np.vstack(sides[1]), np.vstack(sides[-1])
+    lo = np.array(
+        [neg[:, 0].max(), max(pos[:, 1].min(), neg[:, 1].min()), max(pos[:, 2].min(), neg[:, 2].min())]
+    )
+    hi = np.array(
+        [pos[:, 0].min(), min(pos[:, 1].max(), neg[:, 1].max()), min(pos[:, 2].max(), neg[:, 2].max())]
+    )
+    if not np.all(hi > lo):
+        raise InputError(f"{robot.name}: the finger pads do not face each other across the tcp's x axis")
+    return lo, hi
+
+
+def _hull_halfspaces(vertices: np.ndarray) -> np.ndarray | None:
+    """(K, 4) outward half-spaces ``a . p + b <= 0`` of the convex hull of (V, 3) points (None if flat)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return np.asarray(ConvexHull(vertices).equations)
+    except (QhullError, ValueError):
+        return None
+
+
+def _overlap_score(T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray | None]], box) -> int:
+    """How much of an object lies between the finger pads.
+
+    Args:
+        T_tcp_object: (4, 4) the object's pose in the tcp frame.
+        parts: Its convex collision parts: (V, 3) vertices and (K, 4) half-spaces, object frame.
+        box: (lo, hi, grid): the box between the pads, tcp frame, and (N, 3) grid points in it.
+
+    Returns:
+        The number of grid points inside a part; else 1 when a part's vertex lies in the box (a thin object
+        between grid points); else 0.
+    """
+    lo, hi, grid = box
+    T_obj_tcp = np.linalg.inv(T_tcp_object)
+    grid_o = grid @ T_obj_tcp[:3, :3].T + T_obj_tcp[:3, 3]
+    inside = np.zeros(len(grid), dtype=bool)
+    any_vertex = False
+    for verts, eq in parts:
+        if eq is not None:
+            inside |= np.all(grid_o @ eq[:, :3].T + eq[:, 3] <= 1e-9, axis=1)
+        v = verts @ T_tcp_object[:3, :3].T + T_tcp_object[:3, 3]
+        any_vertex |= bool(np.any(np.all((v >= lo) & (v <= hi), axis=1)))
+    n = int(inside.sum())
+    return n if n else int(any_vertex)
+
+
+# --------------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GraspEvent:
+    """One close command and what it did.
+
+    Attributes:
+        obj: The object welded to the gripper, or None when nothing was between the fingers.
+        close_time: Trajectory time of the 0 -> 1 transition, seconds.
+        open_time: Trajectory time of the following 1 -> 0 transition, or None if it was still closed at
+            the end.
+    """
+
+    obj: str | None
+    close_time: float
+    open_time: float | None
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionResult:
+    """What happened when a trajectory was executed.
+
+    Attributes:
+        final_poses: ``{name: (4, 4) T_world_object}`` of every object at the end (after settling).
+        grasped: The first object grasped, or None if no close command grasped anything.
+        grasp_time: Trajectory time it was grasped, seconds (None if nothing was).
+        release_time: Trajectory time it was released, seconds (None if never, or still held).
+        held_at_end: The object still welded to the gripper at the end, or None.
+        events: Every close command in order (one per 0 -> 1 transition).
+        max_penetration: Deepest contact of the robot with a non-grasped object over the run, metres
+            (0 when it never touched one).
+        touched: The objects the robot touched while they were not held, in object order.
+        num_frames: Frames added to the writer (0 without one).
+        duration: Simulated seconds, trajectory plus settling.
+        settled: Whether the free objects came to rest (point speeds below 2 mm/s for 0.1 s) within
+            ``settle_time`` after the trajectory ended.
+        trace_t: (K,) times of the trace, seconds from the trajectory's start (every ``frame_period``).
+        trace_positions: ``{name: (K, 3)}`` object origin positions, world frame, metres, at ``trace_t``.
+        robot_mask_value: The robot's value in the written instance masks (``2 + len(models)``).
+    """
+
+    final_poses: dict[str, np.ndarray]
+    grasped: str | None
+    grasp_time: float | None
+    release_time: float | None
+    held_at_end: str | None
+    events: tuple[GraspEvent, ...]
+    max_penetration: float
+    touched: tuple[str, ...]
+    num_frames: int
+    duration: float
+    settled: bool
+    trace_t: np.ndarray
+    trace_positions: dict[str, np.ndarray]
+    robot_mask_value: int
+
+
+# --------------------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------------------
+
+
+def _check_inputs(
+    robot: RobotModel, t: Any, q: Any, gripper: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    arrays = []
+    for name, value in (("t", t), ("q", q), ("gripper", gripper)):
+        try:
+            a = np.asarray(value)
+            if a.dtype == object or not (np.issubdtype(a.dtype, np.number) or a.dtype == bool):
+                raise TypeError
+            a = a.astype(np.float64)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"{name}: expected a numeric array, got {type(value).__name__}; pass numpy arrays "
+                "t (M,) seconds, q (M, 7) radians, gripper (M,) 0 open / 1 closed"
+            ) from None
+        arrays.append(a)
+    ta, qa, ga = arrays
+    nq = robot.nq
+    if ta.ndim != 1 or len(ta) < 1:
+        raise InputError(f"t: expected shape (M,) with M >= 1 sample times in seconds, got shape {ta.shape}")
+    m = len(ta)
+    if qa.shape != (m, nq):
+        raise InputError(
+            f"q: expected shape ({m}, {nq}) (one {robot.name} configuration per t), got {qa.shape}"
+        )
+    if ga.shape != (m,):
+        raise InputError(
+            f"gripper: expected shape ({m},) (one command per t, 0 open / 1 closed), got {ga.shape}"
+        )
+    for name, a in (("t", ta), ("q", qa), ("gripper", ga)):
+        if not np.all(np.isfinite(a)):
+            bad = np.argwhere(~np.isfinite(a))[0].tolist()
+            raise InputError(f"{name}: expected finite values, got {a[tuple(bad)]} at index {bad}")
+    if m > 1 and np.any(np.diff(ta) < 0):
+        k = int(np.flatnonzero(np.diff(ta) < 0)[0])
+        raise InputError(
+            f"t: expected non-decreasing times, got t[{k}] = {ta[k]} > t[{k + 1}] = {ta[k + 1]}; sort the samples"
+        )
+    if np.any((ga < 0) | (ga > 1)):
+        raise InputError(
+            f"gripper: expected values in [0, 1] (0 open, 1 closed), got {ga.min()} .. {ga.max()}"
+        )
+    lo, hi = np.asarray(robot.q_min), np.asarray(robot.q_max)
+    out = (qa < lo - LIMIT_TOL) | (qa > hi + LIMIT_TOL)
+    if np.any(out):
+        k, j = (int(v) for v in np.argwhere(out)[0])
+        raise InputError(
+            f"q[{k}, {j}] ({robot.joint_names[j]}) = {qa[k, j]:.6g} rad is outside the {robot.name} limits "
+            f"[{lo[j]:.6g}, {hi[j]:.6g}] (tolerance {LIMIT_TOL:g}); plan within the limits or clip q"
+        )
+    return ta, qa, ga
+
+
+# --------------------------------------------------------------------------------------------------
+# Execution
+# --------------------------------------------------------------------------------------------------
+
+
+def execute_trajectory(
+    world: World,
+    robot: RobotModel,
+    T_world_base: np.ndarray,
+    t: Any,
+    q: Any,
+    gripper: Any,
+    *,
+    settle_time: float = 1.0,
+    writer: RecordingWriter | None = None,
+    frame_period: float = 0.1,
+    prefix: str = "robot",
+) -> ExecutionResult:
+    """Replays a joint trajectory with gripper commands in a world that holds the robot, then settles.
+
+    The world must have been built with the robot's bodies (:func:`build_world`, or :class:`World` with
+    ``kinematic_bodies=robot_bodies(robot, T_world_base, prefix=prefix)``). The robot is moved to ``q[0]``
+    first; then for each 2 ms physics step, in trajectory time ``s`` from ``t[0]`` to ``t[-1]``, the robot
+    follows ``q`` interpolated linearly between samples, and the gripper command is that of the last
+    sample at or before ``s`` (closed when >= 0.5): a change to closed grasps the object between the
+    fingers, a change to open releases it (see the module docstring). After ``t[-1]`` the robot holds
+    still and the physics runs up to ``settle_time`` more seconds (the whole ``settle_time`` when writing
+    frames), so that released objects come to rest. Objects still held stay held.
+
+    Args:
+        world: A world with the robot's kinematic bodies.
+        robot: The arm.
+        T_world_base: (4, 4) robot base pose in the world (the one the world was built with).
+        t: (M,) sample times, seconds, non-decreasing.
+        q: (M, 7) joint angles, radians, within the robot's limits (tolerance :data:`LIMIT_TOL`).
+        gripper: (M,) commands, 0 open, 1 closed (values in [0, 1]).
+        settle_time: Most seconds of physics after the trajectory, >= 0.
+        writer: If given, a frame (colour, depth, instance mask ``instance + 1``) is rendered and added
+            every ``frame_period`` seconds, starting at the trajectory's start.
+        frame_period: Seconds between frames and between trace samples, > 0.
+        prefix: Name prefix of the robot's bodies in the world.
+
+    Returns:
+        An :class:`ExecutionResult`.
+
+    Raises:
+        InputError: bad shapes, dtypes, NaN, decreasing times, gripper values outside [0, 1], joint angles
+            outside the limits, bad options, or a world without the robot's bodies.
+    """
+    if not isinstance(world, World):
+        raise InputError(f"world: expected a catmanip.sim.world.World, got {type(world).__name__}")
+    T_base = _check_pose(T_world_base, "T_world_base")
+    ta, qa, ga = _check_inputs(robot, t, q, gripper)
+    for name, value, lo_ok in (("settle_time", settle_time, 0.0), ("frame_period", frame_period, None)):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise InputError(f"{name}: expected a finite number of seconds, got {value!r}")
+        if (lo_ok is None and value <= 0) or (lo_ok is not None and value < lo_ok):
+            raise InputError(
+                f"{name}: expected {'>= 0' if lo_ok is not None else '> 0'} seconds, got {value}"
+            )
+    kin = _Kinematics(robot, T_base, prefix)
+    missing = [n for n in kin.names if n not in world.kinematic_names]
+    if missing:
+        raise InputError(
+            f"world: it has no kinematic bodies {missing[:3]}...; build it with "
+            f"catmanip.sim.execute.build_world (or kinematic_bodies=robot_bodies(robot, T_world_base, prefix={prefix!r}))"
+        )
+    names = kin.names
+    dt = float(world.model.opt.timestep)
+    box_lo, box_hi = _finger_box(robot)
+    axes = [np.linspace(box_lo[i], box_hi[i], _GRID) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    finger_box = (box_lo, box_hi, grid)
+    free = [m.name for m in world.models if m.category not in ("hand", "gripper")]
+    free_models = {m.name: m for m in world.models if m.name in free}
+    hulls: dict[str, list[tuple[np.ndarray, np.ndarray | None]]] = {
+        n: [
+            (
+                np.asarray(p.vertices, dtype=np.float64),
+                _hull_halfspaces(np.asarray(p.vertices, dtype=np.float64)),
+            )
+            for p in free_models[n].collision
+        ]
+        for n in free
+    }
+    robot_geoms = world.kinematic_geom_ids()
+    geom_owner = {g: n for n in free for g in world.collision_geom_ids(n)}
+
+    held: str | None = None
+    events: list[GraspEvent] = []
+    open_event: dict[str, Any] | None = None
+    max_pen = 0.0
+    touched: set[str] = set()
+    trace_t: list[float] = []
+    trace_p: dict[str, list[np.ndarray]] = {n: [] for n in world.names}
+    frames = 0
+    next_frame = 0.0
+    closed = False
+
+    def record(elapsed: float) -> None:
+        nonlocal frames, next_frame
+        if elapsed + 1e-9 < next_frame:
+            return
+        next_frame += frame_period
+        poses = world.object_poses()
+        trace_t.append(elapsed)
+        for n in world.names:
+            trace_p[n].append(poses[n][:3, 3].copy())
+        if writer is not None:
+            out = world.render()
+            mask = (out.instance + 1).astype(np.uint16)
+            writer.add_frame(out.color, out.depth, mask)
+            frames += 1
+
+    def contacts() -> None:
+        nonlocal max_pen
+        d = world.data
+        if d.ncon == 0:
+            return
+        geom = np.asarray(d.contact.geom)[: d.ncon]
+        dist = np.asarray(d.contact.dist)[: d.ncon]
+        is_robot = np.isin(geom, robot_geoms)
+        hit = is_robot[:, 0] ^ is_robot[:, 1]
+        for k in np.flatnonzero(hit):
+            other = int(geom[k, 1] if is_robot[k, 0] else geom[k, 0])
+            obj = geom_owner.get(other)
+            if obj is None or obj == held:
+                continue
+            touched.add(obj)
+            max_pen = max(max_pen, float(-dist[k]))
+
+    def set_q(qs: np.ndarray) -> None:
+        world.set_kinematic_poses(names, kin.poses(qs))
+
+    def close_gripper(now: float) -> None:
+        nonlocal held, open_event
+        _mujoco().mj_kinematics(world.model, world.data)
+        T_world_tcp = world.kinematic_poses()[kin.tcp_name]
+        T_tcp_world = np.linalg.inv(T_world_tcp)
+        poses = world.object_poses()
+        best, best_score = None, 0
+        for n in free:
+            score = _overlap_score(T_tcp_world @ poses[n], hulls[n], finger_box)
+            if score > best_score:
+                best, best_score = n, score
+        if best is not None:
+            world.weld(kin.tcp_name, best)
+            held = best
+        open_event = {"obj": best, "close_time": now}
+
+    def open_gripper(now: float) -> None:
+        nonlocal held, open_event
+        if held is not None:
+            world.release(kin.tcp_name, held)
+            held = None
+        if open_event is not None:
+            events.append(GraspEvent(open_event["obj"], open_event["close_time"], now))
+            open_event = None
+
+    # Start: the robot at q[0], welds released, contacts computed.
+    set_q(qa[0])
+    _mujoco().mj_forward(world.model, world.data)
+    t0, t_end = float(ta[0]), float(ta[-1])
+    n_steps = math.floor((t_end - t0) / dt + 1e-9)
+    elapsed = 0.0
+    seg = 0
+    for k in range(n_steps + 1):
+        s = t0 + k * dt
+        while seg + 1 < len(ta) and ta[seg + 1] <= s + 1e-12:
+            seg += 1
+        want_closed = bool(ga[seg] >= 0.5)
+        if want_closed and not closed:
+            close_gripper(s)
+        elif closed and not want_closed:
+            open_gripper(s)
+        closed = want_closed
+        record(s - t0)
+        if k == n_steps:
+            break
+        # Pose at the end of this step.
+        s1 = s + dt
+        j = int(np.searchsorted(ta, s1, side="right")) - 1
+        if j >= len(ta) - 1:
+            q1 = qa[-1]
+        else:
+            span = ta[j + 1] - ta[j]
+            w = 0.0 if span <= 0 else (s1 - ta[j]) / span
+            q1 = (1.0 - w) * qa[j] + w * qa[j + 1]
+        set_q(q1)
+        world.step(1)
+        contacts()
+        elapsed = s1 - t0
+    elapsed = n_steps * dt
+    # Settle with the robot still.
+    set_q(qa[-1])
+    calm, need = 0, max(1, round(0.1 / (10 * dt)))
+    settled = settle_time == 0 and world.max_object_speed() < 2e-3
+    steps_left = round(settle_time / dt)
+    while steps_left > 0:
+        n = min(10, steps_left)
+        for _ in range(n):
+            world.step(1)
+            contacts()
+            elapsed += dt
+            record(elapsed)
+        steps_left -= n
+        calm = calm + 1 if world.max_object_speed() < 2e-3 else 0
+        if calm >= need:
+            settled = True
+            if writer is None:
+                break
+    if open_event is not None:
+        events.append(GraspEvent(open_event["obj"], open_event["close_time"], None))
+    first = next((e for e in events if e.obj is not None), None)
+    poses = world.object_poses()
+    return ExecutionResult(
+        final_poses={n: poses[n] for n in world.names},
+        grasped=None if first is None else first.obj,
+        grasp_time=None if first is None else first.close_time,
+        release_time=None if first is None else first.open_time,
+        held_at_end=held,
+        events=tuple(events),
+        max_penetration=max_pen,
+        touched=tuple(n for n in free if n in touched),
+        num_frames=frames,
+        duration=elapsed,
+        settled=bool(settled),
+        trace_t=np.asarray(trace_t),
+        trace_positions={n: np.asarray(v).reshape(-1, 3) for n, v in trace_p.items()},
+        robot_mask_value=world.kinematic_instance_id + 1,
+    )
+
+
+def execute(
+    world: World, robot: RobotModel, T_world_base: np.ndarray, trajectory: Any, **kwargs: Any
+) -> ExecutionResult:
+    """:func:`execute_trajectory` for any object with attributes ``t`` (M,), ``q`` (M, 7), ``gripper`` (M,).
+
+    A trajectory without ``gripper`` (or with None) keeps the gripper open throughout.
+
+    Args:
+        world: A world with the robot's kinematic bodies.
+        robot: The arm.
+        T_world_base: (4, 4) robot base pose in the world.
+        trajectory: E.g. a :class:`~catmanip.robot.planning.JointTrajectory`.
+        **kwargs: Options of :func:`execute_trajectory`.
+    """
+    for attr in ("t", "q"):
+        if not hasattr(trajectory, attr):
+            raise InputError(
+                f"trajectory: expected an object with attributes t, q and gripper, got {type(trajectory).__name__} "
+                f"without {attr!r}"
+            )
+    g = getattr(trajectory, "gripper", None)
+    t = np.asarray(trajectory.t)
+    if g is None:
+        g = np.zeros(t.shape[:1])
+    return execute_trajectory(world, robot, T_world_base, t, trajectory.q, g, **kwargs)
+
+
+def judge(
+    task: str, result: ExecutionResult, tool_model: ObjectModel, target_model: ObjectModel
+) -> tasks.Outcome:
+    """The task's success criterion (:func:`catmanip.tasks.evaluate`) on the final physical poses.
+
+    For stacking the tool was released and has settled on the target; for pouring and painting the bottle
+    or brush is typically still held at the end. Either way the poses judged are those physics left.
+
+    Args:
+        task: A task name of :mod:`catmanip.tasks`.
+        result: The execution's result.
+        tool_model: The tool object (its name must be in ``result.final_poses``).
+        target_model: The target object.
+
+    Raises:
+        InputError: unknown task or object names.
+    """
+    for m in (tool_model, target_model):
+        if m.name not in result.final_poses:
+            raise InputError(f"{m.name!r} is not in the executed world ({list(result.final_poses)})")
+    return tasks.evaluate(
+        task,
+        tool_model.params,
+        tool_model.keypoints,
+        tool_model.height,
+        result.final_poses[tool_model.name],
+        target_model.params,
+        target_model.height,
+        result.final_poses[target_model.name],
+    )
