@@ -1,0 +1,120 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The hand-off between the policies and the robot: which object is the tool, which the target, and where
+the tool goes relative to the target.
+
+A :class:`Decision` is what the high-level policy (the (tool, target) pair) and the intermediate policy
+(the keypose) produce for one step of a task, and what :mod:`catmanip.robot.task_plan` turns into motions.
+Step 1: the tool is the hand (``tool == HAND``) and ``T_target_tool`` is the grasp frame of the gripper
+(:mod:`catmanip.tasks`: +z approach, +x closing) in the grasped object's frame. Step 2: the tool is the
+grasped object and ``T_target_tool`` is the tool object's frame in the target object's frame. For decisions
+made on observations both frames are the objects' PCA frames (:func:`catmanip.perception.pca_frame`); for
+decisions read from a simulator's truth they are the object models' frames.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from catmanip.exceptions import DataFileError, InputError
+
+__all__ = ["HAND", "Decision", "decisions_from_truth"]
+
+#: The tool name of step 1 (the robot's gripper, a person's hand in demonstrations).
+HAND = "hand"
+
+
+def _check_transform(T: object, what: str) -> np.ndarray:
+    try:
+        arr = np.array(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected a 4x4 rigid transform, got {type(T).__name__}") from None
+    if arr.shape != (4, 4) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{what}: expected a finite 4x4 rigid transform, got shape {arr.shape}")
+    R = arr[:3, :3]
+    if (
+        np.abs(R.T @ R - np.eye(3)).max() > 1e-6
+        or abs(np.linalg.det(R) - 1.0) > 1e-6
+        or np.abs(arr[3] - [0, 0, 0, 1]).max() > 1e-9
+    ):
+        raise InputError(
+            f"{what}: the rotation part is not a proper rotation (orthonormal, det +1) or the last row is "
+            "not (0, 0, 0, 1); re-orthonormalise it"
+        )
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One step of a task, decided.
+
+    Attributes:
+        task: A task name (:data:`catmanip.tasks.TASKS`).
+        step: 1 (grasp: the tool is the hand) or 2 (the grasped object relative to the target).
+        tool: Name of the tool: :data:`HAND` in step 1, an object name in step 2.
+        target: Name of the target object.
+        T_target_tool: (4, 4) float64 pose of the tool's frame in the target's frame, metres.
+        score: The pair's score from the policy, if any.
+    """
+
+    task: str
+    step: int
+    tool: str
+    target: str
+    T_target_tool: np.ndarray
+    score: float | None = None
+
+    def __post_init__(self) -> None:
+        from catmanip.tasks import spec
+
+        spec(self.task)
+        if self.step not in (1, 2):
+            raise InputError(f"Decision.step: expected 1 or 2, got {self.step!r}")
+        if not self.tool or not self.target or self.tool == self.target:
+            raise InputError(
+                f"Decision: expected two different non-empty names, got tool {self.tool!r}, "
+                f"target {self.target!r}"
+            )
+        if self.step == 2 and self.tool == HAND:
+            raise InputError("Decision: in step 2 the tool is the grasped object, not the hand")
+        object.__setattr__(self, "T_target_tool", _check_transform(self.T_target_tool, "T_target_tool"))
+
+
+def decisions_from_truth(truth: dict | str | Path) -> tuple[Decision, Decision]:
+    """The ideal decisions of a simulated test scene (its ``truth.json`` ``steps``), in object-model frames.
+
+    Args:
+        truth: The parsed truth dictionary or the path of a ``truth.json``.
+
+    Raises:
+        DataFileError: unreadable file, or no two steps in it.
+    """
+    if not isinstance(truth, dict):
+        path = Path(truth)
+        try:
+            truth = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise DataFileError(f"'{path}' does not exist: expected a scene's truth.json") from None
+        except (OSError, json.JSONDecodeError) as err:
+            raise DataFileError(f"'{path}' is not readable JSON ({err})") from None
+    steps: Sequence[dict] = truth.get("steps", []) if isinstance(truth, dict) else []
+    if len(steps) != 2:
+        raise DataFileError(
+            f"truth: expected two steps (grasp, then place) with tool, target and T_target_tool, got "
+            f"{len(steps)}; is this a test scene (catmanip generate --split test)?"
+        )
+    out = []
+    for s in steps:
+        try:
+            tool = HAND if int(s["step"]) == 1 else str(s["tool"])
+            out.append(
+                Decision(str(truth["task"]), int(s["step"]), tool, str(s["target"]), s["T_target_tool"])
+            )
+        except (KeyError, TypeError, ValueError, InputError) as err:
+            raise DataFileError(f"truth: a malformed step {s!r:.200} ({err})") from None
+    return out[0], out[1]
