@@ -55,6 +55,8 @@ def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world, pl
     )
     traj = plan_motion(wall_world, Q_A, Q_B, planner=planner, seed=1, dt=0.001)
     assert isinstance(traj, JointTrajectory)
+    assert traj.joint_names == robot.joint_names
+    np.testing.assert_array_equal(traj.gripper, np.zeros(len(traj.t)))
     assert np.allclose(np.diff(traj.t)[:-1], 0.001)
     assert traj.q.shape == traj.qd.shape == traj.qdd.shape == (len(traj.t), 7)
     assert wall_world.check_path(traj.q) is None  # 1 ms density, exact model (no margin)
