@@ -164,6 +164,15 @@ def test_panda_picks_and_lifts():
     t, q, g = _trajectory(panda, waypoints, [0.5, 0.1, 0.5], [0, 0, 1, 1])
     with build_world([_box()], [_box_pose(BOX_XY)], panda, _base(), q[0]) as world:
         res = execute_trajectory(world, panda, _base(), t, q, g, settle_time=0.0)
+        poses = world.kinematic_poses()
+    # The fingers closed on the 5 cm box from their 8 cm opening (pad centres 3 cm closer).
+    T_tcp_world = np.linalg.inv(poses["robot/tcp"])
+    left, right = ((T_tcp_world @ poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right"))
+    open_poses = {b.name: b.T_world_body for b in robot_bodies(panda, _base(), q[-1])}
+    T0 = np.linalg.inv(open_poses["robot/tcp"])
+    left0, right0 = ((T0 @ open_poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right"))
+    closed, opened = abs(left[0] - right[0]), abs(left0[0] - right0[0])
+    assert opened - closed == pytest.approx(0.08 - BOX["sx"], abs=1e-3)
     assert res.grasped == "box"
     assert res.held_at_end == "box"
     assert res.release_time is None

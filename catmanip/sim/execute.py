@@ -21,15 +21,17 @@ or on it) and not with each other (self-collision is the planner's business). Th
 so the instance mask written per frame (``instance + 1``, the demo format) holds ``2 + len(models)`` on
 the robot: 0 nothing, 1 table, ``2 + i`` object i, ``2 + len(models)`` the robot.
 
-The gripper: the fingers stay where the model has them (fixed open). At a 0 -> 1 transition of the
-gripper command the fingers "close": the object whose collision geometry overlaps the space between the
+The gripper: the models' fingers are fixed open. At a 0 -> 1 transition of the gripper command the
+fingers "close": the object whose collision geometry overlaps the space between the
 finger pads (a box in the tcp frame spanning the pads' inner faces and their common extent along y and
 z, from the fingers' collision geometry) is welded to a bare kinematic body at the tcp, keeping its
 present relative pose (:meth:`World.weld`; while welded its contacts with the robot are off). The test
 is geometric, on the object's convex collision parts: points on a grid in that box inside a part, or a
 part's vertex inside the box. When several objects overlap, the one with the most grid points inside
-wins; when none does, nothing is grasped and the result says so. At a 1 -> 0 transition the weld is
-released and the object falls under gravity and contacts.
+wins; when none does, nothing is grasped and the result says so (and the fingers stay open). The finger
+bodies of a grasp then move in along x until they touch the object (``close_fingers``; visual: the weld
+carries the object, its contacts with the robot being off). At a 1 -> 0 transition the weld is released,
+the fingers open and the object falls under gravity and contacts.
 
 Frames, units: poses 4x4 float64 ``T_a_b``; metres, radians, seconds. ``T_world_base`` is the robot
 base (the root of the URDF) in the world frame of :class:`~catmanip.sim.world.World` (z up, table top at
@@ -100,18 +102,22 @@ def _geom_of(obj: Any) -> KinematicGeom:
     )
 
 
-@dataclass(frozen=True, eq=False)
 class _Kinematics:
-    """Forward kinematics of a robot's collision geometries and tcp, placed in the world."""
+    """Forward kinematics of a robot's collision geometries and tcp, placed in the world.
 
-    robot: RobotModel
-    T_world_base: np.ndarray
-    prefix: str
+    Args:
+        robot: The arm.
+        T_world_base: (4, 4) base pose in the world.
+        prefix: Body name prefix.
+    """
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_data", self.robot.model.createData())
-        object.__setattr__(self, "_gdata", pin.GeometryData(self.robot.collision_model))
-        object.__setattr__(self, "_tcp", int(self.robot.model.getFrameId(self.robot.tcp_frame)))
+    def __init__(self, robot: RobotModel, T_world_base: np.ndarray, prefix: str) -> None:
+        self.robot = robot
+        self.T_world_base = T_world_base
+        self.prefix = prefix
+        self._data = robot.model.createData()
+        self._gdata = pin.GeometryData(robot.collision_model)
+        self._tcp = int(robot.model.getFrameId(robot.tcp_frame))
 
     @property
     def geom_names(self) -> list[str]:
@@ -127,10 +133,10 @@ class _Kinematics:
 
     def poses(self, q: np.ndarray) -> np.ndarray:
         """(G + 1, 4, 4) world poses of every collision geometry, then the tcp."""
-        m, d, gd = self.robot.model, self._data, self._gdata  # type: ignore[attr-defined]
+        m, d, gd = self.robot.model, self._data, self._gdata
         pin.forwardKinematics(m, d, q)
         pin.updateGeometryPlacements(m, d, self.robot.collision_model, gd)
-        tcp = pin.updateFramePlacement(m, d, self._tcp).homogeneous  # type: ignore[attr-defined]
+        tcp = pin.updateFramePlacement(m, d, self._tcp).homogeneous
         out = np.empty((len(gd.oMg) + 1, 4, 4))
         for i, M in enumerate(gd.oMg):
             out[i] = M.homogeneous
@@ -213,18 +219,23 @@ def build_world(
 # --------------------------------------------------------------------------------------------------
 
 
-def _finger_box(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) corners, tcp frame, of the box between the finger pads (from the fingers' geometry).
+def _finger_box(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
+    """The box between the finger pads (from the fingers' geometry) and the fingers' sides.
 
     The fingers are the collision geometries whose name contains ``"finger"``; the side of each is the
     sign of its centre's x in the tcp frame. The box spans, along x, from the -x finger's innermost point to
     the +x finger's, and along y and z the extent the two fingers share.
+
+    Returns:
+        (lo, hi): (3,) corners of the box, tcp frame, metres; and ``{geometry index: +1 or -1}`` of the
+        finger geometries.
     """
     q = np.asarray(robot.q_home, dtype=np.float64)
     kin = _Kinematics(robot, np.eye(4), "r")
     poses = kin.poses(q)
     T_tcp_base = np.linalg.inv(poses[-1])
     sides: dict[int, list[np.ndarray]] = {1: [], -1: []}
+    side_of: dict[int, int] = {}
     for i, obj in enumerate(robot.collision_model.geometryObjects):
         if "finger" not in obj.name:
             continue
@@ -240,7 +251,8 @@ def _finger_box(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
             pts = np.array([[sx * r, sy * r, sz * hl] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         T = T_tcp_base @ poses[i]
         p = pts @ T[:3, :3].T + T[:3, 3]
-        sides[1 if p[:, 0].mean() > 0 else -1].append(p)
+        side_of[i] = 1 if p[:, 0].mean() > 0 else -1
+        sides[side_of[i]].append(p)
     if not sides[1] or not sides[-1]:
         raise InputError(
             f"{robot.name}: expected finger collision geometries (names containing 'finger') on both sides "
@@ -255,7 +267,16 @@ def _finger_box(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     )
     if not np.all(hi > lo):
         raise InputError(f"{robot.name}: the finger pads do not face each other across the tcp's x axis")
-    return lo, hi
+    return lo, hi, side_of
+
+
+def _inside(points: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray | None]]) -> np.ndarray:
+    """(N,) whether each of (N, 3) points (object frame) lies in one of the object's convex parts."""
+    inside = np.zeros(len(points), dtype=bool)
+    for _, eq in parts:
+        if eq is not None:
+            inside |= np.all(points @ eq[:, :3].T + eq[:, 3] <= 1e-9, axis=1)
+    return inside
 
 
 def _hull_halfspaces(vertices: np.ndarray) -> np.ndarray | None:
@@ -283,11 +304,9 @@ def _overlap_score(T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.nd
     lo, hi, grid = box
     T_obj_tcp = np.linalg.inv(T_tcp_object)
     grid_o = grid @ T_obj_tcp[:3, :3].T + T_obj_tcp[:3, 3]
-    inside = np.zeros(len(grid), dtype=bool)
+    inside = _inside(grid_o, parts)
     any_vertex = False
-    for verts, eq in parts:
-        if eq is not None:
-            inside |= np.all(grid_o @ eq[:, :3].T + eq[:, 3] <= 1e-9, axis=1)
+    for verts, _ in parts:
         v = verts @ T_tcp_object[:3, :3].T + T_tcp_object[:3, 3]
         any_vertex |= bool(np.any(np.all((v >= lo) & (v <= hi), axis=1)))
     n = int(inside.sum())
@@ -429,6 +448,7 @@ def execute_trajectory(
     writer: RecordingWriter | None = None,
     frame_period: float = 0.1,
     prefix: str = "robot",
+    close_fingers: bool = True,
 ) -> ExecutionResult:
     """Replays a joint trajectory with gripper commands in a world that holds the robot, then settles.
 
@@ -453,6 +473,9 @@ def execute_trajectory(
             every ``frame_period`` seconds, starting at the trajectory's start.
         frame_period: Seconds between frames and between trace samples, > 0.
         prefix: Name prefix of the robot's bodies in the world.
+        close_fingers: On a grasp, move the finger bodies in along the tcp's x axis until they touch the
+            object (its extent along x between the pads, to 0.5 mm; visual only, the weld holds it); they
+            open again on release.
 
     Returns:
         An :class:`ExecutionResult`.
@@ -481,7 +504,8 @@ def execute_trajectory(
         )
     names = kin.names
     dt = float(world.model.opt.timestep)
-    box_lo, box_hi = _finger_box(robot)
+    box_lo, box_hi, finger_sides = _finger_box(robot)
+    finger_shift = {1: 0.0, -1: 0.0}  # inward travel of the +x / -x fingers, metres
     axes = [np.linspace(box_lo[i], box_hi[i], _GRID) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     finger_box = (box_lo, box_hi, grid)
@@ -544,7 +568,22 @@ def execute_trajectory(
             max_pen = max(max_pen, float(-dist[k]))
 
     def set_q(qs: np.ndarray) -> None:
-        world.set_kinematic_poses(names, kin.poses(qs))
+        poses = kin.poses(qs)
+        for i, side in finger_sides.items():
+            poses[i, :3, 3] -= side * finger_shift[side] * poses[-1, :3, 0]
+        world.set_kinematic_poses(names, poses)
+
+    def finger_travel(T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray | None]]) -> None:
+        """Moves the fingers in until they touch the object (its extent along x between the pads)."""
+        xs = np.linspace(box_lo[0], box_hi[0], 161)
+        ys = np.linspace(box_lo[1], box_hi[1], _GRID)
+        zs = np.linspace(box_lo[2], box_hi[2], _GRID)
+        pts = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
+        T_obj_tcp = np.linalg.inv(T_tcp_object)
+        inside = _inside(pts @ T_obj_tcp[:3, :3].T + T_obj_tcp[:3, 3], parts)
+        if inside.any():
+            finger_shift[1] = max(0.0, float(box_hi[0] - pts[inside, 0].max()))
+            finger_shift[-1] = max(0.0, float(pts[inside, 0].min() - box_lo[0]))
 
     def close_gripper(now: float) -> None:
         nonlocal held, open_event
@@ -560,6 +599,8 @@ def execute_trajectory(
         if best is not None:
             world.weld(kin.tcp_name, best)
             held = best
+            if close_fingers:
+                finger_travel(T_tcp_world @ poses[best], hulls[best])
         open_event = {"obj": best, "close_time": now}
 
     def open_gripper(now: float) -> None:
@@ -567,6 +608,7 @@ def execute_trajectory(
         if held is not None:
             world.release(kin.tcp_name, held)
             held = None
+        finger_shift[1] = finger_shift[-1] = 0.0
         if open_event is not None:
             events.append(GraspEvent(open_event["obj"], open_event["close_time"], now))
             open_event = None
