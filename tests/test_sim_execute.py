@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from catmanip import tasks
 from catmanip.exceptions import InputError
 from catmanip.io.camera import CameraIntrinsics
 from catmanip.io.recording import RecordingWriter, open_recording
@@ -219,6 +220,75 @@ def test_stacking_judged_on_physics(iiwa):
     assert outcome.success
     assert outcome.metrics["distance"] < 0.01
     assert res.final_poses["box"][2, 3] == pytest.approx(0.04, abs=2e-3)
+
+
+def _between(A: np.ndarray, B: np.ndarray, n: int) -> list[np.ndarray]:
+    """n poses from A (excluded) to B (included): linear positions, slerped rotations."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))
+    out = []
+    for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+        T = np.eye(4)
+        T[:3, :3] = slerp(s).as_matrix()
+        T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+        out.append(T)
+    return out
+
+
+def test_pour_judged_while_held(iiwa):
+    """A side grasp of a bottle (approach -y, from the robot's side), carried to the pouring keypose."""
+    bottle = fam.make_bottle(
+        "bottle",
+        {
+            "body_radius": 0.03,
+            "body_height": 0.12,
+            "shoulder_height": 0.03,
+            "neck_radius": 0.012,
+            "neck_height": 0.03,
+        },
+        (40, 160, 40),
+    )
+    cup = fam.make_cup(
+        "cup",
+        {
+            "outer_radius": 0.045,
+            "height": 0.09,
+            "wall_thickness": 0.005,
+            "bottom_thickness": 0.008,
+            "handle_radius": 0.03,
+            "handle_thickness": 0.008,
+            "handle": 0,
+        },
+        (40, 40, 200),
+    )
+    T_bottle, T_cup = _box_pose([-0.12, -0.1]), _box_pose([0.12, -0.1])
+    grasp = np.eye(4)
+    grasp[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+    grasp[:3, 3] = T_bottle[:3, 3] + [0.0, 0.0, 0.06]
+    pre = grasp.copy()
+    pre[1, 3] += 0.10
+    lift = grasp.copy()
+    lift[2, 3] += 0.15
+    key = tasks.place_pose("pour", bottle.params, bottle.keypoints, T_bottle, cup.params, cup.height, T_cup)
+    H = key @ np.linalg.inv(np.linalg.inv(grasp) @ T_bottle)  # the tcp at the keypose
+    above = H.copy()
+    above[2, 3] += 0.10
+    # Cartesian steps while carrying: one joint-space line from lift to above would sweep the arm
+    # through the cup (the IK solutions are far apart).
+    carry = _between(lift, above, 6)
+    waypoints = [pre, grasp, grasp, lift, *carry, H, H]
+    t, q, g = _trajectory(
+        iiwa, waypoints, [1.0, 0.2, 0.8, *[0.25] * 6, 0.8, 0.3], [0, 0, 1, 1, *[1] * 6, 1, 1]
+    )
+    with build_world([bottle, cup], [T_bottle, T_cup], iiwa, _base(), q[0]) as world:
+        res = execute_trajectory(world, iiwa, _base(), t, q, g, settle_time=0.3)
+    assert res.grasped == "bottle" and res.held_at_end == "bottle"
+    assert res.touched == ()
+    outcome = judge("pour", res, bottle, cup)
+    assert outcome.success
+    assert outcome.metrics["opening_offset"] < 0.005
+    assert np.linalg.norm(res.final_poses["cup"][:3, 3] - T_cup[:3, 3]) < 1e-3
 
 
 def test_bad_input(iiwa, pick_place):
