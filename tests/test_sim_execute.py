@@ -17,7 +17,7 @@ from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel, load_iiwa14, load_panda
 from catmanip.sim import objects as fam
 from catmanip.sim.execute import build_world, execute, execute_trajectory, judge, robot_bodies
-from catmanip.sim.world import World
+from catmanip.sim.world import KinematicBody, KinematicGeom, World
 
 BOX = {"sx": 0.05, "sy": 0.07, "sz": 0.06}
 BOX_XY = np.array([0.0, 0.1])
@@ -319,3 +319,21 @@ def test_bad_input(iiwa, pick_place):
     bodies = robot_bodies(iiwa, _base())
     assert len(bodies) == len(iiwa.collision_model.geometryObjects) + 1
     assert bodies[-1].weldable and bodies[-1].geoms == ()
+    with pytest.raises(InputError, match="unique"):
+        World([_box()], [_box_pose(BOX_XY)], kinematic_bodies=[bodies[0], bodies[0]])
+    with pytest.raises(InputError, match="positive sizes"):
+        World(
+            [_box()],
+            [_box_pose(BOX_XY)],
+            kinematic_bodies=[KinematicBody("k", (KinematicGeom("box", (1.0,)),))],
+        )
+    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0]) as world:
+        with pytest.raises(InputError, match="joint_names"):
+            execute(world, iiwa, _base(), _Named(t, q, g, tuple(reversed(iiwa.joint_names))))
+        with pytest.raises(InputError, match="unknown kinematic body"):
+            world.set_kinematic_poses(["nope"], np.eye(4)[None])
+
+
+@dataclass
+class _Named(_Traj):
+    joint_names: tuple[str, ...]

@@ -692,7 +692,8 @@ def execute(
 ) -> ExecutionResult:
     """:func:`execute_trajectory` for any object with attributes ``t`` (M,), ``q`` (M, 7), ``gripper`` (M,).
 
-    A trajectory without ``gripper`` (or with None) keeps the gripper open throughout.
+    A trajectory without ``gripper`` (or with None) keeps the gripper open throughout; one with
+    ``joint_names`` must name the robot's joints in order.
 
     Args:
         world: A world with the robot's kinematic bodies.
@@ -707,6 +708,12 @@ def execute(
                 f"trajectory: expected an object with attributes t, q and gripper, got {type(trajectory).__name__} "
                 f"without {attr!r}"
             )
+    joint_names = getattr(trajectory, "joint_names", None)
+    if joint_names is not None and tuple(joint_names) != tuple(robot.joint_names):
+        raise InputError(
+            f"trajectory: its joint_names {list(joint_names)} are not the {robot.name}'s {list(robot.joint_names)}; "
+            "execute it with the robot it was planned for"
+        )
     g = getattr(trajectory, "gripper", None)
     t = np.asarray(trajectory.t)
     if g is None:

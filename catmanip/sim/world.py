@@ -543,6 +543,9 @@ class World:
           1.0 (agents 1.5) hold grasped objects; ``multiccd`` gives flat faces several contact points.
         * For every (agent, object) pair an equality ``weld`` constraint ``"weld:<agent>:<object>"`` is
           compiled inactive (see :meth:`weld`).
+        * Optional kinematic bodies (``kinematic_bodies``, e.g. a robot's links) are mocap bodies too,
+          with box / cylinder / sphere / mesh geoms that are rendered and collide with the objects only;
+          :meth:`set_kinematic_poses` moves them and weldable ones can hold objects like agents.
         * The timestep is 2 ms (implicit-fast integrator).
 
     Rendering uses one offscreen GL context, created on the first :meth:`render` and reused: one pass gives
@@ -1116,7 +1119,7 @@ class World:
 
         Activates the equality constraint ``weld:<hand>:<object>`` (compiled inactive for every agent /
         object pair) with its relative pose set to the present ``T_agent_object``, so the object does not
-        jump. While welded, contacts between the object and agents are switched off (the weld alone carries
+        jump. While welded, contacts between the object and agents (and kinematic bodies) are switched off (the weld alone carries
         it; fingers closing on it would otherwise fight the constraint); contacts with the table and other
         objects remain. The constraint is soft (4 ms time constant); a carried object keeps its relative
         pose to within about 0.01 mm when the agent moves 1 mm per 4 ms.
