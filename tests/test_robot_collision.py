@@ -42,7 +42,7 @@ def test_hull_validation():
         Obstacle.hull(np.c_[np.random.default_rng(0).random((20, 2)), np.zeros(20)])
     with pytest.raises(InputError, match="finite"):
         Obstacle.hull(np.full((5, 3), np.nan))
-    with pytest.raises(InputError, match="convex. only"):
+    with pytest.raises(InputError, match="for kind"):
         Obstacle("box", (0.1, 0.1, 0.1), vertices=np.zeros((4, 3)))
 
 
@@ -75,7 +75,9 @@ def test_allowed_patterns_and_without(robot):
     q = np.zeros(7)
     T_tcp = robot.frame_pose(q, "tcp")
     touching = Obstacle("sphere", (0.05,), T_tcp, name="ball_7")
-    world = CollisionWorld(robot, [touching, Obstacle.box((0.1, 0.1, 0.1), Obstacle.at((1, 1, 0)), name="far")])
+    world = CollisionWorld(
+        robot, [touching, Obstacle.box((0.1, 0.1, 0.1), Obstacle.at((1, 1, 0)), name="far")]
+    )
     assert world.in_collision(q)
     assert not world.allow(("gripper_*", "ball_*")).in_collision(q)
     assert not world.without("ball_7").in_collision(q)

@@ -213,6 +213,14 @@ def _all_visible(T_world_camera: np.ndarray, points: np.ndarray, margin: float =
     return bool(np.all((u > margin) & (u < K.width - margin) & (v > margin) & (v < K.height - margin)))
 
 
+#: Downward pitch of the approach of a bottle's side grasp (radians).
+GRASP_PITCH = math.radians(35.0)
+#: How far the default gripper's fingertips reach past its grasp centre, and the clearance kept above the
+#: table when grasping a brush's handle (metres).
+FINGERTIP_REACH = 0.25 * fam.DEFAULT_GRIPPER_PARAMS["finger_length"]
+FINGERTIP_CLEARANCE = 0.004
+
+
 def grasp_pose(
     task: str, tool: ObjectModel, T_world_tool: np.ndarray, T_world_target: np.ndarray
 ) -> np.ndarray:
@@ -228,15 +236,19 @@ def grasp_pose(
         centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, max(sz / 2, sz - 0.015)])
         return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
     if tool.category == "bottle":
-        # From the side away from the cup, at mid-body height, closing horizontally.
+        # From the side away from the cup, at mid-body height, closing horizontally; the approach dips
+        # GRASP_PITCH below the horizontal so that a robot's wrist stays clear of the table.
         d = T_world_target[:2, 3] - T_world_tool[:2, 3]
         u = np.array([d[0], d[1], 0.0]) / (np.linalg.norm(d) + 1e-12)
-        z = u  # approach toward the cup
+        z = math.cos(GRASP_PITCH) * u - math.sin(GRASP_PITCH) * np.array([0.0, 0.0, 1.0])
         x = np.cross([0.0, 0.0, 1.0], z)
+        x /= np.linalg.norm(x)
         centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, 0.5 * tool.params["body_height"]])
         return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
     if tool.category == "brush":
         handle = T_world_tool[:3, :3] @ np.asarray(tool.keypoints["handle"], float) + T_world_tool[:3, 3]
+        # From the top; raised if needed so that the fingertips stay FINGERTIP_CLEARANCE above the table.
+        handle[2] = max(handle[2], T_world_tool[2, 3] + FINGERTIP_REACH + FINGERTIP_CLEARANCE)
         z = np.array([0.0, 0.0, -1.0])
         x = R_tool[:, 1]
         return _pose(np.column_stack([x, np.cross(z, x), z]), handle)

@@ -1,0 +1,844 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""From two decisions to one robot trajectory: grasp, lift, carry, place, release, retreat.
+
+The low-level policy of the paper (MoveIt there). Inputs are world-frame: obstacles built from what the
+camera saw (:func:`scene_obstacles`), the frames the decisions are expressed in (PCA frames of observed
+objects, or a simulator's object frames) and the robot's calibrated placement (:class:`RobotPlacement`).
+
+Motions, in order (each one a :class:`Segment`):
+
+============  ==================================================================================  =========
+segment       motion                                                                              gripper
+============  ==================================================================================  =========
+pre-grasp     planned (OMPL) from the start configuration to ``approach`` m behind the grasp      open
+approach      straight along the tcp's +z to the grasp (the hand may touch the object to grasp)   open
+close         the arm holds still while the jaws close                                            closed
+lift          straight up ``lift`` m, carrying the object (it may leave the table)                closed
+carry         planned to ``approach`` m above the place pose, carrying the object                 closed
+place         straight down to the place pose (the carried object may touch the target)           closed
+open          the arm holds still while the jaws open (stacking; pouring and painting hold on)    open
+retreat       straight back along the tcp's -z by ``approach`` m                                  open
+============  ==================================================================================  =========
+
+Step 1's keypose is the gripper's grasp frame in the grasped object's frame. Step 2's keypose is the tool
+object's frame in the target's frame; it is combined with the grasp transform ``T_tcp_tool`` measured at the
+end of step 1 (forward kinematics of the grasp configuration and the tool's observed frame, assuming no slip)
+into the tcp's place pose. A parallel-jaw gripper is symmetric under a half turn about its approach axis, so
+both grasps are tried and the first one whose keyposes all have collision-free IK is kept.
+
+Every segment is retimed with toppra and re-checked densely (1 ms) against its own collision world: the table
+and observed objects as convex hulls, the grasped object attached to the tcp while carried, with the contacts
+a segment needs (hand and grasped object, carried object and table or target) allowed and nothing else.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from catmanip.decision import HAND, Decision
+from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
+from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
+from catmanip.robot.ik import solve_ik
+from catmanip.robot.model import RobotModel
+from catmanip.robot.planning import JointTrajectory, plan_motion, retime
+
+__all__ = [
+    "DEFAULT_T_WORLD_BASE",
+    "PlannedScene",
+    "RobotPlacement",
+    "Segment",
+    "TaskPlan",
+    "ToolSymmetry",
+    "match_truth_objects",
+    "plan_recording",
+    "plan_task",
+    "scene_obstacles",
+    "task_symmetry",
+]
+
+#: Default robot placement for the simulated world: base on a pedestal level with the table top, 0.55 m
+#: from the table's centre along +y (beyond its 0.4 m edge), facing the table (base x toward world -y).
+DEFAULT_T_WORLD_BASE = np.array(
+    [[0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.55], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+DEFAULT_T_WORLD_BASE.setflags(write=False)
+
+#: Tasks that let go of the tool at the end (stacking); pouring and painting hold it at the keypose.
+RELEASING_TASKS = ("stack_small_on_large", "stack_large_on_small")
+
+
+def _check_T(T: object, what: str) -> np.ndarray:
+    try:
+        arr = np.array(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected a 4x4 transform, got {type(T).__name__}") from None
+    if arr.shape != (4, 4) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{what}: expected a finite 4x4 transform, got shape {arr.shape}")
+    R = arr[:3, :3]
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-5 or abs(np.linalg.det(R) - 1) > 1e-5:
+        raise InputError(f"{what}: the rotation part is not a rotation (orthonormal, det +1)")
+    return arr
+
+
+@dataclass(frozen=True)
+class RobotPlacement:
+    """Where the robot and the camera are, in the world frame (z up, table top at z = 0 in simulation).
+
+    Attributes:
+        T_world_base: (4, 4) pose of the robot's base frame (calibrated on a real setup).
+        T_world_camera: (4, 4) OpenCV camera pose, or None when given per recording (camera.json).
+        robot: ``"iiwa14"`` or ``"panda"``.
+    """
+
+    T_world_base: np.ndarray = field(default_factory=lambda: DEFAULT_T_WORLD_BASE.copy())
+    T_world_camera: np.ndarray | None = None
+    robot: str = "iiwa14"
+
+    def __post_init__(self) -> None:
+        if self.robot not in ("iiwa14", "panda"):
+            raise InputError(f"RobotPlacement.robot: expected 'iiwa14' or 'panda', got {self.robot!r}")
+        object.__setattr__(self, "T_world_base", _check_T(self.T_world_base, "T_world_base"))
+        if self.T_world_camera is not None:
+            object.__setattr__(self, "T_world_camera", _check_T(self.T_world_camera, "T_world_camera"))
+
+    def to_json(self, path: str | Path) -> Path:
+        """Writes ``{"robot", "T_world_base", "T_world_camera"}``."""
+        path = Path(path)
+        cam = None if self.T_world_camera is None else self.T_world_camera.tolist()
+        path.write_text(
+            json.dumps(
+                {"robot": self.robot, "T_world_base": self.T_world_base.tolist(), "T_world_camera": cam}
+            )
+        )
+        return path
+
+    @staticmethod
+    def from_json(path: str | Path) -> RobotPlacement:
+        """Reads a placement file (see :meth:`to_json`); DataFileError if missing or malformed."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+            return RobotPlacement(
+                np.asarray(data.get("T_world_base", DEFAULT_T_WORLD_BASE), dtype=np.float64),
+                None if data.get("T_world_camera") is None else np.asarray(data["T_world_camera"], float),
+                str(data.get("robot", "iiwa14")),
+            )
+        except FileNotFoundError:
+            raise DataFileError(f"placement file '{path}' does not exist") from None
+        except (OSError, json.JSONDecodeError, AttributeError, TypeError, ValueError, InputError) as err:
+            raise DataFileError(
+                f"'{path}': expected JSON with robot, T_world_base (4x4) and T_world_camera (4x4 or null): {err}"
+            ) from None
+
+
+# ------------------------------------------------------------------------------------------------- scene
+
+
+def scene_obstacles(
+    observation: object,
+    T_world_camera: np.ndarray,
+    *,
+    names: Mapping[int, str] | None = None,
+    cloud: np.ndarray | None = None,
+    table_thickness: float = 0.05,
+    table_margin: float = 0.3,
+    below_tolerance: float = 0.01,
+) -> list[Obstacle]:
+    """Collision obstacles (world frame) from a segmented frame: the table and one hull per object.
+
+    Each object becomes the convex hull of its observed points together with their projections on the
+    support plane (the camera sees only the front of an object; the hull reaches down to the table so the
+    arm does not pass under it). The table is a box ``table_thickness`` thick under the plane, spanning the
+    plane's inlier points when ``cloud`` is given (the points the observation was made from), else the
+    objects' footprint enlarged by ``table_margin`` on every side.
+
+    Args:
+        observation: A :class:`~catmanip.perception.SceneObservation`.
+        T_world_camera: (4, 4) camera pose.
+        names: Obstacle name per object id (default ``"object_<id>"``); the table is ``"table"``.
+        cloud: (H, W, 3) or (N, 3) camera-frame points the observation came from, or None.
+
+    Raises:
+        InputError: An object reaches more than ``below_tolerance`` below the table plane (its points are
+            not on the table: wrong plane or wrong camera pose), an object with too few points for a hull,
+            or a bad argument.
+    """
+    from catmanip.perception.scene import SceneObservation
+
+    if not isinstance(observation, SceneObservation):
+        raise InputError(f"observation: expected a SceneObservation, got {type(observation).__name__}")
+    T_wc = _check_T(T_world_camera, "T_world_camera")
+    names = dict(names or {})
+    n_c = observation.plane.normal
+    d_c = float(observation.plane.coefficients[3])
+    R, t = T_wc[:3, :3], T_wc[:3, 3]
+    normal = R @ n_c  # world, toward the camera (up)
+    out: list[Obstacle] = []
+    footprint = []
+    for o in observation.objects:
+        name = names.get(o.id, f"object_{o.id}")
+        if o.min_height < -below_tolerance:
+            raise InputError(
+                f"object {name!r} reaches {-o.min_height * 100:.1f} cm below the table plane: it cannot "
+                "intersect the table; check the plane fit and the camera pose"
+            )
+        P = np.asarray(o.points, dtype=np.float64)
+        h = P @ n_c + d_c
+        base = P - np.outer(h, n_c)
+        pts = np.vstack([P, base]) @ R.T + t
+        if len(pts) < 8:
+            raise InputError(f"object {name!r} has {len(o.points)} points: too few for a hull")
+        try:
+            out.append(Obstacle.hull(pts, name=name))
+        except InputError as err:
+            raise InputError(f"object {name!r}: {err}") from None
+        footprint.append(base @ R.T + t)
+    # table frame: z along the normal, x along the world x projected into the plane
+    x = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
+    if np.linalg.norm(x) < 1e-6:
+        x = np.array([0.0, 1.0, 0.0]) - normal[1] * normal
+    x /= np.linalg.norm(x)
+    y = np.cross(normal, x)
+    origin = R @ (-d_c * n_c) + t  # the point of the plane nearest the camera origin
+    if cloud is not None:
+        C = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+        inl = np.asarray(observation.plane.inliers).reshape(-1)
+        if inl.shape[0] != C.shape[0]:
+            raise InputError(
+                f"cloud: expected the {inl.shape[0]} points the observation was made from, got {C.shape[0]}"
+            )
+        support = C[inl] @ R.T + t
+        margin = 0.0
+    else:
+        support = np.vstack(footprint) if footprint else origin[None]
+        margin = table_margin
+    uv = (support - origin) @ np.column_stack([x, y])
+    lo, hi = uv.min(axis=0) - margin, uv.max(axis=0) + margin
+    centre_uv = 0.5 * (lo + hi)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, normal])
+    T[:3, 3] = origin + centre_uv[0] * x + centre_uv[1] * y - 0.5 * table_thickness * normal
+    half = (0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1]), 0.5 * table_thickness)
+    out.insert(0, Obstacle.box(half, T, name="table"))
+    return out
+
+
+def _to_base(obstacles: Sequence[Obstacle], T_base_world: np.ndarray) -> list[Obstacle]:
+    return [o.moved(T_base_world @ o.T_base_obstacle) for o in obstacles]
+
+
+# ------------------------------------------------------------------------------------------------- plan
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One motion of a :class:`TaskPlan`.
+
+    Attributes:
+        name: ``"pre-grasp"``, ``"approach"``, ``"close"``, ``"lift"``, ``"carry"``, ``"place"``, ``"open"``,
+            ``"hold"`` or ``"retreat"``.
+        trajectory: Its timed trajectory (times from 0), with the gripper command.
+        compute_ms: Wall time spent on IK, planning, retiming and the dense re-check of this segment.
+    """
+
+    name: str
+    trajectory: JointTrajectory
+    compute_ms: float
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    """The whole task as one trajectory, with its parts.
+
+    Attributes:
+        robot: The robot's name.
+        T_world_base: (4, 4) base pose used.
+        segments: The motions in order.
+        trajectory: All segments joined (times from 0, gripper commands; samples at most 10 ms apart).
+        keyposes: World tcp poses (4, 4) by name: ``pre_grasp``, ``grasp``, ``lift``, ``pre_place``,
+            ``place`` and ``retreat`` (when releasing).
+        T_tcp_tool: (4, 4) grasp transform: the tool object's frame in the tcp frame.
+        T_world_tool_place: (4, 4) the tool's frame at the place keypose.
+        tool: Name of the grasped object.
+        target: Name of the target object.
+        release: Whether the gripper lets go at the end.
+        flipped: Whether the grasp was turned half a turn about the approach axis.
+        grasp_turn: Turn of the grasp about the tool's symmetry axis, radians (0 without symmetry).
+        place_turn: Turn of the tool's place pose about its symmetry axis, radians.
+    """
+
+    robot: str
+    T_world_base: np.ndarray
+    segments: tuple[Segment, ...]
+    trajectory: JointTrajectory
+    keyposes: dict[str, np.ndarray]
+    T_tcp_tool: np.ndarray
+    T_world_tool_place: np.ndarray
+    tool: str
+    target: str
+    release: bool
+    flipped: bool
+    grasp_turn: float = 0.0
+    place_turn: float = 0.0
+
+    @property
+    def compute_ms(self) -> float:
+        """Total planning time, milliseconds."""
+        return float(sum(s.compute_ms for s in self.segments))
+
+    def tcp_path(self, robot: RobotModel, every: int = 5) -> np.ndarray:
+        """World tcp positions along the trajectory, every ``every`` samples: (K, 3) float64."""
+        q = self.trajectory.q[:: max(1, int(every))]
+        return np.array([(self.T_world_base @ robot.fk(qi))[:3, 3] for qi in q])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(a), math.sin(a)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
+def _offset(T: np.ndarray, d: np.ndarray) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] + d
+    return out
+
+
+def _interp(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
+    """Pose between A and B: linear in position, along the shortest rotation."""
+    R_rel = A[:3, :3].T @ B[:3, :3]
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
+    R = A[:3, :3]
+    if angle > 1e-9:
+        w = np.array([R_rel[2, 1] - R_rel[1, 2], R_rel[0, 2] - R_rel[2, 0], R_rel[1, 0] - R_rel[0, 1]])
+        if np.linalg.norm(w) < 1e-9:
+            _, v = np.linalg.eigh(R_rel + np.eye(3))
+            w = v[:, -1]
+        k = w / np.linalg.norm(w)
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        a = s * angle
+        R = R @ (np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K)
+    out = np.eye(4)
+    out[:3, :3] = R
+    out[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+    return out
+
+
+@dataclass(frozen=True)
+class ToolSymmetry:
+    """Turns of a tool about one of its axes that do not change the task's outcome.
+
+    Attributes:
+        axis: (3,) unit axis in the tool's decision frame.
+        point: (3,) a point on the axis, same frame, metres.
+        grasp_angles: Turns (radians) to try for the grasp.
+        place_angles: Turns (radians) to try for the place pose.
+    """
+
+    axis: np.ndarray
+    point: np.ndarray
+    grasp_angles: tuple[float, ...] = (0.0,)
+    place_angles: tuple[float, ...] = (0.0,)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.axis, dtype=np.float64).reshape(-1)
+        p = np.asarray(self.point, dtype=np.float64).reshape(-1)
+        if (
+            a.shape != (3,)
+            or p.shape != (3,)
+            or not np.all(np.isfinite(np.r_[a, p]))
+            or np.linalg.norm(a) < 1e-9
+        ):
+            raise InputError(f"ToolSymmetry: expected a non-zero (3,) axis and a (3,) point, got {a}, {p}")
+        object.__setattr__(self, "axis", a / np.linalg.norm(a))
+        object.__setattr__(self, "point", p)
+
+
+def task_symmetry(task: str, tool_keypoints: Mapping[str, object] | None = None) -> ToolSymmetry | None:
+    """The tool symmetry of ``task`` in the tool object's model frame (simulator truth frames).
+
+    Stacking: a box turned half a turn about its vertical axis; pouring: a bottle about its axis (base to
+    opening), every 45 degrees for the place pose and up to 90 degrees for the grasp; painting: a brush
+    about its long axis (handle to tip), every 45 degrees.
+    """
+    from catmanip.tasks import spec
+
+    spec(task)
+    quarter = tuple(math.radians(a) for a in range(-90, 91, 45))
+    full = tuple(math.radians(a) for a in range(-135, 181, 45))
+    kp = {k: np.asarray(v, dtype=np.float64) for k, v in (tool_keypoints or {}).items()}
+    if task.startswith("stack"):
+        return ToolSymmetry(np.array([0.0, 0.0, 1.0]), np.zeros(3), (0.0,), (0.0, math.pi))
+    if task == "pour":
+        bottom = kp.get("bottom_center", np.zeros(3))
+        top = kp.get("opening", np.array([0.0, 0.0, 0.2]))
+        return ToolSymmetry(top - bottom, bottom, quarter, full)
+    handle = kp.get("handle", np.array([-0.05, 0.0, 0.01]))
+    tip = kp.get("tip", np.array([0.1, 0.0, 0.01]))
+    return ToolSymmetry(tip - handle, handle, (0.0,), full)
+
+
+class _Planner:
+    def __init__(self, robot: RobotModel, T_world_base: np.ndarray, seed: int, planner: str, timeout: float):
+        self.robot = robot
+        self.T_base_world = np.linalg.inv(T_world_base)
+        self.seed, self.planner, self.timeout = seed, planner, timeout
+        self.hand = tuple(
+            g.name
+            for g in robot.collision_model.geometryObjects
+            if g.parentJoint == robot.model.frames[robot.model.getFrameId(robot.tcp_frame)].parentJoint
+        )
+
+    def ik(self, world: CollisionWorld, T_world_tcp: np.ndarray, q_seed: np.ndarray, what: str) -> np.ndarray:
+        T = self.T_base_world @ T_world_tcp
+        err: IKError | None = None
+        colliding = 0
+        for k in range(3):
+            try:
+                r = solve_ik(self.robot, T, q_seed, restarts=6, seed=self.seed + 101 * k)
+            except IKError as e:
+                err = e
+                break
+            if not world.in_collision(r.q):
+                return r.q
+            colliding += 1
+            q_seed = np.random.default_rng(self.seed + k).uniform(self.robot.q_min, self.robot.q_max)
+        pos = np.round(T_world_tcp[:3, 3], 4).tolist()
+        if err is not None and colliding == 0:
+            raise IKError(f"{what}: the tcp pose at {pos} (world) is out of reach. {err}") from None
+        raise IKError(
+            f"{what}: IK solutions for the tcp pose at {pos} (world) exist but collide with the scene "
+            f"({colliding} tried, e.g. {world.colliding_pairs(r.q)[:3]}); the keypose may be blocked"
+        )
+
+    def straight(
+        self, world: CollisionWorld, T_a: np.ndarray, T_b: np.ndarray, q_a: np.ndarray, what: str
+    ) -> np.ndarray:
+        """Joint waypoints moving the tcp along the straight line T_a -> T_b (world), every 1 cm / 3 deg."""
+        d = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
+        R_rel = T_a[:3, :3].T @ T_b[:3, :3]
+        ang = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
+        n = max(2, math.ceil(d / 0.01), math.ceil(ang / math.radians(3)))
+        W = [q_a]
+        for k in range(1, n + 1):
+            T = self.T_base_world @ _interp(T_a, T_b, k / n)
+            try:
+                r = solve_ik(self.robot, T, W[-1], restarts=0, check_collision=False)
+            except IKError as err:
+                raise IKError(f"{what}: the straight tcp line leaves the reachable space: {err}") from None
+            if np.abs(r.q - W[-1]).max() > 0.35:
+                raise PlanningError(
+                    f"{what}: following the straight tcp line needs a joint jump of "
+                    f"{np.abs(r.q - W[-1]).max():.2f} rad (a wrist flip); choose another keypose"
+                )
+            W.append(r.q)
+        return np.array(W)
+
+    def segment(self, name: str, traj: JointTrajectory, t0: float, gripper: float) -> Segment:
+        g = np.full(len(traj.t), float(gripper))
+        traj = JointTrajectory(
+            traj.t, traj.q, traj.qd, traj.qdd, joint_names=self.robot.joint_names, gripper=g
+        )
+        return Segment(name, traj, 1e3 * (time.perf_counter() - t0))
+
+    def moving(
+        self, name: str, world: CollisionWorld, W: np.ndarray, gripper: float, t0: float, vel_scale: float
+    ) -> Segment:
+        traj = retime(self.robot, W, world=world, check_dt=0.001, vel_scale=vel_scale, acc_scale=vel_scale)
+        return self.segment(name, traj, t0, gripper)
+
+    def planned(
+        self, name: str, world: CollisionWorld, q_a: np.ndarray, q_b: np.ndarray, gripper: float
+    ) -> Segment:
+        t0 = time.perf_counter()
+        traj = plan_motion(
+            world, q_a, q_b, planner=self.planner, timeout=self.timeout, seed=self.seed, check_dt=0.001
+        )
+        return self.segment(name, traj, t0, gripper)
+
+    def hold(self, name: str, q: np.ndarray, gripper: float, duration: float) -> Segment:
+        t0 = time.perf_counter()
+        traj = JointTrajectory.hold(q, duration, gripper=gripper, dt=0.01, joint_names=self.robot.joint_names)
+        return Segment(name, traj, 1e3 * (time.perf_counter() - t0))
+
+
+def plan_task(
+    robot: RobotModel,
+    obstacles: Sequence[Obstacle],
+    grasp: Decision,
+    place: Decision,
+    frames: Mapping[str, np.ndarray],
+    *,
+    T_world_base: np.ndarray | None = None,
+    q_start: object = None,
+    release: bool | None = None,
+    approach: float = 0.08,
+    lift: float = 0.10,
+    gripper_time: float = 0.5,
+    planner: str = "RRTConnect",
+    seed: int = 0,
+    timeout: float = 2.0,
+    symmetry: ToolSymmetry | None = None,
+    max_plans: int = 3,
+) -> TaskPlan:
+    """Plans the whole task (grasp, lift, carry, place, release, retreat) as one trajectory.
+
+    Args:
+        robot: The arm (:func:`~catmanip.robot.load_iiwa14`, :func:`~catmanip.robot.load_panda`).
+        obstacles: World-frame obstacles; the grasped and the target objects must be among them by name
+            (see :func:`scene_obstacles`), so that the tool can be attached and its contacts allowed.
+        grasp: The step-1 decision (tool :data:`~catmanip.decision.HAND`, target = the object to grasp).
+        place: The step-2 decision (tool = the grasped object).
+        frames: World poses (4, 4) of the objects' frames the decisions are expressed in, by name (PCA frames
+            for observed objects, model frames for simulator truth).
+        T_world_base: Robot base pose (default :data:`DEFAULT_T_WORLD_BASE`).
+        q_start: Start configuration (default ``robot.q_home``).
+        release: Open the gripper and retreat at the end; default: for stacking only.
+        approach: Distance of the pre-grasp, pre-place and retreat poses, metres.
+        lift: Straight lift after grasping, metres.
+        gripper_time: Seconds to close or open the gripper.
+        planner, seed, timeout: Passed to :func:`~catmanip.robot.planning.plan_motion`.
+        symmetry: Turns of the tool about an axis that leave the task unchanged (a bottle about its axis, a
+            brush about its handle): grasps and place poses turned by its angles are tried too, nearest
+            first, when the decided ones are out of reach or blocked.
+        max_plans: Candidate keyposes (with collision-free IK) to plan before giving up.
+
+    Raises:
+        InputError: Inconsistent decisions, objects missing from ``obstacles`` or ``frames``, start
+            configuration outside the limits or in collision, bad arguments.
+        IKError: A keypose is out of reach, or all its IK solutions collide (message: which and where).
+        PlanningError: No collision-free path within ``timeout``, or a straight segment needs a wrist flip.
+    """
+    if grasp.step != 1 or grasp.tool != HAND or place.step != 2:
+        raise InputError("plan_task: expected the step-1 (hand) decision then the step-2 decision")
+    if place.tool != grasp.target:
+        raise InputError(
+            f"plan_task: step 2 must move the grasped object {grasp.target!r}, got tool {place.tool!r}"
+        )
+    tool, target = place.tool, place.target
+    by_name = {o.name: o for o in obstacles}
+    for nm in (tool, target):
+        if nm not in by_name:
+            raise InputError(
+                f"plan_task: no obstacle named {nm!r} among {sorted(by_name)}: the object was not observed"
+            )
+        if nm not in frames:
+            raise InputError(f"plan_task: no frame for {nm!r}; frames has {sorted(frames)}")
+    for k, v in (("approach", approach), ("lift", lift), ("gripper_time", gripper_time)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{k}: expected a positive number, got {v!r}")
+    T_wb = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
+    release = grasp.task in RELEASING_TASKS if release is None else bool(release)
+    T_w_obj = _check_T(frames[tool], f"frames[{tool!r}]")
+    T_w_target = _check_T(frames[target], f"frames[{target!r}]")
+    P = _Planner(robot, T_wb, seed, planner, timeout)
+    base_world = CollisionWorld(robot, _to_base(obstacles, P.T_base_world))
+    q0 = robot.q_home if q_start is None else robot.check_q(q_start, "q_start")
+    if not robot.in_limits(q0, tol=1e-9):
+        raise InputError(f"q_start: {np.round(q0, 4).tolist()} is outside the joint limits of {robot.name}")
+    if base_world.in_collision(q0):
+        raise InputError(
+            f"q_start: the start configuration collides with the scene or itself "
+            f"({base_world.colliding_pairs(q0)[:3]}); move the robot clear first"
+        )
+    hand_pairs = [(h, tool) for h in P.hand]
+    free_tool = base_world.without(tool)
+    tool_obst = by_name[tool]
+    tool_obst_w = tool_obst.T_base_obstacle  # world frame (the caller's obstacles are in the world)
+
+    def carrying(T_world_tcp: np.ndarray) -> CollisionWorld:
+        T_tcp_obst = np.linalg.inv(T_world_tcp) @ tool_obst_w
+        return free_tool.attach(Attachment(tool_obst.moved(T_tcp_obst), frame=robot.tcp_frame))
+
+    T_place0 = T_w_target @ place.T_target_tool
+    up = np.array([0.0, 0.0, 1.0])
+    near_tool = base_world.allow(*hand_pairs)
+    errors: list[Exception] = []
+    tried = 0
+    # keyposes first (IK only, cheap), in order of distance from the decided ones; the first candidate whose
+    # keyposes all have collision-free IK is planned; a planning failure moves on to the next candidate
+    for flipped, theta in _grasp_candidates(symmetry):
+        T_grasp = T_w_obj @ _about(symmetry, theta) @ grasp.T_target_tool
+        if flipped:
+            T_grasp = T_grasp @ _rot_z(math.pi)
+        T_pre = _offset(T_grasp, -approach * T_grasp[:3, 2])
+        try:
+            q_grasp = P.ik(near_tool, T_grasp, q0, "grasp")
+            q_pre = P.ik(base_world, T_pre, q_grasp, "pre-grasp")
+        except IKError as err:
+            errors.append(err)
+            continue
+        T_tcp_tool = np.linalg.inv(T_wb @ robot.fk(q_grasp)) @ T_w_obj  # measured: fk of the grasp
+        carry_world = carrying(T_wb @ robot.fk(q_grasp)).allow(*hand_pairs)
+        place_world = carry_world.allow((tool, target))
+        for phi in _place_angles(symmetry):
+            T_world_tool_place = T_place0 @ _about(symmetry, phi)
+            T_place = T_world_tool_place @ np.linalg.inv(T_tcp_tool)
+            T_pre_place = _offset(T_place, approach * up)
+            try:
+                q_pre_place = P.ik(carry_world, T_pre_place, q_grasp, "pre-place")
+                P.ik(place_world, T_place, q_pre_place, "place")
+            except IKError as err:
+                errors.append(err)
+                continue
+            tried += 1
+            try:
+                return _plan_segments(
+                    P, robot, base_world, near_tool, carry_world, place_world, hand_pairs, tool, target,
+                    q0, q_pre, q_grasp, q_pre_place, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool,
+                    T_world_tool_place, T_wb, release, approach, lift, gripper_time, flipped, theta, phi,
+                )  # fmt: skip
+            except (IKError, PlanningError) as err:
+                errors.append(err)
+            if tried >= max_plans:
+                break
+        if tried >= max_plans:
+            break
+    if not errors:  # no candidate at all (cannot happen with the defaults)
+        raise PlanningError("plan_task: no candidate keyposes to try")
+    planning = [e for e in errors if isinstance(e, PlanningError)]
+    main = planning[-1] if planning else errors[0]  # a planning failure says more than an IK one
+    raise type(main)(
+        f"{main} [{len(errors)} candidate keyposes failed in all (the grasp turned about the approach axis"
+        f"{' and the tool about its symmetry axis' if symmetry else ''}); "
+        f"{'first' if main is not errors[0] else 'last'}: {errors[0] if main is not errors[0] else errors[-1]}]"
+    ) from None
+
+
+def _about(symmetry: ToolSymmetry | None, angle: float) -> np.ndarray:
+    """Rotation of the tool's frame by ``angle`` about its symmetry axis (identity without symmetry)."""
+    if symmetry is None or angle == 0.0:
+        return np.eye(4)
+    k = symmetry.axis
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    R = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = symmetry.point - R @ symmetry.point
+    return T
+
+
+def _ordered(angles: Sequence[float]) -> list[float]:
+    return sorted(dict.fromkeys(float(a) for a in angles), key=lambda a: (abs(a), -a))
+
+
+def _grasp_candidates(symmetry: ToolSymmetry | None) -> list[tuple[bool, float]]:
+    thetas = _ordered(symmetry.grasp_angles) if symmetry else [0.0]
+    return [(f, t) for t in thetas for f in (False, True)]
+
+
+def _place_angles(symmetry: ToolSymmetry | None) -> list[float]:
+    return _ordered(symmetry.place_angles) if symmetry else [0.0]
+
+
+def _plan_segments(
+    P: _Planner,
+    robot: RobotModel,
+    base_world: CollisionWorld,
+    near_tool: CollisionWorld,
+    carry_world: CollisionWorld,
+    place_world: CollisionWorld,
+    hand_pairs: list[tuple[str, str]],
+    tool: str,
+    target: str,
+    q0: np.ndarray,
+    q_pre: np.ndarray,
+    q_grasp: np.ndarray,
+    q_pre_place: np.ndarray,
+    T_grasp: np.ndarray,
+    T_pre: np.ndarray,
+    T_place: np.ndarray,
+    T_pre_place: np.ndarray,
+    T_tcp_tool: np.ndarray,
+    T_world_tool_place: np.ndarray,
+    T_wb: np.ndarray,
+    release: bool,
+    approach: float,
+    lift: float,
+    gripper_time: float,
+    flipped: bool,
+    theta: float,
+    phi: float,
+) -> TaskPlan:
+    T_lift = _offset(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
+    lift_world = carry_world.allow((tool, "table"))
+    keyposes = {
+        "pre_grasp": T_pre,
+        "grasp": T_grasp,
+        "lift": T_lift,
+        "pre_place": T_pre_place,
+        "place": T_place,
+    }
+    segs: list[Segment] = []
+    segs.append(P.planned("pre-grasp", base_world, q0, q_pre, 0.0))
+    t0 = time.perf_counter()
+    W = P.straight(near_tool, T_pre, T_grasp, q_pre, "approach")
+    segs.append(P.moving("approach", near_tool, W, 0.0, t0, 0.3))
+    q_grasp = W[-1]
+    segs.append(P.hold("close", q_grasp, 1.0, gripper_time))
+    t0 = time.perf_counter()
+    W = P.straight(lift_world, T_grasp, T_lift, q_grasp, "lift")
+    segs.append(P.moving("lift", lift_world, W, 1.0, t0, 0.3))
+    segs.append(P.planned("carry", carry_world, W[-1], q_pre_place, 1.0))
+    t0 = time.perf_counter()
+    W = P.straight(place_world, T_pre_place, T_place, q_pre_place, "place")
+    segs.append(P.moving("place", place_world, W, 1.0, t0, 0.3))
+    q_placed = W[-1]
+    if release:
+        segs.append(P.hold("open", q_placed, 0.0, gripper_time))
+        T_ret = _offset(T_place, -approach * T_place[:3, 2])
+        keyposes["retreat"] = T_ret
+        held = carry_world.attached[0].obstacle  # pose in the tcp frame
+        placed_obstacle = held.moved(P.T_base_world @ T_place @ held.T_base_obstacle)
+        placed = base_world.without(tool).with_obstacles(placed_obstacle).allow(*hand_pairs, (tool, target))
+        t0 = time.perf_counter()
+        W = P.straight(placed, T_place, T_ret, q_placed, "retreat")
+        segs.append(P.moving("retreat", placed, W, 0.0, t0, 0.5))
+    else:
+        segs.append(P.hold("hold", q_placed, 1.0, 1.0))
+    traj = JointTrajectory.concatenate([s.trajectory for s in segs])
+    return TaskPlan(
+        robot=robot.name,
+        T_world_base=T_wb,
+        segments=tuple(segs),
+        trajectory=traj,
+        keyposes=keyposes,
+        T_tcp_tool=T_tcp_tool,
+        T_world_tool_place=T_world_tool_place,
+        tool=tool,
+        target=target,
+        release=release,
+        flipped=flipped,
+        grasp_turn=theta,
+        place_turn=phi,
+    )
+
+
+# ----------------------------------------------------------------------------------------- recordings
+
+
+@dataclass(frozen=True)
+class PlannedScene:
+    """A recording planned end to end (see :func:`plan_recording`).
+
+    Attributes:
+        plan: The task plan.
+        observation: The segmented frame the collision world came from.
+        T_world_camera: (4, 4) camera pose.
+        obstacles: The world-frame obstacles (table first).
+        names: Obstacle name of each observed object id.
+        frames: World frames (4, 4) the decisions are expressed in, by object name.
+        decisions: The (grasp, place) decisions.
+        source: ``"truth"`` or ``"decisions"``.
+    """
+
+    plan: TaskPlan
+    observation: object
+    T_world_camera: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+    names: dict[int, str]
+    frames: dict[str, np.ndarray]
+    decisions: tuple[Decision, Decision]
+    source: str
+
+
+def match_truth_objects(
+    observation: object, T_world_camera: np.ndarray, truth: dict, frame: int = 0, tolerance: float = 0.05
+) -> dict[int, str]:
+    """Names of the observed objects after the simulator's objects: each truth object's visible centre
+    (its frame origin raised by half its height) is matched to the nearest observed centroid (world, within
+    ``tolerance`` metres, one to one, nearest pairs first). Unmatched observations keep no name."""
+    T_wc = _check_T(T_world_camera, "T_world_camera")
+    poses = truth["frames"][frame]
+    objs = truth["objects"]
+    cand = []
+    for o in observation.objects:  # type: ignore[attr-defined]
+        c = T_wc[:3, :3] @ o.centroid + T_wc[:3, 3]
+        for t in objs:
+            T = np.asarray(poses[t["name"]], dtype=np.float64)
+            centre = T[:3, 3] + T[:3, 2] * 0.5 * float(t["height"])
+            cand.append((float(np.linalg.norm(c - centre)), o.id, t["name"]))
+    names: dict[int, str] = {}
+    used: set[str] = set()
+    for d, oid, nm in sorted(cand):
+        if d <= tolerance and oid not in names and nm not in used:
+            names[oid] = nm
+            used.add(nm)
+    return names
+
+
+def plan_recording(
+    path: str | Path,
+    robot: RobotModel,
+    *,
+    decisions: tuple[Decision, Decision] | None = None,
+    placement: RobotPlacement | None = None,
+    frame: int = 0,
+    params: object = None,
+    **plan_kw: object,
+) -> PlannedScene:
+    """Segments frame ``frame`` of a recording, builds the collision world and plans the task.
+
+    Args:
+        path: A recording folder (camera.json with ``T_world_camera``, depth/, color/).
+        robot: The arm.
+        decisions: The (grasp, place) decisions in the observed objects' PCA frames, with objects named
+            ``"object_<id>"``; None: the ideal decisions of the scene's ``truth.json`` (simulated test scenes;
+            the objects are then named after truth by :func:`match_truth_objects`, and observations of the
+            scene's own gripper or hand are left out, since the robot takes its place).
+        placement: Robot placement; default :class:`RobotPlacement` with the recording's camera pose.
+        frame: Frame index.
+        params: :class:`~catmanip.perception.SceneParams` for the segmentation.
+        **plan_kw: Passed to :func:`plan_task` (``seed``, ``planner``, ``timeout``, ``q_start``, ...).
+
+    Raises:
+        DataFileError: Unreadable recording or truth.
+        InputError: No camera pose, no objects observed, the task's objects not observed.
+        PerceptionError: No support plane in view.
+        IKError, PlanningError: As :func:`plan_task`.
+    """
+    from catmanip.io.recording import open_recording
+    from catmanip.perception.core import depth_to_cloud
+    from catmanip.perception.scene import observe_scene
+
+    rec = open_recording(path)
+    placement = placement or RobotPlacement()
+    T_wc = placement.T_world_camera if placement.T_world_camera is not None else rec.T_world_camera
+    if T_wc is None:
+        raise InputError(
+            f"'{path}': no camera pose: camera.json has no T_world_camera and the placement gives none; "
+            "calibrate the camera and pass it in the placement file"
+        )
+    rgbd = rec.frame(frame)
+    cloud = depth_to_cloud(rgbd.depth, rgbd.intrinsics)
+    obs = observe_scene(cloud, rgbd.color, params=params)  # type: ignore[arg-type]
+    if not obs.objects:
+        raise InputError(f"'{path}' frame {frame}: no objects on the table, nothing to manipulate")
+    if decisions is None:
+        truth = rec.truth()
+        names = match_truth_objects(obs, T_wc, truth, frame)
+        agents = {o["name"] for o in truth["objects"] if o["category"] in ("hand", "gripper")}
+        from catmanip.decision import decisions_from_truth
+
+        decisions = decisions_from_truth(truth)
+        tool_kp = next((o["keypoints"] for o in truth["objects"] if o["name"] == decisions[1].tool), {})
+        plan_kw.setdefault("symmetry", task_symmetry(decisions[0].task, tool_kp))
+        frames = {n: np.asarray(T, dtype=np.float64) for n, T in truth["frames"][frame].items()}
+        source = "truth"
+    else:
+        names, agents, source = {}, set(), "decisions"
+        frames = {f"object_{o.id}": T_wc @ o.T_camera_object for o in obs.objects}
+    obstacles = scene_obstacles(obs, T_wc, names=names, cloud=cloud)
+    obstacles = [o for o in obstacles if o.name not in agents]
+    plan = plan_task(
+        robot, obstacles, decisions[0], decisions[1], frames, T_world_base=placement.T_world_base, **plan_kw
+    )  # type: ignore[arg-type]
+    return PlannedScene(plan, obs, T_wc, tuple(obstacles), names, frames, decisions, source)
