@@ -66,6 +66,9 @@ _BC = "natural"
 #: KPIECE family stop at the first exact solution; PRM and the asymptotically optimal ones (RRTstar,
 #: InformedRRTstar, SORRTstar, PRMstar, BITstar, AORRTC) keep improving the path for the whole budget.
 #: FMT and BFMT are left out: they draw a fixed batch of samples and overrun or ignore the budget.
+#: Measured on the iiwa14 wall detour (tests/test_robot_planning.py): RRTConnect finds a path in 3-10 ms;
+#: PRM, the KPIECE family, PRMstar, BITstar and AORRTC within 0.3 s for every seed tried; RRT and the RRT*
+#: family (one tree, in 7-D) often find no exact solution even in 2 s.
 _OMPL_PLANNERS = (
     "RRTConnect",
     "RRT",
