@@ -70,6 +70,12 @@ DEFAULT_T_WORLD_BASE = np.array(
 )
 DEFAULT_T_WORLD_BASE.setflags(write=False)
 
+#: Keypose and straight-line configurations keep this far from the joint limits (radians): toppra's
+#: spline through a point at a limit overshoots it.
+LIMIT_MARGIN = 0.01
+#: Time step of the dense collision re-check of every timed segment, seconds.
+CHECK_DT = 0.001
+
 #: Tasks that let go of the tool at the end (stacking); pouring and painting hold it at the keypose.
 RELEASING_TASKS = ("stack_small_on_large", "stack_large_on_small")
 
@@ -397,23 +403,35 @@ class _Planner:
             if g.parentJoint == robot.model.frames[robot.model.getFrameId(robot.tcp_frame)].parentJoint
         )
 
+    def near_limit(self, q: np.ndarray) -> bool:
+        r = self.robot
+        return bool(np.any(q < r.q_min + LIMIT_MARGIN) or np.any(q > r.q_max - LIMIT_MARGIN))
+
     def ik(self, world: CollisionWorld, T_world_tcp: np.ndarray, q_seed: np.ndarray, what: str) -> np.ndarray:
         T = self.T_base_world @ T_world_tcp
         err: IKError | None = None
-        colliding = 0
+        colliding = at_limit = 0
         for k in range(3):
             try:
                 r = solve_ik(self.robot, T, q_seed, restarts=6, seed=self.seed + 101 * k)
             except IKError as e:
                 err = e
                 break
-            if not world.in_collision(r.q):
+            if self.near_limit(r.q):
+                at_limit += 1
+            elif not world.in_collision(r.q):
                 return r.q
-            colliding += 1
+            else:
+                colliding += 1
             q_seed = np.random.default_rng(self.seed + k).uniform(self.robot.q_min, self.robot.q_max)
         pos = np.round(T_world_tcp[:3, 3], 4).tolist()
         if err is not None and colliding == 0:
             raise IKError(f"{what}: the tcp pose at {pos} (world) is out of reach. {err}") from None
+        if colliding == 0:
+            raise IKError(
+                f"{what}: the tcp pose at {pos} (world) is reachable only with a joint within "
+                f"{LIMIT_MARGIN} rad of its limit ({at_limit} solutions); the keypose is at the edge of reach"
+            )
         raise IKError(
             f"{what}: IK solutions for the tcp pose at {pos} (world) exist but collide with the scene "
             f"({colliding} tried, e.g. {world.colliding_pairs(r.q)[:3]}); the keypose may be blocked"
@@ -439,6 +457,8 @@ class _Planner:
                     f"{what}: following the straight tcp line needs a joint jump of "
                     f"{np.abs(r.q - W[-1]).max():.2f} rad (a wrist flip); choose another keypose"
                 )
+            if self.near_limit(r.q):
+                raise PlanningError(f"{what}: the straight tcp line runs a joint into its limit")
             W.append(r.q)
         return np.array(W)
 
@@ -452,16 +472,27 @@ class _Planner:
     def moving(
         self, name: str, world: CollisionWorld, W: np.ndarray, gripper: float, t0: float, vel_scale: float
     ) -> Segment:
-        traj = retime(self.robot, W, world=world, check_dt=0.001, vel_scale=vel_scale, acc_scale=vel_scale)
+        try:
+            traj = retime(
+                self.robot, W, world=world, check_dt=CHECK_DT, vel_scale=vel_scale, acc_scale=vel_scale
+            )
+        except PlanningError as err:
+            pairs = world.colliding_pairs(W[0])[:2] if world.in_collision(W[0]) else []
+            raise PlanningError(
+                f"{name}: {err}" + (f" (it starts in contact: {pairs})" if pairs else "")
+            ) from None
         return self.segment(name, traj, t0, gripper)
 
     def planned(
         self, name: str, world: CollisionWorld, q_a: np.ndarray, q_b: np.ndarray, gripper: float
     ) -> Segment:
         t0 = time.perf_counter()
-        traj = plan_motion(
-            world, q_a, q_b, planner=self.planner, timeout=self.timeout, seed=self.seed, check_dt=0.001
-        )
+        try:
+            traj = plan_motion(
+                world, q_a, q_b, planner=self.planner, timeout=self.timeout, seed=self.seed, check_dt=CHECK_DT
+            )
+        except (PlanningError, InputError) as err:
+            raise PlanningError(f"{name}: {err}") from None
         return self.segment(name, traj, t0, gripper)
 
     def hold(self, name: str, q: np.ndarray, gripper: float, duration: float) -> Segment:
@@ -578,6 +609,11 @@ def plan_task(
             continue
         T_tcp_tool = np.linalg.inv(T_wb @ robot.fk(q_grasp)) @ T_w_obj  # measured: fk of the grasp
         carry_world = carrying(T_wb @ robot.fk(q_grasp)).allow(*hand_pairs)
+        # what the tool rests on or leans against when grasped (the table, an object segmented off it) may
+        # touch it while it is lifted off
+        resting = sorted(
+            {b.split("_", 2)[2] for a, b in carry_world.colliding_pairs(q_grasp) if a.startswith("attached_")}
+        )
         place_world = carry_world.allow((tool, target))
         for phi in _place_angles(symmetry):
             T_world_tool_place = T_place0 @ _about(symmetry, phi)
@@ -594,7 +630,7 @@ def plan_task(
                 return _plan_segments(
                     P, robot, base_world, near_tool, carry_world, place_world, hand_pairs, tool, target,
                     q0, q_pre, q_grasp, q_pre_place, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool,
-                    T_world_tool_place, T_wb, release, approach, lift, gripper_time, flipped, theta, phi,
+                    T_world_tool_place, T_wb, release, approach, lift, gripper_time, flipped, theta, phi, resting,
                 )  # fmt: skip
             except (IKError, PlanningError) as err:
                 errors.append(err)
@@ -667,9 +703,10 @@ def _plan_segments(
     flipped: bool,
     theta: float,
     phi: float,
+    resting: Sequence[str] = (),
 ) -> TaskPlan:
     T_lift = _offset(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
-    lift_world = carry_world.allow((tool, "table"))
+    lift_world = carry_world.allow((tool, "table"), *((tool, r) for r in resting))
     keyposes = {
         "pre_grasp": T_pre,
         "grasp": T_grasp,
@@ -765,7 +802,10 @@ def match_truth_objects(
         for t in objs:
             T = np.asarray(poses[t["name"]], dtype=np.float64)
             centre = T[:3, 3] + T[:3, 2] * 0.5 * float(t["height"])
-            cand.append((float(np.linalg.norm(c - centre)), o.id, t["name"]))
+            d = float(np.linalg.norm(c - centre))
+            if t["category"] in ("hand", "gripper"):  # its frame is at the grasp point, its body around
+                d = max(0.0, float(np.linalg.norm(c - T[:3, 3])) - 0.1)
+            cand.append((d, o.id, t["name"]))
     names: dict[int, str] = {}
     used: set[str] = set()
     for d, oid, nm in sorted(cand):

@@ -1,0 +1,147 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Executing a planned task in the simulated world of the scene it was planned on, and judging it.
+
+A simulated test scene's ``truth.json`` holds every object (category, parameters, colour) and its pose per
+frame; :func:`scene_world` rebuilds those objects at the poses of one frame, leaves the scene's own gripper
+or hand out (the robot takes its place) and adds the robot's kinematic bodies
+(:func:`catmanip.sim.execute.build_world`). :func:`execute_plan` replays a :class:`~catmanip.robot.task_plan.TaskPlan`
+there and judges the task on the final physical state (:func:`catmanip.sim.execute.judge`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from catmanip.exceptions import DataFileError, InputError
+from catmanip.sim.execute import ExecutionResult, build_world, execute, judge
+from catmanip.sim.types import AGENT_CATEGORIES, ObjectModel
+from catmanip.tasks import Outcome
+
+if TYPE_CHECKING:
+    from catmanip.io.recording import RecordingWriter
+    from catmanip.robot.model import RobotModel
+    from catmanip.robot.task_plan import TaskPlan
+    from catmanip.sim.world import World
+
+__all__ = ["ExecutedPlan", "execute_plan", "scene_models", "scene_world"]
+
+
+def _truth(truth: dict | str | Path) -> dict:
+    if isinstance(truth, dict):
+        return truth
+    from catmanip.io.recording import open_recording
+
+    return open_recording(truth).truth()
+
+
+def scene_models(truth: dict | str | Path, frame: int = 0) -> tuple[list[ObjectModel], list[np.ndarray]]:
+    """The scene's objects (agents left out) and their (4, 4) world poses at ``frame``.
+
+    Args:
+        truth: A truth dictionary, or a recording folder holding ``truth.json``.
+
+    Raises:
+        DataFileError: A malformed truth, or a frame out of range.
+        InputError: An object of a user mesh (only procedural objects can be rebuilt from truth).
+    """
+    from catmanip.sim.objects import object_from_params
+
+    t = _truth(truth)
+    try:
+        poses = t["frames"][frame]
+        objects = t["objects"]
+    except (KeyError, IndexError, TypeError):
+        raise DataFileError(
+            f"truth: expected objects and frames (frame {frame}), got keys {list(t)}"
+        ) from None
+    models, out_poses = [], []
+    for o in objects:
+        if o["category"] in AGENT_CATEGORIES:
+            continue
+        if o.get("source", "procedural") != "procedural":
+            raise InputError(
+                f"object {o['name']!r} comes from the mesh {o['source']!r}: rebuild the world with "
+                "catmanip.sim.execute.build_world and the mesh's ObjectModel instead"
+            )
+        models.append(object_from_params(o["category"], o["params"], o["color"], o["name"]))
+        out_poses.append(np.asarray(poses[o["name"]], dtype=np.float64))
+    return models, out_poses
+
+
+def scene_world(
+    truth: dict | str | Path, robot: RobotModel, T_world_base: np.ndarray, q0: Any = None, frame: int = 0
+) -> World:
+    """The scene's world at ``frame`` with the robot in it (camera as recorded)."""
+    from catmanip.io.camera import CameraIntrinsics
+
+    t = _truth(truth)
+    models, poses = scene_models(t, frame)
+    cam = t.get("camera", {})
+    kw: dict[str, Any] = {}
+    if "T_world_camera" in cam:
+        kw["T_world_camera"] = np.asarray(cam["T_world_camera"], dtype=np.float64)
+        try:
+            kw["intrinsics"] = CameraIntrinsics.from_dict(cam)
+        except (AttributeError, KeyError, TypeError, ValueError, InputError):
+            pass
+    return build_world(models, poses, robot, T_world_base, q0, **kw)
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutedPlan:
+    """A plan executed in simulation.
+
+    Attributes:
+        result: What physics did (:class:`~catmanip.sim.execute.ExecutionResult`).
+        outcome: The task's criterion on the final state.
+        grasped_tool: Whether the planned tool was the object grasped.
+    """
+
+    result: ExecutionResult
+    outcome: Outcome
+    grasped_tool: bool
+
+    @property
+    def success(self) -> bool:
+        """The tool was grasped and the criterion holds."""
+        return self.grasped_tool and self.outcome.success
+
+
+def execute_plan(
+    truth: dict | str | Path,
+    plan: TaskPlan,
+    robot: RobotModel,
+    *,
+    frame: int = 0,
+    writer: RecordingWriter | None = None,
+    settle_time: float = 1.0,
+    frame_period: float = 0.1,
+) -> ExecutedPlan:
+    """Replays ``plan`` in the scene's world and judges the task on the physical result.
+
+    Args:
+        truth: The scene's truth dictionary or its recording folder.
+        plan: From :func:`~catmanip.robot.task_plan.plan_recording` / :func:`~catmanip.robot.task_plan.plan_task`.
+        robot: The robot it was planned for.
+        frame: The frame whose object poses start the execution (the one planned on).
+        writer: Write the execution's rendered frames (demo format) there.
+        settle_time, frame_period: See :func:`~catmanip.sim.execute.execute_trajectory`.
+    """
+    t = _truth(truth)
+    world = scene_world(t, robot, plan.T_world_base, plan.trajectory.q[0], frame)
+    try:
+        result = execute(
+            world, robot, plan.T_world_base, plan.trajectory, writer=writer, settle_time=settle_time,
+            frame_period=frame_period,
+        )  # fmt: skip
+        by_name = {m.name: m for m in world.models}
+        if plan.tool not in by_name or plan.target not in by_name:
+            raise InputError(f"the plan moves {plan.tool!r} onto {plan.target!r}, not objects of this scene")
+        outcome = judge(t["task"], result, by_name[plan.tool], by_name[plan.target])
+    finally:
+        world.close()
+    return ExecutedPlan(result, outcome, result.grasped == plan.tool)
