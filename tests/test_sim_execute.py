@@ -314,7 +314,10 @@ def test_bad_input(iiwa, pick_place):
             execute_trajectory(world, iiwa, _base(), t, q, 2 * g)
         with pytest.raises(InputError, match="frame_period"):
             execute_trajectory(world, iiwa, _base(), t, q, g, frame_period=0.0)
-    with World([_box()], [_box_pose(BOX_XY)]) as bare, pytest.raises(InputError, match="no kinematic bodies"):
+    with (
+        World([_box()], [_box_pose(BOX_XY)]) as bare,
+        pytest.raises(InputError, match="kinematic bodies"),
+    ):
         execute_trajectory(bare, iiwa, _base(), t, q, g)
     bodies = robot_bodies(iiwa, _base())
     assert len(bodies) == len(iiwa.collision_model.geometryObjects) + 1

@@ -51,7 +51,7 @@ import pinocchio as pin
 
 from catmanip import tasks
 from catmanip.exceptions import InputError
-from catmanip.sim.types import ObjectModel
+from catmanip.sim.types import AGENT_CATEGORIES, ObjectModel
 from catmanip.sim.world import KinematicBody, KinematicGeom, World, _check_pose, _mujoco
 
 if TYPE_CHECKING:
@@ -499,7 +499,8 @@ def execute_trajectory(
     missing = [n for n in kin.names if n not in world.kinematic_names]
     if missing:
         raise InputError(
-            f"world: it has no kinematic bodies {missing[:3]}...; build it with "
+            f"world: it lacks the robot's kinematic bodies {missing[:3]}{' ...' if len(missing) > 3 else ''}; "
+            "build it with "
             f"catmanip.sim.execute.build_world (or kinematic_bodies=robot_bodies(robot, T_world_base, prefix={prefix!r}))"
         )
     names = kin.names
@@ -509,7 +510,7 @@ def execute_trajectory(
     axes = [np.linspace(box_lo[i], box_hi[i], _GRID) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     finger_box = (box_lo, box_hi, grid)
-    free = [m.name for m in world.models if m.category not in ("hand", "gripper")]
+    free = [m.name for m in world.models if m.category not in AGENT_CATEGORIES]
     free_models = {m.name: m for m in world.models if m.name in free}
     hulls: dict[str, list[tuple[np.ndarray, np.ndarray | None]]] = {
         n: [
