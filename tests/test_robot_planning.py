@@ -95,7 +95,7 @@ def test_planner_names(wall_world):
         plan_path(wall_world, Q_A, Q_B, planner="EST")
     with pytest.raises(InputError, match="planner"):
         plan_motion(wall_world, Q_A, Q_B, planner="rrtconnect")
-    for bad in (-1, 1.5, True, "0"):
+    for bad in (-1, 1.5, True, "0", 2**32):
         with pytest.raises(InputError, match="seed"):
             plan_path(wall_world, Q_A, Q_B, seed=bad)
     with pytest.raises(InputError, match="shortcut_tries"):

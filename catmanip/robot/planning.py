@@ -652,7 +652,7 @@ def plan_path(
         q_start, q_goal: Joint angles, shape (nq,), radians; inside the limits and collision-free.
         planner: One of :data:`PLANNERS` (OMPL planner class name, or ``"builtin"``).
         timeout: Planning budget, seconds (the shortcutting gets the same again at most).
-        seed: Seed of the sampler and of the shortcutting, an int >= 0.
+        seed: Seed of the sampler and of the shortcutting, an int in [0, 2**32 - 1) (OMPL gets ``seed + 1``).
         resolution: Edge checking step as a fraction of the joint box diagonal (0.002: 0.028 rad on iiwa14).
         shortcut_tries: Random shortcut attempts after the vertex reduction, >= 0.
 
@@ -670,8 +670,8 @@ def plan_path(
         raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
     if not (np.isfinite(resolution) and 0 < resolution < 0.1):
         raise InputError(f"resolution: expected a fraction in (0, 0.1), got {resolution!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed: expected an int >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32 - 1:
+        raise InputError(f"seed: expected an int in [0, 2**32 - 1), got {seed!r}")
     if (
         isinstance(shortcut_tries, bool)
         or not isinstance(shortcut_tries, int | np.integer)
