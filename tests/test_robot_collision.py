@@ -104,3 +104,26 @@ def test_attachment_moves_with_the_arm(robot):
         probe_hits += carrying.in_collision(q) and not probe.in_collision(q)
     assert probe_hits >= 30  # every configuration where only the ball can touch the probe
     assert len(world.attached) == 1
+
+
+def test_broad_phase_agrees_with_every_pair(robot):
+    """The AABB-tree broad phase gives the exhaustive answer, with hulls, margins, attachments, allowed pairs."""
+    rng = np.random.default_rng(11)
+    hulls = [
+        Obstacle.hull(rng.normal(size=(60, 3)) * [0.05, 0.05, 0.08] + c, name=f"h{k}")
+        for k, c in enumerate(([0.5, 0.2, 0.1], [0.4, -0.3, 0.3], [0.0, 0.5, 0.6], [-0.4, 0.0, 0.2]))
+    ]
+    table = Obstacle.box((0.6, 0.6, 0.02), Obstacle.at((0.3, 0.0, -0.03)), name="table")
+    stick = Attachment(Obstacle.box((0.01, 0.01, 0.12), Obstacle.at((0.0, 0.0, 0.1)), name="stick"))
+    worlds = [
+        CollisionWorld(robot, [table, *hulls]),
+        CollisionWorld(robot, [table, *hulls], margin=0.03),
+        CollisionWorld(robot, [table, *hulls], margin=0.01, attached=[stick], allowed=[("stick", "h1")]),
+        CollisionWorld(robot, [table, *hulls], allowed=[("iiwa_link_[4-7]*", "h*"), ("gripper_*", "*")]),
+    ]
+    qs = rng.uniform(robot.q_min, robot.q_max, size=(1500, 7))
+    for w in worlds:
+        fast = np.array([w.in_collision(q) for q in qs])
+        ref = np.array([w.in_collision_exhaustive(q) for q in qs])
+        assert 0.05 < ref.mean() < 0.9
+        assert np.array_equal(fast, ref)

@@ -94,10 +94,17 @@ class Obstacle:
 
     @staticmethod
     def hull(points: object, T: np.ndarray | None = None, name: str = "hull") -> Obstacle:
-        """The convex hull of (N, 3) ``points`` (metres, in the frame ``T`` places; default the base frame)."""
-        return Obstacle(
+        """The convex hull of (N, 3) ``points`` (metres, in the frame ``T`` places; default the base frame).
+
+        Only the hull's vertices are kept (a few dozen for an observed object of thousands of points)."""
+        first = Obstacle(
             "convex", (), np.eye(4) if T is None else T, name, np.asarray(points, dtype=np.float64)
         )
+        hull = first.geometry()
+        V = np.array([hull.point(i) for i in range(hull.num_points)], dtype=np.float64)
+        out = Obstacle("convex", (), first.T_base_obstacle, name, V)
+        object.__setattr__(out, "_hull", hull)
+        return out
 
     @staticmethod
     def at(position: Sequence[float]) -> np.ndarray:
@@ -114,14 +121,25 @@ class Obstacle:
             return coal.Cylinder(self.size[0], self.size[1])
         if self.kind == "sphere":
             return coal.Sphere(self.size[0])
-        pts = coal.StdVec_Vec3s()
-        for p in self.vertices:  # type: ignore[union-attr]
-            pts.append(np.ascontiguousarray(p))
-        return coal.Convex.convexHull(pts, False, None)
+        cached = self.__dict__.get("_hull")
+        if cached is None:
+            cached = _convex_hull(self.vertices)  # type: ignore[arg-type]
+            object.__setattr__(self, "_hull", cached)  # shapes are immutable: built once, shared
+        return cached
 
     def moved(self, T: np.ndarray, name: str | None = None) -> Obstacle:
         """The same shape at pose ``T`` (and optionally another name)."""
-        return Obstacle(self.kind, self.size, T, self.name if name is None else name, self.vertices)
+        out = Obstacle(self.kind, self.size, T, self.name if name is None else name, self.vertices)
+        if "_hull" in self.__dict__:
+            object.__setattr__(out, "_hull", self.__dict__["_hull"])
+        return out
+
+
+def _convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
+    pts = coal.StdVec_Vec3s()
+    for p in vertices:
+        pts.append(np.ascontiguousarray(p))
+    return coal.Convex.convexHull(pts, False, None)
 
 
 @dataclass(frozen=True)
@@ -253,6 +271,11 @@ class CollisionWorld:
         for k, req in enumerate(self.geometry_data.collisionRequests):
             if k >= n_self:
                 req.security_margin = self.margin
+        # broad phase (a dynamic AABB tree over the placed geometries) before the narrow phase: the same answers
+        # as checking every pair (tested), several times faster among many obstacles
+        self._broadphase = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+            robot.model, self.geometry_model, self.geometry_data
+        )
         self.n_checks = 0
 
     def _with(self, **changes: object) -> CollisionWorld:
@@ -299,6 +322,12 @@ class CollisionWorld:
         """Whether the robot at ``q`` (or what it carries) touches an obstacle (within ``margin``) or itself."""
         qa = self.robot.check_q(q)
         self.n_checks += 1
+        robot = self.robot
+        return bool(pin.computeCollisions(robot.model, robot.data, self._broadphase, qa, True))
+
+    def in_collision_exhaustive(self, q: object) -> bool:
+        """:meth:`in_collision` checking every pair with the narrow phase (the reference; slower)."""
+        qa = self.robot.check_q(q)
         robot = self.robot
         return bool(
             pin.computeCollisions(robot.model, robot.data, self.geometry_model, self.geometry_data, qa, True)
