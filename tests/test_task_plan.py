@@ -1,0 +1,177 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""catmanip.robot.task_plan end to end on simulated test scenes: plan from the observed frame with the truth
+keyposes, check the trajectory, execute it in MuJoCo, judge the task; and the errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from catmanip import tasks
+from catmanip.decision import decisions_from_truth
+from catmanip.exceptions import IKError, InputError, PlanningError
+from catmanip.io.camera import write_camera_json
+from catmanip.io.recording import RecordingWriter, open_recording
+from catmanip.robot import load_iiwa14, load_panda
+from catmanip.robot.collision import CollisionWorld
+from catmanip.robot.planning import JointTrajectory
+from catmanip.robot.task_plan import RobotPlacement, plan_recording
+from catmanip.sim.demos import write_item
+from catmanip.sim.run_plan import execute_plan
+
+SEGMENTS_RELEASE = ["pre-grasp", "approach", "close", "lift", "carry", "place", "open", "retreat"]
+SEGMENTS_HOLD = ["pre-grasp", "approach", "close", "lift", "carry", "place", "hold"]
+
+
+@pytest.fixture(scope="module")
+def iiwa():
+    return load_iiwa14()
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("scenes")
+    out = {}
+    for task in ("stack_small_on_large", "pour"):
+        write_item(task, "test", 0, 0, root / task)
+        out[task] = root / task
+    return out
+
+
+def _tcp_world(plan, robot, q):
+    return plan.T_world_base @ robot.fk(q)
+
+
+def _pose_error(A, B):
+    dR = A[:3, :3].T @ B[:3, :3]
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3])), float(
+        np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1))
+    )
+
+
+def _check_trajectory(traj: JointTrajectory, robot) -> None:
+    assert traj.joint_names == robot.joint_names
+    assert np.all(np.diff(traj.t) > 0) and np.diff(traj.t).max() <= 0.0101
+    assert np.all((traj.q >= robot.q_min - 1e-9) & (traj.q <= robot.q_max + 1e-9))
+    assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
+    assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
+    assert np.abs(np.diff(traj.q, axis=0)).max() < 0.03  # continuous: no jumps between samples
+
+
+def test_stacking_plan_meets_the_keyposes_and_succeeds_in_simulation(iiwa, scenes, tmp_path):
+    path = scenes["stack_small_on_large"]
+    ps = plan_recording(path, iiwa, seed=0)
+    plan = ps.plan
+    truth = open_recording(path).truth()
+    grasp, place = decisions_from_truth(truth)
+    assert ps.source == "truth" and (plan.tool, plan.target) == (place.tool, place.target)
+    assert plan.tool in ps.names.values() and plan.target in ps.names.values()
+    assert "gripper" not in [o.name for o in ps.obstacles]  # the scene's own gripper is the robot
+    assert [s.name for s in plan.segments] == SEGMENTS_RELEASE and plan.release
+    traj = plan.trajectory
+    _check_trajectory(traj, iiwa)
+    # gripper: open until the close segment, closed while carrying, open from the open segment on
+    ends = np.cumsum([len(s.trajectory.t) for s in plan.segments])
+    g = [s.trajectory.gripper for s in plan.segments]
+    assert all(np.all(x == 0) for x in g[:2]) and all(np.all(x == 1) for x in g[2:6])
+    assert all(np.all(x == 0) for x in g[6:])
+    assert set(np.unique(traj.gripper)) == {0.0, 1.0} and len(traj.t) <= ends[-1]
+    # the tcp reaches the grasp keypose at the end of the approach (the truth grasp, or its half turn)
+    q_grasp = plan.segments[1].trajectory.q[-1]
+    T_truth_grasp = np.asarray(truth["frames"][0][plan.tool]) @ grasp.T_target_tool
+    d, a = _pose_error(_tcp_world(plan, iiwa, q_grasp), plan.keyposes["grasp"])
+    assert d < 2e-3 and a < 0.01
+    assert np.allclose(plan.keyposes["grasp"][:3, 3], T_truth_grasp[:3, 3], atol=1e-9)
+    assert abs(abs(plan.keyposes["grasp"][:3, 0] @ T_truth_grasp[:3, 0]) - 1) < 1e-9  # same closing axis
+    # at the end of the place segment the tool (carried at the measured grasp transform) is at its keypose,
+    # which meets the task's criterion
+    q_place = plan.segments[5].trajectory.q[-1]
+    T_tool = _tcp_world(plan, iiwa, q_place) @ plan.T_tcp_tool
+    d, a = _pose_error(T_tool, plan.T_world_tool_place)
+    assert d < 2e-3 and a < 0.01
+    objs = {o["name"]: o for o in truth["objects"]}
+    tool, target = objs[plan.tool], objs[plan.target]
+    T_target = np.asarray(truth["frames"][0][plan.target])
+    ok = tasks.evaluate(
+        "stack_small_on_large", tool["params"], tool["keypoints"], tool["height"], T_tool,
+        target["params"], target["height"], T_target,
+    )  # fmt: skip
+    assert ok.success
+    # dense re-check of the whole trajectory against the obstacles the tool and target are not part of
+    others = [o for o in ps.obstacles if o.name not in (plan.tool, plan.target)]
+    world = CollisionWorld(
+        iiwa, [o.moved(np.linalg.inv(plan.T_world_base) @ o.T_base_obstacle) for o in others]
+    )
+    assert world.check_path(traj.resample(0.002).q) is None
+    # written in the issue's JSON layout, and back
+    back = JointTrajectory.from_json(traj.to_json(tmp_path / "traj.json"))
+    assert np.allclose(back.q, traj.q) and np.array_equal(back.gripper, traj.gripper)
+    # executed in MuJoCo: the box is grasped, carried, released and stays on the large box
+    ex = execute_plan(path, plan, iiwa)
+    assert ex.result.grasped == plan.tool and ex.result.release_time is not None and ex.result.settled
+    assert ex.result.held_at_end is None and ex.success, ex.outcome.metrics
+    assert ex.outcome.metrics["distance"] < tasks.STACK_TOLERANCE / 3
+    assert ex.result.touched == ()  # the arm never touched an object it was not holding
+
+
+def test_pour_holds_the_bottle_tilted_above_the_cup(iiwa, scenes, tmp_path):
+    path = scenes["pour"]
+    ps = plan_recording(path, iiwa, seed=1)
+    assert [s.name for s in ps.plan.segments] == SEGMENTS_HOLD and not ps.plan.release
+    _check_trajectory(ps.plan.trajectory, iiwa)
+    writer = RecordingWriter(tmp_path / "run", open_recording(path).intrinsics)
+    ex = execute_plan(path, ps.plan, iiwa, writer=writer, frame_period=0.25)
+    write_camera_json(writer.partial / "camera.json", writer.intrinsics, ps.T_world_camera)
+    writer.close()
+    assert ex.result.held_at_end == ps.plan.tool and ex.success, ex.outcome.metrics
+    assert ex.outcome.metrics["axis_angle"] < tasks.POUR_AXIS_TOLERANCE
+    # the execution's frames are a recording in the demo format
+    rec = open_recording(tmp_path / "run")
+    assert rec.num_frames == ex.result.num_frames >= ps.plan.trajectory.duration / 0.25 - 1
+    assert rec.frame(0).depth.shape == (480, 640)
+
+
+def test_panda_runs_the_same_keyposes(scenes):
+    panda = load_panda()
+    ps = plan_recording(scenes["stack_small_on_large"], panda, seed=0)
+    _check_trajectory(ps.plan.trajectory, panda)
+    ex = execute_plan(scenes["stack_small_on_large"], ps.plan, panda)
+    assert ex.success, ex.outcome.metrics
+
+
+def test_plans_are_reproducible(iiwa, scenes):
+    a = plan_recording(scenes["stack_small_on_large"], iiwa, seed=3).plan.trajectory
+    b = plan_recording(scenes["stack_small_on_large"], iiwa, seed=3).plan.trajectory
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.t, b.t)
+
+
+def test_unreachable_start_in_collision_and_timeouts(iiwa, scenes):
+    path = scenes["stack_small_on_large"]
+    far = np.eye(4)
+    far[:3, 3] = (3.0, 0.0, 0.0)
+    with pytest.raises(IKError, match="out of reach"):
+        plan_recording(path, iiwa, placement=RobotPlacement(far))
+    q_down = np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the arm folded down into the table
+    with pytest.raises(InputError, match="start configuration collides"):
+        plan_recording(path, iiwa, q_start=q_down)
+    with pytest.raises(InputError, match="outside the joint limits"):
+        plan_recording(path, iiwa, q_start=np.full(7, 3.1))
+    with pytest.raises(PlanningError, match="Timeout"):
+        plan_recording(path, iiwa, timeout=1e-5)
+
+
+def test_empty_scene_and_missing_camera(iiwa, tmp_path):
+    import catmanip.synthetic as syn
+
+    T_camera_table = syn.look_at((0.0, -0.7, 0.7), (0.0, 0.0, 0.0))
+    frame = syn.render(syn.SyntheticScene(T_camera_table, ()))
+    k = syn.default_intrinsics()
+    for name, pose in (("empty", np.linalg.inv(T_camera_table)), ("nopose", None)):
+        w = RecordingWriter(tmp_path / name, k)
+        w.add_frame(frame.color, frame.depth)
+        write_camera_json(w.partial / "camera.json", k, pose)
+        w.close()
+    with pytest.raises(InputError, match="no objects"):
+        plan_recording(tmp_path / "empty", iiwa)
+    with pytest.raises(InputError, match="no camera pose"):
+        plan_recording(tmp_path / "nopose", iiwa)
