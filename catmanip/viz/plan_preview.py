@@ -1,0 +1,48 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""A planned task in meshcat: what the camera saw, the decisions, the tcp path and the animated robot."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from catmanip.viz.meshcat_preview import Preview
+
+if TYPE_CHECKING:
+    from catmanip.robot.model import RobotModel
+    from catmanip.robot.task_plan import PlannedScene
+
+__all__ = ["show_plan"]
+
+#: Colours of the keypose names (RGB) are those of the frame triads; the tcp path is orange.
+TCP_PATH_COLOR = (255, 140, 0)
+
+
+def show_plan(
+    planned: PlannedScene, robot: RobotModel, preview: Preview | None = None, *, fps: float = 30
+) -> Preview:
+    """Draws a :class:`~catmanip.robot.task_plan.PlannedScene` (a new local preview when None).
+
+    Nodes: ``observation/object_<id>`` (points coloured by object, as the segmentation overlay) with
+    ``observation/frame_<id>`` (PCA frames); ``keyposes/<name>`` (the tcp keyposes: pre_grasp, grasp, lift,
+    pre_place, place, retreat); ``tool_place`` (the tool's frame at its keypose); ``tcp_path`` (the planned
+    tcp positions); ``robot`` (the arm, animated along the whole trajectory, kept in the static HTML).
+
+    Returns:
+        The preview (save it with :meth:`~catmanip.viz.Preview.save_html`; close it when done).
+    """
+    pv = preview if preview is not None else Preview()
+    plan = planned.plan
+    pv.add_observation(planned.observation, planned.T_world_camera)  # type: ignore[arg-type]
+    for name, T in plan.keyposes.items():
+        pv.add_keypose(f"keyposes/{name}", T)
+    pv.add_frame("tool_place", plan.T_world_tool_place, length=0.08)
+    pv.add_path("tcp_path", plan.tcp_path(robot, every=2), color=TCP_PATH_COLOR)
+    pv.animate_trajectory(robot, plan.trajectory, fps=fps, T_world_base=plan.T_world_base)
+    # look at the table from the camera's side, raised, with the robot in view
+    centre = np.mean([T[:3, 3] for T in plan.keyposes.values()], axis=0)
+    eye = planned.T_world_camera[:3, 3].copy()
+    eye = centre + 1.6 * (eye - centre) + np.array([0.0, 0.0, 0.3])
+    pv.set_camera(eye, centre)
+    return pv
