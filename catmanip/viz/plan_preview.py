@@ -42,7 +42,9 @@ def show_plan(
     pv.animate_trajectory(robot, plan.trajectory, fps=fps, T_world_base=plan.T_world_base)
     # look at the table from the camera's side, raised, with the robot in view
     centre = np.mean([T[:3, 3] for T in plan.keyposes.values()], axis=0)
-    eye = planned.T_world_camera[:3, 3].copy()
-    eye = centre + 1.6 * (eye - centre) + np.array([0.0, 0.0, 0.3])
+    side = planned.T_world_camera[:3, 3] - centre
+    side[2] = 0.0
+    side = side / (np.linalg.norm(side) + 1e-12)
+    eye = centre + 1.3 * side + np.array([0.0, 0.0, 1.3])
     pv.set_camera(eye, centre)
     return pv
