@@ -144,3 +144,16 @@ def test_bench_perception_exits_1_when_catmanip_finds_nothing() -> None:
     assert proc.returncode == 1, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
     assert "RESULT DISAGREEMENT synthetic-seed0: catmanip found no object" in proc.stdout
     assert "RESULT status FAIL" in proc.stdout
+
+
+def test_bench_robot_quick() -> None:
+    lines = _run("bench_robot.py", "--scenes", "1")
+    text = "\n".join(lines)
+    m = re.search(r"RESULT motions: (\d+) reachable problems .*?, (\d+) catmanip motions, (\d+) failed", text)
+    assert m and int(m.group(1)) == 6 and int(m.group(2)) == 12 and int(m.group(3)) == 0, text
+    m = re.search(r"catmanip IK\+plan\+retime\+check per motion: median ([\d.]+) ms", text)
+    assert m and float(m.group(1)) > 0
+    assert re.search(r"stock / catmanip = [\d.]+x", text)
+    assert "catmanip 0 colliding samples, 0 limit violations" in text
+    m = re.search(r"RESULT execution iiwa14 all: (\d+)/(\d+) reachable scenes succeeded", text)
+    assert m and int(m.group(2)) >= 3 and int(m.group(1)) >= int(m.group(2)) - 1, text
