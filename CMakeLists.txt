@@ -33,4 +33,6 @@ if(SKBUILD OR CATMANIP_BUILD_PYTHON)
   target_link_libraries(_perception PRIVATE catmanip::perception pybind11::headers)
   set_target_properties(_perception PROPERTIES CXX_EXTENSIONS OFF CXX_VISIBILITY_PRESET hidden)
   install(TARGETS _perception LIBRARY DESTINATION catmanip COMPONENT python)
+  # the robot descriptions travel in the wheel (catmanip/robots); an editable install reads the repository's
+  install(DIRECTORY robots/ DESTINATION catmanip/robots COMPONENT python PATTERN "__pycache__" EXCLUDE)
 endif()

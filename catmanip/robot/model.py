@@ -51,11 +51,16 @@ __all__ = [
 
 
 def find_robots_dir() -> Path:
-    """The folder of robot descriptions: ``$CATMANIP_ROBOTS_DIR`` if set, else the repository's ``robots/``."""
+    """The folder of robot descriptions: ``$CATMANIP_ROBOTS_DIR`` if set, else the copy installed with the
+    package (``catmanip/robots`` in a wheel), else the repository's ``robots/`` (editable installs)."""
     env = os.environ.get("CATMANIP_ROBOTS_DIR")
     if env:
         return Path(env).expanduser().resolve()
-    return Path(__file__).resolve().parents[2] / "robots"
+    here = Path(__file__).resolve()
+    installed = here.parents[1] / "robots"
+    if (installed / "iiwa14").is_dir():
+        return installed
+    return here.parents[2] / "robots"
 
 
 #: The robot descriptions folder at import time (see :func:`find_robots_dir`, which the loaders call).
