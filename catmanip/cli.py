@@ -260,11 +260,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(
             f"simulation: grasped {ex.result.grasped}; {'SUCCESS' if ex.success else 'FAILURE'} ({metrics})"
         )
-    if args.html:
+    if args.html or args.live:
         from catmanip.viz.plan_preview import show_plan
 
         with show_plan(planned, robot) as pv:
-            print(f"wrote {pv.save_html(args.html)}")
+            if args.html:
+                print(f"wrote {pv.save_html(args.html)}")
+            if args.live:
+                print(f"live preview at {pv.url()} (local meshcat server); press Enter to stop")
+                try:
+                    input()
+                except (EOFError, KeyboardInterrupt):
+                    pass
     return 0
 
 
@@ -314,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write the trajectory as JSON here")
     p.add_argument("--csv", help="write the trajectory as CSV here")
     p.add_argument("--html", help="write a self-contained meshcat preview here")
+    p.add_argument("--live", action="store_true", help="serve the preview live (local meshcat) until Enter")
     p.add_argument("--execute", action="store_true", help="run the trajectory in the simulated world")
     p.add_argument("--record", help="run it and write the rendered frames here (demo format)")
     p.add_argument("--planner", default="RRTConnect", help="OMPL planner (RRTConnect)")

@@ -97,3 +97,32 @@ def test_plan_preview_shows_the_robot_and_the_objects(planned, tmp_path):
     ys, xs = np.nonzero(robot_px)
     h, w = robot_px.shape
     assert 0.15 * w < xs.mean() < 0.85 * w and 0.1 * h < ys.mean() < 0.85 * h
+
+
+def test_plan_live_preview_serves_until_enter(scene):
+    import subprocess
+    import sys
+    import urllib.request
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "catmanip", "plan", "--scene", str(scene), "--truth", "--live"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        url = None
+        for line in proc.stdout:  # type: ignore[union-attr]
+            if line.startswith("live preview at "):
+                url = line.split()[3]
+                break
+        assert url is not None and url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=10) as page:  # the local meshcat server answers
+            assert page.status == 200 and b"<html" in page.read().lower()
+        proc.communicate("\n", timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0

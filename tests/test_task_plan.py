@@ -175,3 +175,49 @@ def test_empty_scene_and_missing_camera(iiwa, tmp_path):
         plan_recording(tmp_path / "empty", iiwa)
     with pytest.raises(InputError, match="no camera pose"):
         plan_recording(tmp_path / "nopose", iiwa)
+
+
+def test_decisions_in_pca_frames_give_the_same_world_keyposes(iiwa, scenes):
+    """Keyposes expressed in the observed objects' PCA frames (what the learned policies will output) are
+    turned into the same world poses as the truth keyposes in the object-model frames."""
+    from catmanip.decision import HAND, Decision
+
+    path = scenes["stack_small_on_large"]
+    ref = plan_recording(path, iiwa, seed=0)
+    truth = open_recording(path).truth()
+    grasp, place = ref.decisions
+    by_name = {v: k for k, v in ref.names.items()}
+    T_wc = ref.T_world_camera
+    pca = {n: T_wc @ ref.observation.objects[i].T_camera_object for n, i in by_name.items()}
+    model = {n: np.asarray(truth["frames"][0][n]) for n in (grasp.target, place.target)}
+    tool, target = place.tool, place.target
+    # step 1: the grasp in the tool's PCA frame; step 2: the tool's PCA frame (carried rigidly from its
+    # observed pose to the placed model pose) in the target's PCA frame
+    T_grasp_w = model[tool] @ grasp.T_target_tool
+    T_tool_place_w = model[target] @ place.T_target_tool
+    T_toolpca_place_w = T_tool_place_w @ np.linalg.inv(model[tool]) @ pca[tool]
+    g2 = Decision(grasp.task, 1, HAND, f"object_{by_name[tool]}", np.linalg.inv(pca[tool]) @ T_grasp_w)
+    p2 = Decision(
+        place.task, 2, f"object_{by_name[tool]}", f"object_{by_name[target]}",
+        np.linalg.inv(pca[target]) @ T_toolpca_place_w,
+    )  # fmt: skip
+    out = plan_recording(
+        path, iiwa, decisions=(g2, p2), seed=0, symmetry=ref_symmetry(ref, truth, pca, model)
+    )
+    assert out.source == "decisions"
+    for name in ("grasp", "pre_grasp", "place", "pre_place"):
+        d, a = _pose_error(out.plan.keyposes[name], ref.plan.keyposes[name])
+        # equal up to the IK residual of the grasp, through which the grasp transform is measured
+        assert d < 1e-3 and a < 1e-3, (name, d, a)
+    assert (out.plan.flipped, out.plan.place_turn) == (ref.plan.flipped, ref.plan.place_turn)
+
+
+def ref_symmetry(ref, truth, pca, model):
+    """The truth plan's tool symmetry re-expressed in the tool's PCA frame (so both plans try the same turns)."""
+    from catmanip.robot.task_plan import ToolSymmetry, task_symmetry
+
+    tool = ref.plan.tool
+    kp = next(o["keypoints"] for o in truth["objects"] if o["name"] == tool)
+    s = task_symmetry(truth["task"], kp)
+    T = np.linalg.inv(pca[tool]) @ model[tool]
+    return ToolSymmetry(T[:3, :3] @ s.axis, T[:3, :3] @ s.point + T[:3, 3], s.grasp_angles, s.place_angles)
