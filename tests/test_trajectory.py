@@ -203,3 +203,16 @@ def test_concatenate_rejects_parts_that_do_not_meet():
     other = JointTrajectory(a.t, a.q, a.qd, a.qdd, ("x", "y", "z"))
     with pytest.raises(InputError, match="named"):
         JointTrajectory.concatenate([a, other])
+
+
+def test_written_files_have_an_ordinary_mode(tmp_path):
+    import os
+    import stat
+
+    traj = JointTrajectory.hold(np.zeros(7), 0.1, gripper=0.0)
+    umask = os.umask(0o022)
+    try:
+        for p in (traj.to_json(tmp_path / "t.json"), traj.to_csv(tmp_path / "t.csv")):
+            assert stat.S_IMODE(p.stat().st_mode) == 0o644
+    finally:
+        os.umask(umask)
