@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.exceptions import DataFileError, InputError
 
 __all__ = ["HAND", "Decision", "decisions_from_truth"]
@@ -29,24 +30,7 @@ HAND = "hand"
 
 
 def _check_transform(T: object, what: str) -> np.ndarray:
-    try:
-        arr = np.array(T, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: expected a 4x4 rigid transform, got {type(T).__name__}") from None
-    if arr.shape != (4, 4) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{what}: expected a finite 4x4 rigid transform, got shape {arr.shape}")
-    R = arr[:3, :3]
-    if (
-        np.abs(R.T @ R - np.eye(3)).max() > 1e-6
-        or abs(np.linalg.det(R) - 1.0) > 1e-6
-        or np.abs(arr[3] - [0, 0, 0, 1]).max() > 1e-9
-    ):
-        raise InputError(
-            f"{what}: the rotation part is not a proper rotation (orthonormal, det +1) or the last row is "
-            "not (0, 0, 0, 1); re-orthonormalise it"
-        )
-    arr.setflags(write=False)
-    return arr
+    return check_transform(T, what, readonly=True)
 
 
 @dataclass(frozen=True)

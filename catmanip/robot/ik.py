@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.exceptions import IKError, InputError
 from catmanip.robot.model import PANDA_FINGER_OPENING, RobotModel
 
@@ -141,23 +142,7 @@ def _errors(T: np.ndarray, T_target: np.ndarray) -> tuple[float, float]:
 
 
 def _check_pose(T: object) -> np.ndarray:
-    try:
-        arr = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"T_base_tcp_target: expected a 4x4 homogeneous transform, got {T!r}") from exc
-    if arr.shape != (4, 4):
-        raise InputError(f"T_base_tcp_target: expected shape (4, 4), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError("T_base_tcp_target: expected finite values, got NaN or inf")
-    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
-        raise InputError(f"T_base_tcp_target: expected last row [0, 0, 0, 1], got {arr[3].tolist()}")
-    R = arr[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0.0:
-        raise InputError(
-            "T_base_tcp_target: expected a rotation (orthonormal, det +1) in the top-left 3x3, got "
-            f"{R.tolist()} (re-orthonormalise it, e.g. with an SVD)"
-        )
-    return arr
+    return check_transform(T, "T_base_tcp_target")
 
 
 def _check_positive(value: object, name: str, integer: bool = False) -> None:

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
@@ -81,16 +82,7 @@ RELEASING_TASKS = ("stack_small_on_large", "stack_large_on_small")
 
 
 def _check_T(T: object, what: str) -> np.ndarray:
-    try:
-        arr = np.array(T, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: expected a 4x4 transform, got {type(T).__name__}") from None
-    if arr.shape != (4, 4) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{what}: expected a finite 4x4 transform, got shape {arr.shape}")
-    R = arr[:3, :3]
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-5 or abs(np.linalg.det(R) - 1) > 1e-5:
-        raise InputError(f"{what}: the rotation part is not a rotation (orthonormal, det +1)")
-    return arr
+    return check_transform(T, what, tol=1e-5)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.exceptions import CatmanipError, InputError
 from catmanip.sim.types import AGENT_CATEGORIES, Mesh, ObjectModel
 
@@ -168,20 +169,7 @@ def _mujoco() -> ModuleType:
 
 def _check_pose(T: Any, what: str) -> np.ndarray:
     """A validated (4, 4) float64 rigid transform."""
-    try:
-        M = np.array(T, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: expected a 4x4 rigid transform, got {type(T).__name__}") from None
-    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
-        raise InputError(f"{what}: expected a finite 4x4 rigid transform, got shape {M.shape}")
-    R = M[:3, :3]
-    if (
-        not np.allclose(R.T @ R, np.eye(3), atol=1e-6)
-        or np.linalg.det(R) < 0.0
-        or not np.allclose(M[3], [0, 0, 0, 1])
-    ):
-        raise InputError(f"{what}: the rotation part is not a proper rotation (orthonormal, det +1)")
-    return M
+    return check_transform(T, what)
 
 
 def _quat_from_matrix(R: np.ndarray) -> np.ndarray:

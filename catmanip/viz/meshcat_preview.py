@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.exceptions import CatmanipError, InputError
 from catmanip.perception.scene import SceneObservation
 from catmanip.viz.overlay import PALETTE
@@ -40,10 +41,7 @@ def _hex(rgb: np.ndarray | tuple[int, int, int]) -> int:
 
 
 def _check_pose(T: np.ndarray, what: str) -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise InputError(f"{what}: expected a finite (4, 4) pose, got shape {T.shape}")
-    return T
+    return check_transform(T, what)
 
 
 class Preview:
