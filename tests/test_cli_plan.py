@@ -7,7 +7,6 @@ import csv
 import json
 import re
 import shutil
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from catmanip.io import read_color_png
 from catmanip.io.recording import open_recording
 from catmanip.robot import load_iiwa14
 from catmanip.sim.demos import write_item
+from catmanip.testing import color_mask, robot_link_color
 
 
 @pytest.fixture(scope="module")
@@ -83,16 +83,7 @@ def test_plan_preview_shows_the_robot_and_the_objects(planned, tmp_path):
     html = (out / "plan.html").read_text()
     assert not re.search(r"(src|href)\s*=\s*[\"']https?://", html)  # self-contained: nothing fetched
     png = screenshot(out / "plan.html", tmp_path / "plan.png", width=800, height=600, wait_ms=1000)
-    img = read_color_png(png).astype(np.float64)[..., :3]
-    robot = load_iiwa14()
-    orange = next(
-        np.array([float(v) for v in c.get("rgba").split()[:3]]) * 255
-        for c in ET.parse(robot.urdf_path).iter("color")
-        if float(c.get("rgba").split()[0]) > 0.8 and float(c.get("rgba").split()[2]) < 0.3
-    )
-    norm = np.linalg.norm(img, axis=-1)
-    cos = (img @ orange) / np.maximum(norm * np.linalg.norm(orange), 1e-9)
-    robot_px = (cos > 0.985) & (norm > 80) & (img[..., 0] > img[..., 1] + 40)
+    robot_px = color_mask(read_color_png(png), robot_link_color(load_iiwa14().urdf_path))
     assert robot_px.sum() > 800, f"only {robot_px.sum()} robot-coloured pixels"
     ys, xs = np.nonzero(robot_px)
     h, w = robot_px.shape

@@ -6,7 +6,6 @@ from __future__ import annotations
 import base64
 import re
 import shutil
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from catmanip import InputError
 from catmanip.io import read_color_png
 from catmanip.robot.model import load_iiwa14
 from catmanip.robot.planning import JointTrajectory
+from catmanip.testing import color_mask, robot_link_color
 from catmanip.viz import Preview, screenshot
 
 
@@ -27,15 +27,6 @@ def _payload(html: str) -> bytes:
     """The scene commands a static meshcat page carries (base64 msgpack data URIs), concatenated."""
     chunks = re.findall(r"base64,([A-Za-z0-9+/=]+)", html)
     return b"".join(base64.b64decode(c) for c in chunks)
-
-
-def _orange(robot) -> np.ndarray:
-    """The RGB (0..255) of the URDF's orange link material."""
-    for color in ET.parse(robot.urdf_path).iter("color"):
-        rgba = [float(v) for v in color.get("rgba").split()]
-        if rgba[0] > 0.8 and rgba[2] < 0.3:
-            return np.array(rgba[:3]) * 255.0
-    raise AssertionError("no orange material in the URDF")
 
 
 def test_add_robot_static_html(iiwa, tmp_path):
@@ -56,12 +47,7 @@ def test_robot_screenshot_shows_orange_links(iiwa, tmp_path):
         preview.set_camera(eye=(1.8, -1.8, 1.2), target=(0.0, 0.0, 0.6))
         html = preview.save_html(tmp_path / "robot.html")
     png = screenshot(html, tmp_path / "robot.png", width=640, height=480)
-    img = read_color_png(png).astype(np.float64)[..., :3]
-    orange = _orange(iiwa)
-    # Lambert shading scales the colour: compare the direction of the RGB vector and a brightness floor.
-    norm = np.linalg.norm(img, axis=-1)
-    cos = (img @ orange) / np.maximum(norm * np.linalg.norm(orange), 1e-9)
-    mask = (cos > 0.985) & (norm > 80) & (img[..., 0] > img[..., 1] + 40)
+    mask = color_mask(read_color_png(png), robot_link_color(iiwa.urdf_path))
     assert mask.sum() > 500, f"only {mask.sum()} orange pixels"
     ys, xs = np.nonzero(mask)
     h, w = mask.shape
