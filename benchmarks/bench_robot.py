@@ -398,12 +398,13 @@ def main() -> int:
     ap.add_argument("--scenes", type=int, default=None, help="simulated test scenes per task (10)")
     ap.add_argument("--robot", choices=("iiwa14", "panda"), default="iiwa14", help="robot of part 2")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--skip-execution", action="store_true")
+    ap.add_argument("--skip-execution", action="store_true", help="part 1 only")
+    ap.add_argument("--skip-motions", action="store_true", help="part 2 only")
     args = ap.parse_args()
     n = args.problems if args.problems is not None else (6 if args.quick else 100)
     scenes = args.scenes if args.scenes is not None else (1 if args.quick else 10)
     print(f"bench_robot: part 1 {_PINNED}; {n} problems; part 2 {scenes} scenes per task")
-    ok = part_motions(n, args.seed)
+    ok = True if args.skip_motions else part_motions(n, args.seed)
     if not args.skip_execution:
         import os
 

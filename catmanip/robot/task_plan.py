@@ -395,6 +395,10 @@ class _Planner:
             if g.parentJoint == robot.model.frames[robot.model.getFrameId(robot.tcp_frame)].parentJoint
         )
 
+    def random_q(self, k: int) -> np.ndarray:
+        """A seeded random configuration inside the limits (an IK seed for another branch)."""
+        return np.random.default_rng([self.seed, 7919, k]).uniform(self.robot.q_min, self.robot.q_max)
+
     def near_limit(self, q: np.ndarray) -> bool:
         r = self.robot
         return bool(np.any(q < r.q_min + LIMIT_MARGIN) or np.any(q > r.q_max - LIMIT_MARGIN))
@@ -593,12 +597,25 @@ def plan_task(
         if flipped:
             T_grasp = T_grasp @ _rot_z(math.pi)
         T_pre = _offset(T_grasp, -approach * T_grasp[:3, 2])
-        try:
-            q_grasp = P.ik(near_tool, T_grasp, q0, "grasp")
-            q_pre = P.ik(base_world, T_pre, q_grasp, "pre-grasp")
-        except IKError as err:
-            errors.append(err)
+        # the grasp's IK and the straight approach to it; other IK branches (random seeds) when the approach
+        # line runs into a joint limit or needs a wrist flip
+        found = None
+        for attempt in range(3):
+            seed_q = q0 if attempt == 0 else P.random_q(attempt)
+            try:
+                q_grasp = P.ik(near_tool, T_grasp, seed_q, "grasp")
+                q_pre = P.ik(base_world, T_pre, q_grasp, "pre-grasp")
+                t_app = time.perf_counter()
+                W = P.straight(near_tool, T_pre, T_grasp, q_pre, "approach")
+                found = (q_grasp, q_pre, W, time.perf_counter() - t_app)
+                break
+            except (IKError, PlanningError) as err:
+                errors.append(err)
+                if isinstance(err, IKError) and attempt == 0 and "out of reach" in str(err):
+                    break  # no branch reaches it
+        if found is None:
             continue
+        q_grasp, q_pre, W_approach, approach_s = found
         T_tcp_tool = np.linalg.inv(T_wb @ robot.fk(q_grasp)) @ T_w_obj  # measured: fk of the grasp
         carry_world = carrying(T_wb @ robot.fk(q_grasp)).allow(*hand_pairs)
         # what the tool rests on or leans against when grasped (the table, an object segmented off it) may
@@ -623,6 +640,7 @@ def plan_task(
                     P, robot, base_world, near_tool, carry_world, place_world, hand_pairs, tool, target,
                     q0, q_pre, q_grasp, q_pre_place, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool,
                     T_world_tool_place, T_wb, release, approach, lift, gripper_time, flipped, theta, phi, resting,
+                    W_approach, approach_s,
                 )  # fmt: skip
             except (IKError, PlanningError) as err:
                 errors.append(err)
@@ -695,7 +713,9 @@ def _plan_segments(
     flipped: bool,
     theta: float,
     phi: float,
-    resting: Sequence[str] = (),
+    resting: Sequence[str],
+    W_approach: np.ndarray,
+    approach_s: float,
 ) -> TaskPlan:
     T_lift = _offset(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
     lift_world = carry_world.allow((tool, "table"), *((tool, r) for r in resting))
@@ -708,8 +728,8 @@ def _plan_segments(
     }
     segs: list[Segment] = []
     segs.append(P.planned("pre-grasp", base_world, q0, q_pre, 0.0))
-    t0 = time.perf_counter()
-    W = P.straight(near_tool, T_pre, T_grasp, q_pre, "approach")
+    t0 = time.perf_counter() - approach_s  # its straight-line IK ran while choosing the grasp
+    W = W_approach
     segs.append(P.moving("approach", near_tool, W, 0.0, t0, 0.3))
     q_grasp = W[-1]
     segs.append(P.hold("close", q_grasp, 1.0, gripper_time))
