@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from catmanip._geometry import pose, rot_z
 from catmanip.exceptions import InputError
 
 TASKS = ("stack_small_on_large", "stack_large_on_small", "pour", "paint")
@@ -118,18 +119,6 @@ def choose_pair(task: str, objects: dict[str, tuple[str, dict[str, float]]]) -> 
     return by_cat["brush"][0], boxes[-1]
 
 
-def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _yaw(T: np.ndarray) -> float:
     return math.atan2(T[1, 0], T[0, 0])
 
@@ -155,7 +144,7 @@ def place_pose(
     c_target = T_world_target[:3, 3]
     if task.startswith("stack"):
         t = np.array([c_target[0], c_target[1], c_target[2] + target_height])
-        return _pose(T_world_target[:3, :3] @ np.eye(3), t)
+        return pose(T_world_target[:3, :3] @ np.eye(3), t)
     if task == "pour":
         radius = float(tool_params.get("radius", tool_params.get("body_radius", 0.035)))
         desired = target_height + radius
@@ -178,13 +167,13 @@ def place_pose(
                 desired + POUR_HEIGHT_MARGIN / 2,
             ]
         )
-        return _pose(R, centre - R @ (0.5 * (bottom + opening)))
+        return pose(R, centre - R @ (0.5 * (bottom + opening)))
     # paint: brush long axis is object x with the tip at +x: point x down.
     tip = np.asarray(tool_keypoints.get("tip", [0.1, 0, 0.01]), float)
     R = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]) @ np.eye(3)  # x -> -z
-    R = _rot_z(_yaw(T_world_target)) @ R
+    R = rot_z(_yaw(T_world_target)) @ R
     t = np.array([c_target[0], c_target[1], c_target[2] + target_height]) - R @ tip
-    return _pose(R, t)
+    return pose(R, t)
 
 
 @dataclass(frozen=True)

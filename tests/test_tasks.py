@@ -10,11 +10,12 @@ import pytest
 
 from catmanip import InputError
 from catmanip import tasks as T
+from catmanip._geometry import rot_z
 
 
 def pose(x, y, z=0.0, yaw=0.0):
     M = np.eye(4)
-    M[:3, :3] = T._rot_z(yaw)
+    M[:3, :3] = rot_z(yaw)
     M[:3, 3] = [x, y, z]
     return M
 

@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from catmanip._checks import check_transform
+from catmanip._geometry import interpolate_pose, pose, rot_z, rotation_about, rotation_angle, translated
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
@@ -297,39 +298,6 @@ class TaskPlan:
         return np.array([(self.T_world_base @ robot.fk(qi))[:3, 3] for qi in q])
 
 
-def _rot_z(a: float) -> np.ndarray:
-    T = np.eye(4)
-    c, s = math.cos(a), math.sin(a)
-    T[:2, :2] = [[c, -s], [s, c]]
-    return T
-
-
-def _offset(T: np.ndarray, d: np.ndarray) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] + d
-    return out
-
-
-def _interp(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
-    """Pose between A and B: linear in position, along the shortest rotation."""
-    R_rel = A[:3, :3].T @ B[:3, :3]
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
-    R = A[:3, :3]
-    if angle > 1e-9:
-        w = np.array([R_rel[2, 1] - R_rel[1, 2], R_rel[0, 2] - R_rel[2, 0], R_rel[1, 0] - R_rel[0, 1]])
-        if np.linalg.norm(w) < 1e-9:
-            _, v = np.linalg.eigh(R_rel + np.eye(3))
-            w = v[:, -1]
-        k = w / np.linalg.norm(w)
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        a = s * angle
-        R = R @ (np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K)
-    out = np.eye(4)
-    out[:3, :3] = R
-    out[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
-    return out
-
-
 @dataclass(frozen=True)
 class ToolSymmetry:
     """Turns of a tool about one of its axes that do not change the task's outcome.
@@ -438,12 +406,11 @@ class _Planner:
     ) -> np.ndarray:
         """Joint waypoints moving the tcp along the straight line T_a -> T_b (world), every 1 cm / 3 deg."""
         d = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
-        R_rel = T_a[:3, :3].T @ T_b[:3, :3]
-        ang = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
+        ang = rotation_angle(T_a[:3, :3].T @ T_b[:3, :3])
         n = max(2, math.ceil(d / 0.01), math.ceil(ang / math.radians(3)))
         W = [q_a]
         for k in range(1, n + 1):
-            T = self.T_base_world @ _interp(T_a, T_b, k / n)
+            T = self.T_base_world @ interpolate_pose(T_a, T_b, k / n)
             try:
                 r = solve_ik(self.robot, T, W[-1], restarts=0, check_collision=False)
             except IKError as err:
@@ -595,8 +562,8 @@ def plan_task(
     for flipped, theta in _grasp_candidates(symmetry):
         T_grasp = T_w_obj @ _about(symmetry, theta) @ grasp.T_target_tool
         if flipped:
-            T_grasp = T_grasp @ _rot_z(math.pi)
-        T_pre = _offset(T_grasp, -approach * T_grasp[:3, 2])
+            T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
+        T_pre = translated(T_grasp, -approach * T_grasp[:3, 2])
         # the grasp's IK and the straight approach to it; other IK branches (random seeds) when the approach
         # line runs into a joint limit or needs a wrist flip
         found = None
@@ -627,7 +594,7 @@ def plan_task(
         for phi in _place_angles(symmetry):
             T_world_tool_place = T_place0 @ _about(symmetry, phi)
             T_place = T_world_tool_place @ np.linalg.inv(T_tcp_tool)
-            T_pre_place = _offset(T_place, approach * up)
+            T_pre_place = translated(T_place, approach * up)
             try:
                 q_pre_place = P.ik(carry_world, T_pre_place, q_grasp, "pre-place")
                 P.ik(place_world, T_place, q_pre_place, "place")
@@ -663,13 +630,8 @@ def _about(symmetry: ToolSymmetry | None, angle: float) -> np.ndarray:
     """Rotation of the tool's frame by ``angle`` about its symmetry axis (identity without symmetry)."""
     if symmetry is None or angle == 0.0:
         return np.eye(4)
-    k = symmetry.axis
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    R = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = symmetry.point - R @ symmetry.point
-    return T
+    R = rotation_about(symmetry.axis, angle)
+    return pose(R, symmetry.point - R @ symmetry.point)
 
 
 def _ordered(angles: Sequence[float]) -> list[float]:
@@ -717,7 +679,7 @@ def _plan_segments(
     W_approach: np.ndarray,
     approach_s: float,
 ) -> TaskPlan:
-    T_lift = _offset(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
+    T_lift = translated(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
     lift_world = carry_world.allow((tool, "table"), *((tool, r) for r in resting))
     keyposes = {
         "pre_grasp": T_pre,
@@ -743,7 +705,7 @@ def _plan_segments(
     q_placed = W[-1]
     if release:
         segs.append(P.hold("open", q_placed, 0.0, gripper_time))
-        T_ret = _offset(T_place, -approach * T_place[:3, 2])
+        T_ret = translated(T_place, -approach * T_place[:3, 2])
         keyposes["retreat"] = T_ret
         held = carry_world.attached[0].obstacle  # pose in the tcp frame
         placed_obstacle = held.moved(P.T_base_world @ T_place @ held.T_base_obstacle)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from catmanip import tasks
+from catmanip._geometry import interpolate_pose, pose, rot_z, translated
 from catmanip.exceptions import InputError
 from catmanip.io.recording import RecordingWriter
 from catmanip.sim import objects as fam
@@ -54,27 +55,9 @@ class SceneSetup:
     target: str
 
 
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
-
-
 def _jitter(T: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
     """T perturbed by a small random rotation about z and translation."""
-    J = _pose(_rot_z(rng.normal(0, ANGLE_JITTER * scale)), rng.normal(0, POSITION_JITTER * scale, 3))
+    J = pose(rot_z(rng.normal(0, ANGLE_JITTER * scale)), rng.normal(0, POSITION_JITTER * scale, 3))
     return T @ J
 
 
@@ -177,7 +160,7 @@ def sample_scene(
     agent_model = (
         fam.sample_object("hand", split, rng, name=agent) if agent == "hand" else fam.make_gripper(agent)
     )
-    rest = _pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
+    rest = pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
     # A layout and a camera that sees every object (and the agent's rest pose) with a margin: a few
     # layouts, each with many camera draws, moving the camera back a little after each layout.
     for attempt in range(6):
@@ -234,7 +217,7 @@ def grasp_pose(
         x = close_axis - np.dot(close_axis, z) * z
         x /= np.linalg.norm(x)
         centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, max(sz / 2, sz - 0.015)])
-        return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
+        return pose(np.column_stack([x, np.cross(z, x), z]), centre)
     if tool.category == "bottle":
         # From the side away from the cup, at mid-body height, closing horizontally; the approach dips
         # GRASP_PITCH below the horizontal so that a robot's wrist stays clear of the table.
@@ -244,30 +227,15 @@ def grasp_pose(
         x = np.cross([0.0, 0.0, 1.0], z)
         x /= np.linalg.norm(x)
         centre = T_world_tool[:3, 3] + np.array([0.0, 0.0, 0.5 * tool.params["body_height"]])
-        return _pose(np.column_stack([x, np.cross(z, x), z]), centre)
+        return pose(np.column_stack([x, np.cross(z, x), z]), centre)
     if tool.category == "brush":
         handle = T_world_tool[:3, :3] @ np.asarray(tool.keypoints["handle"], float) + T_world_tool[:3, 3]
         # From the top; raised if needed so that the fingertips stay FINGERTIP_CLEARANCE above the table.
         handle[2] = max(handle[2], T_world_tool[2, 3] + FINGERTIP_REACH + FINGERTIP_CLEARANCE)
         z = np.array([0.0, 0.0, -1.0])
         x = R_tool[:, 1]
-        return _pose(np.column_stack([x, np.cross(z, x), z]), handle)
+        return pose(np.column_stack([x, np.cross(z, x), z]), handle)
     raise InputError(f"grasp_pose: no grasp defined for a {tool.category!r}")
-
-
-def _interpolate(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
-    """Pose between A and B (s in [0, 1]): linear in position, shortest rotation about one axis."""
-    R_rel = A[:3, :3].T @ B[:3, :3]
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_rel) - 1) / 2)))
-    if angle < 1e-9:
-        R = A[:3, :3]
-    else:
-        axis = np.array([R_rel[2, 1] - R_rel[1, 2], R_rel[0, 2] - R_rel[2, 0], R_rel[1, 0] - R_rel[0, 1]])
-        if np.linalg.norm(axis) < 1e-9:  # 180 degrees
-            _, v = np.linalg.eigh(R_rel + np.eye(3))
-            axis = v[:, -1]
-        R = A[:3, :3] @ _rot_axis(axis, s * angle)
-    return _pose(R, (1 - s) * A[:3, 3] + s * B[:3, 3])
 
 
 def _smooth(s: float) -> float:
@@ -289,12 +257,6 @@ def _truth_objects(world, setup: SceneSetup) -> list[dict]:
         }
         for i, m in enumerate(world.models)
     ]
-
-
-def _translate(T: np.ndarray, d: np.ndarray) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = out[:3, 3] + d
-    return out
 
 
 class _Recorder:
@@ -327,7 +289,7 @@ class _Recorder:
         for f in range(frames):
             for k in range(STEPS_PER_FRAME):
                 s = _smooth((f * STEPS_PER_FRAME + k + 1) / (frames * STEPS_PER_FRAME))
-                self.world.set_mocap_pose(self.setup.agent, _interpolate(start, target, s))
+                self.world.set_mocap_pose(self.setup.agent, interpolate_pose(start, target, s))
                 self.world.step(1)
             self.record()
         self.pose = target
@@ -370,7 +332,7 @@ def run_demo(
         T_tool0, T_target = poses0[tool.name], poses0[target.name]
         G = _jitter(grasp_pose(task, tool, T_tool0, T_target), jitter)
         approach = G[:3, 2]
-        pre = _translate(G, -0.10 * approach + np.array([0.0, 0.0, 0.05]))
+        pre = translated(G, -0.10 * approach + np.array([0.0, 0.0, 0.05]))
         rec.move(pre, 7)
         rec.move(G, 4)
         world.weld(setup.agent, tool.name)
@@ -384,16 +346,16 @@ def run_demo(
             "key_frame": grasp_frame,
             "T_target_tool": (np.linalg.inv(poses[tool.name]) @ poses[setup.agent]).tolist(),
         }
-        lift = _translate(G, np.array([0.0, 0.0, max(0.12, 0.28 - G[2, 3])]))
+        lift = translated(G, np.array([0.0, 0.0, max(0.12, 0.28 - G[2, 3])]))
         rec.move(lift, 4)
         P_tool = tasks.place_pose(
             task, tool.params, tool.keypoints, T_tool0, target.params, target.height, T_target
         )
         if task.startswith("stack"):
-            P_tool = _translate(P_tool, np.array([0.0, 0.0, 0.003]))  # release just above the top face
+            P_tool = translated(P_tool, np.array([0.0, 0.0, 0.003]))  # release just above the top face
         P_tool = _jitter(P_tool, jitter)
         H_place = P_tool @ np.linalg.inv(T_hand_tool)
-        rec.move(_translate(H_place, np.array([0.0, 0.0, 0.10])), 8)
+        rec.move(translated(H_place, np.array([0.0, 0.0, 0.10])), 8)
         rec.move(H_place, 5)
         key = rec.hold(2)
         poses = world.object_poses()
@@ -406,16 +368,16 @@ def run_demo(
         }
         if task.startswith("stack"):
             world.release(setup.agent, tool.name)
-            rec.move(_translate(H_place, np.array([0.0, 0.0, 0.12])), 4)
+            rec.move(translated(H_place, np.array([0.0, 0.0, 0.12])), 4)
             rec.move(setup.poses[0], 5)
             world.settle(max_time=1.0)
             rec.record()
             judged = world.object_poses()
         else:
             judged = poses  # pouring and painting are judged at the keypose, while held
-            rec.move(_translate(H_place, np.array([0.0, 0.0, 0.10])), 3)
+            rec.move(translated(H_place, np.array([0.0, 0.0, 0.10])), 3)
             rec.move(lift, 5)
-            rec.move(_translate(G, np.array([0.0, 0.0, 0.01])), 4)
+            rec.move(translated(G, np.array([0.0, 0.0, 0.01])), 4)
             world.release(setup.agent, tool.name)
             rec.move(pre, 3)
             rec.move(setup.poses[0], 3)
