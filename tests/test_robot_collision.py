@@ -127,3 +127,16 @@ def test_broad_phase_agrees_with_every_pair(robot):
         ref = np.array([w.in_collision_exhaustive(q) for q in qs])
         assert 0.05 < ref.mean() < 0.9
         assert np.array_equal(fast, ref)
+
+
+def test_colliding_names_use_the_given_names(robot):
+    q = np.zeros(7)
+    T_tcp = robot.frame_pose(q, "tcp")
+    ball = Obstacle("sphere", (0.05,), T_tcp, name="ball_7")
+    stick = Attachment(Obstacle.box((0.01, 0.01, 0.15), Obstacle.at((0.0, 0.0, 0.1)), name="stick"))
+    world = CollisionWorld(robot, [ball], attached=[stick])
+    names = world.colliding_names(q)
+    raw = world.colliding_pairs(q)
+    assert len(names) == len(raw) > 0
+    assert ("stick", "ball_7") in names and ("attached_0_stick", "obstacle_0_ball_7") in raw
+    assert all(b == "ball_7" for a, b in names if a.startswith("gripper_"))

@@ -266,6 +266,10 @@ class CollisionWorld:
         for i, j in keep_self + env_pairs:
             gm.addCollisionPair(pin.CollisionPair(i, j))
         self.geometry_model = gm
+        # the name each geometry answers to: the robot's own, then the obstacles' and attachments' names
+        self._names = (
+            robot_names + [o.name for o in self.obstacles] + [a.obstacle.name for a in self.attached]
+        )
         self.geometry_data = new_collision_data(gm)
         n_self = len(keep_self)
         for k, req in enumerate(self.geometry_data.collisionRequests):
@@ -333,18 +337,26 @@ class CollisionWorld:
             pin.computeCollisions(robot.model, robot.data, self.geometry_model, self.geometry_data, qa, True)
         )
 
-    def colliding_pairs(self, q: object) -> list[tuple[str, str]]:
-        """The geometry-name pairs in contact at ``q`` (obstacles are named ``obstacle_<k>_<name>``,
-        attachments ``attached_<k>_<name>``)."""
+    def _colliding_ids(self, q: object) -> list[tuple[int, int]]:
         qa = self.robot.check_q(q)
         gm, gd = self.geometry_model, self.geometry_data
         pin.computeCollisions(self.robot.model, self.robot.data, gm, gd, qa, False)
-        objs = gm.geometryObjects
         return [
-            (objs[p.first].name, objs[p.second].name)
+            (int(p.first), int(p.second))
             for p, r in zip(gm.collisionPairs, gd.collisionResults, strict=True)
             if r.isCollision()
         ]
+
+    def colliding_pairs(self, q: object) -> list[tuple[str, str]]:
+        """The geometry-name pairs in contact at ``q`` (obstacles are named ``obstacle_<k>_<name>``,
+        attachments ``attached_<k>_<name>``)."""
+        objs = self.geometry_model.geometryObjects
+        return [(objs[i].name, objs[j].name) for i, j in self._colliding_ids(q)]
+
+    def colliding_names(self, q: object) -> list[tuple[str, str]]:
+        """The pairs in contact at ``q`` by the names given (robot geometry, ``Obstacle.name`` of obstacles
+        and attachments), in the order robot, obstacles, attachments of each pair's geometry ids."""
+        return [(self._names[i], self._names[j]) for i, j in self._colliding_ids(q)]
 
     def check_path(self, qs: object) -> int | None:
         """Index of the first colliding configuration of ``qs`` (shape (N, 7)), or None if all are free."""

@@ -50,6 +50,7 @@ from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel
 from catmanip.robot.planning import JointTrajectory, plan_motion, retime
+from catmanip.sim.types import AGENT_CATEGORIES
 
 __all__ = [
     "DEFAULT_T_WORLD_BASE",
@@ -355,6 +356,7 @@ def task_symmetry(task: str, tool_keypoints: Mapping[str, object] | None = None)
 class _Planner:
     def __init__(self, robot: RobotModel, T_world_base: np.ndarray, seed: int, planner: str, timeout: float):
         self.robot = robot
+        self.T_world_base = T_world_base
         self.T_base_world = np.linalg.inv(T_world_base)
         self.seed, self.planner, self.timeout = seed, planner, timeout
         self.hand = tuple(
@@ -363,9 +365,9 @@ class _Planner:
             if g.parentJoint == robot.model.frames[robot.model.getFrameId(robot.tcp_frame)].parentJoint
         )
 
-    def random_q(self, k: int) -> np.ndarray:
-        """A seeded random configuration inside the limits (an IK seed for another branch)."""
-        return np.random.default_rng([self.seed, 7919, k]).uniform(self.robot.q_min, self.robot.q_max)
+    def random_q(self, key: int | Sequence[int]) -> np.ndarray:
+        """A configuration drawn inside the limits by ``numpy.random.default_rng(key)`` (an IK seed)."""
+        return np.random.default_rng(key).uniform(self.robot.q_min, self.robot.q_max)
 
     def near_limit(self, q: np.ndarray) -> bool:
         r = self.robot
@@ -387,7 +389,7 @@ class _Planner:
                 return r.q
             else:
                 colliding += 1
-            q_seed = np.random.default_rng(self.seed + k).uniform(self.robot.q_min, self.robot.q_max)
+            q_seed = self.random_q(self.seed + k)
         pos = np.round(T_world_tcp[:3, 3], 4).tolist()
         if err is not None and colliding == 0:
             raise IKError(f"{what}: the tcp pose at {pos} (world) is out of reach. {err}") from None
@@ -555,6 +557,9 @@ def plan_task(
     T_place0 = T_w_target @ place.T_target_tool
     up = np.array([0.0, 0.0, 1.0])
     near_tool = base_world.allow(*hand_pairs)
+    task = _Task(
+        base_world, near_tool, tuple(hand_pairs), tool, target, q0, release, approach, lift, gripper_time
+    )
     errors: list[Exception] = []
     tried = 0
     # keyposes first (IK only, cheap), in order of distance from the decided ones; the first candidate whose
@@ -568,7 +573,7 @@ def plan_task(
         # line runs into a joint limit or needs a wrist flip
         found = None
         for attempt in range(3):
-            seed_q = q0 if attempt == 0 else P.random_q(attempt)
+            seed_q = q0 if attempt == 0 else P.random_q([P.seed, 7919, attempt])
             try:
                 q_grasp = P.ik(near_tool, T_grasp, seed_q, "grasp")
                 q_pre = P.ik(base_world, T_pre, q_grasp, "pre-grasp")
@@ -583,13 +588,12 @@ def plan_task(
         if found is None:
             continue
         q_grasp, q_pre, W_approach, approach_s = found
-        T_tcp_tool = np.linalg.inv(T_wb @ robot.fk(q_grasp)) @ T_w_obj  # measured: fk of the grasp
-        carry_world = carrying(T_wb @ robot.fk(q_grasp)).allow(*hand_pairs)
+        T_world_tcp = T_wb @ robot.fk(q_grasp)
+        T_tcp_tool = np.linalg.inv(T_world_tcp) @ T_w_obj  # measured: fk of the grasp
+        carry_world = carrying(T_world_tcp).allow(*hand_pairs)
         # what the tool rests on or leans against when grasped (the table, an object segmented off it) may
-        # touch it while it is lifted off
-        resting = sorted(
-            {b.split("_", 2)[2] for a, b in carry_world.colliding_pairs(q_grasp) if a.startswith("attached_")}
-        )
+        # touch it while it is lifted off: the obstacles of the (held tool, obstacle) pairs in contact
+        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
         place_world = carry_world.allow((tool, target))
         for phi in _place_angles(symmetry):
             T_world_tool_place = T_place0 @ _about(symmetry, phi)
@@ -602,13 +606,12 @@ def plan_task(
                 errors.append(err)
                 continue
             tried += 1
+            cand = _Candidate(
+                flipped, theta, phi, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool, T_world_tool_place,
+                q_pre, q_pre_place, W_approach, approach_s, carry_world, place_world, resting,
+            )  # fmt: skip
             try:
-                return _plan_segments(
-                    P, robot, base_world, near_tool, carry_world, place_world, hand_pairs, tool, target,
-                    q0, q_pre, q_grasp, q_pre_place, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool,
-                    T_world_tool_place, T_wb, release, approach, lift, gripper_time, flipped, theta, phi, resting,
-                    W_approach, approach_s,
-                )  # fmt: skip
+                return _plan_segments(P, task, cand)
             except (IKError, PlanningError) as err:
                 errors.append(err)
             if tried >= max_plans:
@@ -647,89 +650,102 @@ def _place_angles(symmetry: ToolSymmetry | None) -> list[float]:
     return _ordered(symmetry.place_angles) if symmetry else [0.0]
 
 
-def _plan_segments(
-    P: _Planner,
-    robot: RobotModel,
-    base_world: CollisionWorld,
-    near_tool: CollisionWorld,
-    carry_world: CollisionWorld,
-    place_world: CollisionWorld,
-    hand_pairs: list[tuple[str, str]],
-    tool: str,
-    target: str,
-    q0: np.ndarray,
-    q_pre: np.ndarray,
-    q_grasp: np.ndarray,
-    q_pre_place: np.ndarray,
-    T_grasp: np.ndarray,
-    T_pre: np.ndarray,
-    T_place: np.ndarray,
-    T_pre_place: np.ndarray,
-    T_tcp_tool: np.ndarray,
-    T_world_tool_place: np.ndarray,
-    T_wb: np.ndarray,
-    release: bool,
-    approach: float,
-    lift: float,
-    gripper_time: float,
-    flipped: bool,
-    theta: float,
-    phi: float,
-    resting: Sequence[str],
-    W_approach: np.ndarray,
-    approach_s: float,
-) -> TaskPlan:
-    T_lift = translated(T_grasp, lift * np.array([0.0, 0.0, 1.0]))
-    lift_world = carry_world.allow((tool, "table"), *((tool, r) for r in resting))
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """What stays the same over the candidate keyposes of one :func:`plan_task` call."""
+
+    base_world: CollisionWorld  # the scene, base frame
+    near_tool: CollisionWorld  # the scene, the hand allowed to touch the tool
+    hand_pairs: tuple[tuple[str, str], ...]
+    tool: str
+    target: str
+    q0: np.ndarray
+    release: bool
+    approach: float
+    lift: float
+    gripper_time: float
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    """One choice of keyposes whose IK succeeded (world tcp poses, configurations, the carrying world)."""
+
+    flipped: bool
+    theta: float
+    phi: float
+    T_grasp: np.ndarray
+    T_pre: np.ndarray
+    T_place: np.ndarray
+    T_pre_place: np.ndarray
+    T_tcp_tool: np.ndarray
+    T_world_tool_place: np.ndarray
+    q_pre: np.ndarray
+    q_pre_place: np.ndarray
+    W_approach: np.ndarray  # the straight approach, found while choosing the grasp
+    approach_s: float  # the time that took
+    carry_world: CollisionWorld
+    place_world: CollisionWorld  # carrying, the tool allowed to touch its target
+    resting: tuple[str, ...]  # what the tool rests on when grasped
+
+
+def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
+    tool, target = task.tool, task.target
+    T_lift = translated(c.T_grasp, task.lift * np.array([0.0, 0.0, 1.0]))
+    lift_world = c.carry_world.allow((tool, "table"), *((tool, r) for r in c.resting))
+    place_world = c.place_world
     keyposes = {
-        "pre_grasp": T_pre,
-        "grasp": T_grasp,
+        "pre_grasp": c.T_pre,
+        "grasp": c.T_grasp,
         "lift": T_lift,
-        "pre_place": T_pre_place,
-        "place": T_place,
+        "pre_place": c.T_pre_place,
+        "place": c.T_place,
     }
     segs: list[Segment] = []
-    segs.append(P.planned("pre-grasp", base_world, q0, q_pre, 0.0))
-    t0 = time.perf_counter() - approach_s  # its straight-line IK ran while choosing the grasp
-    W = W_approach
-    segs.append(P.moving("approach", near_tool, W, 0.0, t0, 0.3))
+    segs.append(P.planned("pre-grasp", task.base_world, task.q0, c.q_pre, 0.0))
+    t0 = time.perf_counter() - c.approach_s  # its straight-line IK ran while choosing the grasp
+    W = c.W_approach
+    segs.append(P.moving("approach", task.near_tool, W, 0.0, t0, 0.3))
     q_grasp = W[-1]
-    segs.append(P.hold("close", q_grasp, 1.0, gripper_time))
+    segs.append(P.hold("close", q_grasp, 1.0, task.gripper_time))
     t0 = time.perf_counter()
-    W = P.straight(lift_world, T_grasp, T_lift, q_grasp, "lift")
+    W = P.straight(lift_world, c.T_grasp, T_lift, q_grasp, "lift")
     segs.append(P.moving("lift", lift_world, W, 1.0, t0, 0.3))
-    segs.append(P.planned("carry", carry_world, W[-1], q_pre_place, 1.0))
+    segs.append(P.planned("carry", c.carry_world, W[-1], c.q_pre_place, 1.0))
     t0 = time.perf_counter()
-    W = P.straight(place_world, T_pre_place, T_place, q_pre_place, "place")
+    W = P.straight(place_world, c.T_pre_place, c.T_place, c.q_pre_place, "place")
     segs.append(P.moving("place", place_world, W, 1.0, t0, 0.3))
     q_placed = W[-1]
-    if release:
-        segs.append(P.hold("open", q_placed, 0.0, gripper_time))
-        T_ret = translated(T_place, -approach * T_place[:3, 2])
+    if task.release:
+        segs.append(P.hold("open", q_placed, 0.0, task.gripper_time))
+        T_ret = translated(c.T_place, -task.approach * c.T_place[:3, 2])
         keyposes["retreat"] = T_ret
-        held = carry_world.attached[0].obstacle  # pose in the tcp frame
-        placed_obstacle = held.moved(P.T_base_world @ T_place @ held.T_base_obstacle)
-        placed = base_world.without(tool).with_obstacles(placed_obstacle).allow(*hand_pairs, (tool, target))
+        held = c.carry_world.attached[0].obstacle  # pose in the tcp frame
+        placed_obstacle = held.moved(P.T_base_world @ c.T_place @ held.T_base_obstacle)
+        placed = (
+            task.base_world.without(tool)
+            .with_obstacles(placed_obstacle)
+            .allow(*task.hand_pairs, (tool, target))
+        )
         t0 = time.perf_counter()
-        W = P.straight(placed, T_place, T_ret, q_placed, "retreat")
+        W = P.straight(placed, c.T_place, T_ret, q_placed, "retreat")
         segs.append(P.moving("retreat", placed, W, 0.0, t0, 0.5))
     else:
         segs.append(P.hold("hold", q_placed, 1.0, 1.0))
     traj = JointTrajectory.concatenate([s.trajectory for s in segs])
     return TaskPlan(
-        robot=robot.name,
-        T_world_base=T_wb,
+        robot=P.robot.name,
+        T_world_base=P.T_world_base,
         segments=tuple(segs),
         trajectory=traj,
         keyposes=keyposes,
-        T_tcp_tool=T_tcp_tool,
-        T_world_tool_place=T_world_tool_place,
+        T_tcp_tool=c.T_tcp_tool,
+        T_world_tool_place=c.T_world_tool_place,
         tool=tool,
         target=target,
-        release=release,
-        flipped=flipped,
-        grasp_turn=theta,
-        place_turn=phi,
+        release=task.release,
+        flipped=c.flipped,
+        grasp_turn=c.theta,
+        place_turn=c.phi,
     )
 
 
@@ -777,7 +793,7 @@ def match_truth_objects(
             T = np.asarray(poses[t["name"]], dtype=np.float64)
             centre = T[:3, 3] + T[:3, 2] * 0.5 * float(t["height"])
             d = float(np.linalg.norm(c - centre))
-            if t["category"] in ("hand", "gripper"):  # its frame is at the grasp point, its body around
+            if t["category"] in AGENT_CATEGORIES:  # its frame is at the grasp point, its body around
                 d = max(0.0, float(np.linalg.norm(c - T[:3, 3])) - 0.1)
             cand.append((d, o.id, t["name"]))
     names: dict[int, str] = {}
@@ -839,7 +855,7 @@ def plan_recording(
     if decisions is None:
         truth = rec.truth()
         names = match_truth_objects(obs, T_wc, truth, frame)
-        agents = {o["name"] for o in truth["objects"] if o["category"] in ("hand", "gripper")}
+        agents = {o["name"] for o in truth["objects"] if o["category"] in AGENT_CATEGORIES}
         from catmanip.decision import decisions_from_truth
 
         decisions = decisions_from_truth(truth)
