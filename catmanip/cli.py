@@ -247,9 +247,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         writer = None
         if args.record:
-            from catmanip.io.recording import RecordingWriter
+            from catmanip.io.recording import RecordingWriter, open_recording
 
-            writer = RecordingWriter(args.record, robot_intrinsics(args.scene))
+            writer = RecordingWriter(args.record, open_recording(args.scene).intrinsics)
         ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)
         if writer is not None:
             from catmanip.io.camera import write_camera_json
@@ -273,12 +273,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 except (EOFError, KeyboardInterrupt):
                     pass
     return 0
-
-
-def robot_intrinsics(scene: str):
-    from catmanip.io.recording import open_recording
-
-    return open_recording(scene).intrinsics
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -221,3 +221,18 @@ def ref_symmetry(ref, truth, pca, model):
     s = task_symmetry(truth["task"], kp)
     T = np.linalg.inv(pca[tool]) @ model[tool]
     return ToolSymmetry(T[:3, :3] @ s.axis, T[:3, :3] @ s.point + T[:3, 3], s.grasp_angles, s.place_angles)
+
+
+def test_scene_world_rejects_a_malformed_truth(iiwa, scenes):
+    from catmanip.exceptions import DataFileError
+    from catmanip.sim.run_plan import scene_models, scene_world
+
+    truth = open_recording(scenes["pour"]).truth()
+    models, poses = scene_models(truth)
+    assert len(models) == len(poses) == len(truth["objects"]) - 1
+    assert all(m.category != "gripper" for m in models)
+    bad = {**truth, "camera": {"T_world_camera": truth["camera"]["T_world_camera"], "fx": 600.0}}
+    with pytest.raises(DataFileError, match="camera"):
+        scene_world(bad, iiwa, np.eye(4))
+    with pytest.raises(DataFileError, match="frame"):
+        scene_models({"objects": truth["objects"], "frames": []})

@@ -86,8 +86,8 @@ def scene_world(
         kw["T_world_camera"] = np.asarray(cam["T_world_camera"], dtype=np.float64)
         try:
             kw["intrinsics"] = CameraIntrinsics.from_dict(cam)
-        except (AttributeError, KeyError, TypeError, ValueError, InputError):
-            pass
+        except InputError as err:
+            raise DataFileError(f"truth: the camera entry does not describe a camera ({err})") from None
     return build_world(models, poses, robot, T_world_base, q0, **kw)
 
 
