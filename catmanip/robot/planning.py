@@ -228,8 +228,7 @@ class JointTrajectory:
         ts = np.asarray(t, dtype=np.float64)
         if ts.ndim > 1 or not np.all(np.isfinite(ts)):
             raise InputError(f"t: expected a finite time or shape (K,) times (seconds), got shape {ts.shape}")
-        tt = np.atleast_1d(ts)
-        out = np.stack([np.interp(tt, self.t, self.q[:, i]) for i in range(self.n_joints)], axis=1)
+        out = _lerp_columns(np.atleast_1d(ts), self.t, self.q)
         return out[0] if ts.ndim == 0 else out
 
     sample = at
@@ -239,16 +238,11 @@ class JointTrajectory:
         gripper command holds the last value at or before each time)."""
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt: expected seconds > 0, got {dt!r}")
-        t = np.arange(0.0, self.duration, dt)
-        if t.size == 0 or self.duration - t[-1] > 1e-9:
-            t = np.r_[t, self.duration]
-
-        def lin(a: np.ndarray) -> np.ndarray:
-            return np.stack([np.interp(t, self.t, a[:, i]) for i in range(self.n_joints)], axis=1)
-
+        t = _sample_times(self.duration, dt)
         k = np.clip(np.searchsorted(self.t, t + 1e-12, side="right") - 1, 0, len(self.t) - 1)
         assert self.gripper is not None
-        return JointTrajectory(t, lin(self.q), lin(self.qd), lin(self.qdd), self.joint_names, self.gripper[k])
+        q, qd, qdd = (_lerp_columns(t, self.t, a) for a in (self.q, self.qd, self.qdd))
+        return JointTrajectory(t, q, qd, qdd, self.joint_names, self.gripper[k])
 
     def _check_spacing(self, what: str) -> None:
         if len(self.t) > 1:
@@ -376,9 +370,7 @@ class JointTrajectory:
             raise InputError(f"dt: expected seconds > 0, got {dt!r}")
         if not isinstance(gripper, int | float | np.number) or not 0.0 <= float(gripper) <= 1.0:
             raise InputError(f"gripper: expected a command in [0, 1] (0 open, 1 closed), got {gripper!r}")
-        t = np.arange(0.0, duration, dt)
-        if t.size == 0 or duration - t[-1] > 1e-9:
-            t = np.r_[t, duration] if duration > 0 else np.zeros(1)
+        t = _sample_times(float(duration), dt)
         z = np.zeros((t.size, qa.size))
         return cls(
             t, np.tile(qa, (t.size, 1)), z, z.copy(), tuple(joint_names), np.full(t.size, float(gripper))
@@ -431,6 +423,17 @@ class JointTrajectory:
             names,
             np.concatenate(gs),  # type: ignore[arg-type]
         )
+
+
+def _sample_times(duration: float, dt: float) -> np.ndarray:
+    """0, dt, 2 dt, ... below ``duration``, then ``duration`` itself (just 0 for a zero duration)."""
+    t = np.arange(0.0, duration, dt)
+    return np.r_[t, duration] if t.size == 0 or duration - t[-1] > 1e-9 else t
+
+
+def _lerp_columns(t: np.ndarray, ts: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Each column of ``a`` (samples at ``ts``) linearly interpolated at times ``t``: shape (len(t), n)."""
+    return np.stack([np.interp(t, ts, a[:, i]) for i in range(a.shape[1])], axis=1)
 
 
 def _check_endpoint(world: CollisionWorld, q: object, name: str) -> np.ndarray:
@@ -808,8 +811,7 @@ def _limit_violation(robot: RobotModel, traj: JointTrajectory) -> str | None:
 
 
 def _sample(traj: object, T: float, dt: float, W: np.ndarray, names: tuple[str, ...] = ()) -> JointTrajectory:
-    t = np.arange(0.0, T, dt)
-    t = np.r_[t, T] if t.size == 0 or T - t[-1] > 1e-9 else t
+    t = _sample_times(T, dt)
     q, qd, qdd = (np.asarray(traj(t, k), dtype=np.float64) for k in range(3))  # type: ignore[operator]
     q[0], q[-1] = W[0], W[-1]
     qd[0] = qd[-1] = 0.0
