@@ -43,8 +43,8 @@ import numpy as np
 # catmanip.perception first: some builds of the package hit a circular import when catmanip.io comes first.
 import catmanip.perception as cp
 from catmanip import _perception
-from catmanip.io import CameraIntrinsics, read_pcd
-from catmanip.synthetic import default_scene, render
+from catmanip.io import DEFAULT_INTRINSICS, read_pcd
+from catmanip.testing.synthetic import default_scene, render
 
 try:
     import open3d as o3d
@@ -56,9 +56,6 @@ except ImportError:  # pragma: no cover - open3d is the optional "bench" extra
 REAL_DIR = Path("/work/shared/data/real")
 REAL_FILES = ("milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd")
 MILK_MAX_DEPTH = 1.4  # workspace limit (metres from the sensor) for the milk frame, all methods
-INTRINSICS = CameraIntrinsics(
-    width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5, depth_scale=1000.0
-)
 NOISE_STD = 0.002
 FPS_POINTS = 1024
 MATCH_RADIUS = 0.03  # centroids closer than this are the same object
@@ -150,7 +147,7 @@ def load_frames(num_synthetic: int, with_real: bool) -> tuple[list[Frame], list[
     for seed in range(num_synthetic):
         scene = default_scene(seed)
         rf = render(scene, noise_std=NOISE_STD, seed=seed)
-        pts = cp.depth_to_cloud(rf.depth, INTRINSICS)
+        pts = cp.depth_to_cloud(rf.depth, DEFAULT_INTRINSICS)
         flat = pts.reshape(-1, 3)
         labels = rf.labels.reshape(-1)
         finite = np.isfinite(flat).all(axis=1)

@@ -6,6 +6,9 @@ Subcommands:
     generate  demonstrations (train) or test scenes (test) of a task in the simulated MuJoCo world
     plan      plan a scene's task with the robot (keyposes from truth), write the trajectory and a preview
     segment   segment an organized PCD or a 16-bit depth PNG into the support plane and its objects
+
+The command is glue: ``demo`` renders its frame with the analytic ray-caster of the test helpers
+(:mod:`catmanip.testing.synthetic`), the other subcommands use only the library.
 """
 
 from __future__ import annotations
@@ -123,14 +126,14 @@ def cmd_segment(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Renders a synthetic frame, writes it in the on-disk format, segments it back and compares."""
-    from catmanip import synthetic
-    from catmanip.io import read_rgbd, write_camera_json, write_color_png, write_depth_png
+    from catmanip.io import DEFAULT_INTRINSICS, read_rgbd, write_camera_json, write_color_png, write_depth_png
     from catmanip.perception import depth_to_cloud, observe_scene
+    from catmanip.testing import synthetic
 
     out = Path(args.out)
     scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
     frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
-    intrinsics = synthetic.default_intrinsics()
+    intrinsics = DEFAULT_INTRINSICS
     depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
     for sub in ("color", "depth"):
         (out / sub).mkdir(parents=True, exist_ok=True)

@@ -13,10 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from catmanip import synthetic
-from catmanip.io import read_rgbd, write_camera_json, write_color_png, write_depth_png
+from catmanip.io import DEFAULT_INTRINSICS, read_rgbd, write_camera_json, write_color_png, write_depth_png
 from catmanip.perception import observe_scene, resample
-from catmanip.testing import INTRINSICS
+from catmanip.testing import synthetic
 
 SEED = 3
 NUM_OBJECTS = 4
@@ -30,7 +29,7 @@ def main(out: Path) -> int:
     (out / "color").mkdir(parents=True, exist_ok=True)
     write_depth_png(out / "depth" / "000000.png", np.round(frame.depth * 1000).astype(np.uint16))
     write_color_png(out / "color" / "000000.png", frame.color)
-    write_camera_json(out / "camera.json", INTRINSICS, np.linalg.inv(scene.T_camera_table))
+    write_camera_json(out / "camera.json", DEFAULT_INTRINSICS, np.linalg.inv(scene.T_camera_table))
 
     rgbd = read_rgbd(out / "depth" / "000000.png", out / "camera.json", out / "color" / "000000.png")
     obs = observe_scene(rgbd)

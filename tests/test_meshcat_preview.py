@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import catmanip.perception as P
-from catmanip import InputError, synthetic
-from catmanip.io import read_color_png
-from catmanip.testing import INTRINSICS
+from catmanip import InputError
+from catmanip.io import DEFAULT_INTRINSICS, read_color_png
+from catmanip.testing import synthetic
 from catmanip.viz import PALETTE, Preview, screenshot
 
 
@@ -19,7 +19,7 @@ from catmanip.viz import PALETTE, Preview, screenshot
 def observed_scene():
     scene = synthetic.default_scene(seed=3, num_objects=3)
     frame = synthetic.render(scene)
-    cloud = P.depth_to_cloud(frame.depth, INTRINSICS)
+    cloud = P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS)
     T_world_camera = np.linalg.inv(scene.T_camera_table)
     return P.observe_scene(cloud), cloud, T_world_camera
 

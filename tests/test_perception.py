@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import catmanip.perception as P
-from catmanip import InputError, PerceptionError, synthetic
-from catmanip.io import CameraIntrinsics, RGBDFrame
-from catmanip.testing import INTRINSICS
+from catmanip import InputError, PerceptionError
+from catmanip.io import DEFAULT_INTRINSICS, CameraIntrinsics, RGBDFrame
+from catmanip.testing import synthetic
 
 
 def plane_cloud(normal, d, n=5000, noise=0.0, outliers=0.0, seed=0):
@@ -30,7 +30,7 @@ def plane_cloud(normal, d, n=5000, noise=0.0, outliers=0.0, seed=0):
 
 def visible_centroids(scene, frame, min_height=0.0):
     """Centroids of each object's visible surface above ``min_height`` (metres) in an exact render."""
-    cloud = P.depth_to_cloud(frame.depth, INTRINSICS).astype(np.float64)
+    cloud = P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS).astype(np.float64)
     height = cloud @ scene.plane()[:3] + scene.plane()[3]
     return [
         cloud[(frame.labels == i + 1) & (height > min_height)].mean(axis=0) for i in range(len(scene.objects))
@@ -77,11 +77,11 @@ def test_depth_to_cloud_rejects_bad_images(depth):
 
 def test_all_invalid_depth_gives_no_plane_error():
     depth = np.zeros((480, 640), np.uint16)
-    cloud = P.depth_to_cloud(depth, INTRINSICS)
+    cloud = P.depth_to_cloud(depth, DEFAULT_INTRINSICS)
     with pytest.raises(InputError, match="at least 3 finite points"):
         P.fit_plane(cloud)
     with pytest.raises(InputError):
-        P.observe_scene(RGBDFrame(depth=depth, intrinsics=INTRINSICS))
+        P.observe_scene(RGBDFrame(depth=depth, intrinsics=DEFAULT_INTRINSICS))
 
 
 # ----------------------------------------------------------------------------------------- plane
@@ -129,7 +129,7 @@ def test_observe_scene_finds_known_objects(seed):
     # Objects are what stands more than min_height (1 cm) above the plane: the reference is too.
     truth = visible_centroids(scene, exact, min_height=P.SceneParams().min_height)
     noisy = synthetic.render(scene, noise_std=0.002, seed=seed)
-    obs = P.observe_scene(P.depth_to_cloud(noisy.depth, INTRINSICS), noisy.color)
+    obs = P.observe_scene(P.depth_to_cloud(noisy.depth, DEFAULT_INTRINSICS), noisy.color)
     assert len(obs.objects) == len(scene.objects)
     idx, dist = match([o.centroid for o in obs.objects], truth)
     assert sorted(idx.tolist()) == list(range(len(scene.objects)))  # one-to-one
@@ -155,7 +155,9 @@ def test_exact_depth_gives_whole_visible_objects(seed):
     scene = synthetic.default_scene(seed=seed, num_objects=6)
     exact = synthetic.render(scene)
     truth = visible_centroids(scene, exact)
-    obs = P.observe_scene(P.depth_to_cloud(exact.depth, INTRINSICS), params=P.SceneParams(min_height=0.002))
+    obs = P.observe_scene(
+        P.depth_to_cloud(exact.depth, DEFAULT_INTRINSICS), params=P.SceneParams(min_height=0.002)
+    )
     assert len(obs.objects) == 6
     idx, dist = match([o.centroid for o in obs.objects], truth)
     assert sorted(idx.tolist()) == list(range(6))
@@ -167,9 +169,9 @@ def test_observe_scene_from_rgbd_frame_equals_cloud_path():
     scene = synthetic.default_scene(seed=5, num_objects=3)
     frame = synthetic.render(scene, noise_std=0.002, seed=5)
     depth_mm = np.round(frame.depth * 1000).astype(np.uint16)
-    rgbd = RGBDFrame(depth=depth_mm, intrinsics=INTRINSICS, color=frame.color)
+    rgbd = RGBDFrame(depth=depth_mm, intrinsics=DEFAULT_INTRINSICS, color=frame.color)
     a = P.observe_scene(rgbd)
-    b = P.observe_scene(P.depth_to_cloud(depth_mm, INTRINSICS), frame.color)
+    b = P.observe_scene(P.depth_to_cloud(depth_mm, DEFAULT_INTRINSICS), frame.color)
     assert len(a.objects) == len(b.objects) == 3
     for oa, ob in zip(a.objects, b.objects, strict=True):
         np.testing.assert_array_equal(oa.pixel_indices, ob.pixel_indices)
@@ -182,7 +184,7 @@ def test_pca_axes_match_box_axes():
     cam = synthetic.look_at((0.0, -0.6, 0.7), (0.0, 0.0, 0.0))
     scene = synthetic.SyntheticScene(T_camera_table=cam, objects=(box,))
     frame = synthetic.render(scene)
-    obs = P.observe_scene(P.depth_to_cloud(frame.depth, INTRINSICS))
+    obs = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS))
     assert len(obs.objects) == 1
     R_box = scene.object_pose(0)[:3, :3]
     R = obs.objects[0].T_camera_object[:3, :3]
@@ -195,7 +197,7 @@ def test_pca_axes_match_box_axes():
 def test_no_objects_is_an_empty_list():
     scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at((0, -0.7, 0.7), (0, 0, 0)), objects=())
     frame = synthetic.render(scene, noise_std=0.002, seed=0)
-    obs = P.observe_scene(P.depth_to_cloud(frame.depth, INTRINSICS))
+    obs = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS))
     assert obs.objects == ()
     assert (obs.labels == -1).all()
     assert obs.plane.num_inliers > 100000
@@ -204,7 +206,7 @@ def test_no_objects_is_an_empty_list():
 def test_unorganized_scene_uses_euclidean_clusters():
     scene = synthetic.default_scene(seed=2, num_objects=4)
     frame = synthetic.render(scene)
-    cloud = P.depth_to_cloud(frame.depth, INTRINSICS).reshape(-1, 3)
+    cloud = P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS).reshape(-1, 3)
     cloud = np.ascontiguousarray(cloud[np.isfinite(cloud[:, 0])][::3])
     obs = P.observe_scene(cloud, params=P.SceneParams(min_points=50))
     assert len(obs.objects) == 4
@@ -220,7 +222,7 @@ def test_segment_objects_bridges_missing_depth():
         objects=(synthetic.Box(center_xy=(0, 0), size=(0.12, 0.12, 0.12)),),
     )
     frame = synthetic.render(scene)
-    cloud = P.depth_to_cloud(frame.depth, INTRINSICS)
+    cloud = P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS)
     cols = np.where((frame.labels == 1).any(axis=0))[0]
     mid = cols[len(cols) // 2]
     cloud[:, mid - 2 : mid + 2] = np.nan  # a 4-pixel band of dropped depth through the box
@@ -369,7 +371,7 @@ def test_pca_skewness_points_to_the_thin_end():
 def test_pca_signs_stable_for_observed_objects_across_noise():
     scene = synthetic.default_scene(seed=4, num_objects=4)
     frames = [synthetic.render(scene, noise_std=0.002, seed=s) for s in range(3)]
-    obs = [P.observe_scene(P.depth_to_cloud(f.depth, INTRINSICS)) for f in frames]
+    obs = [P.observe_scene(P.depth_to_cloud(f.depth, DEFAULT_INTRINSICS)) for f in frames]
     assert all(len(o.objects) == 4 for o in obs)
     for j in range(4):
         base = obs[0].objects[j].T_camera_object[:3, :3]
@@ -514,7 +516,7 @@ def test_pca_vertical_axis_points_up_from_every_view(yaw):
     for eye in [(0, -0.8, 0.35), (0.2, -0.5, 0.8), (-0.3, -0.6, 0.5), (0.05, -0.25, 0.9)]:
         scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at(eye, (0, 0, 0.05)), objects=(box,))
         frame = synthetic.render(scene, noise_std=0.002, seed=1)
-        (obj,) = P.observe_scene(P.depth_to_cloud(frame.depth, INTRINSICS)).objects
+        (obj,) = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS)).objects
         assert obj.T_camera_object[:3, 0] @ scene.plane()[:3] > 0.97, f"view from {eye}"
 
 

@@ -86,12 +86,12 @@ def test_bad_recordings(tmp_path):
 
 
 def test_real_layout_without_truth_feeds_perception(tmp_path):
-    from catmanip import synthetic
-    from catmanip.testing import INTRINSICS
+    from catmanip.io import DEFAULT_INTRINSICS
+    from catmanip.testing import synthetic
 
     scene = synthetic.default_scene(seed=1, num_objects=3)
     frame = synthetic.render(scene, noise_std=0.002, seed=1)
-    with RecordingWriter(tmp_path / "real", INTRINSICS) as w:
+    with RecordingWriter(tmp_path / "real", DEFAULT_INTRINSICS) as w:
         w.add_frame(frame.color, frame.depth)
     rec = open_recording(tmp_path / "real")
     assert not rec.has_truth

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import catmanip.synthetic as syn
+import catmanip.testing.synthetic as syn
 from catmanip.exceptions import InputError
 
 W, H = 640, 480

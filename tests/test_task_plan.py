@@ -161,11 +161,12 @@ def test_unreachable_start_in_collision_and_timeouts(iiwa, scenes):
 
 
 def test_empty_scene_and_missing_camera(iiwa, tmp_path):
-    import catmanip.synthetic as syn
+    import catmanip.testing.synthetic as syn
+    from catmanip.io.camera import DEFAULT_INTRINSICS
 
     T_camera_table = syn.look_at((0.0, -0.7, 0.7), (0.0, 0.0, 0.0))
     frame = syn.render(syn.SyntheticScene(T_camera_table, ()))
-    k = syn.default_intrinsics()
+    k = DEFAULT_INTRINSICS
     for name, pose in (("empty", np.linalg.inv(T_camera_table)), ("nopose", None)):
         w = RecordingWriter(tmp_path / name, k)
         w.add_frame(frame.color, frame.depth)

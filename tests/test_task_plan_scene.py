@@ -9,9 +9,10 @@ import coal
 import numpy as np
 import pytest
 
-import catmanip.synthetic as syn
+import catmanip.testing.synthetic as syn
 from catmanip.decision import HAND, Decision, decisions_from_truth
 from catmanip.exceptions import DataFileError, InputError
+from catmanip.io.camera import DEFAULT_INTRINSICS
 from catmanip.perception import observe_scene
 from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement, scene_obstacles
 
@@ -42,7 +43,7 @@ def box_scene():
 
 
 def _cloud(depth: np.ndarray) -> np.ndarray:
-    k = syn.default_intrinsics()
+    k = DEFAULT_INTRINSICS
     v, u = np.mgrid[0 : depth.shape[0], 0 : depth.shape[1]]
     z = depth.astype(np.float32)
     pts = np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], axis=-1).astype(np.float32)

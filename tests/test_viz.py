@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 
 import catmanip.perception as P
-from catmanip import InputError, synthetic
-from catmanip.testing import INTRINSICS
+from catmanip import InputError
+from catmanip.io import DEFAULT_INTRINSICS
+from catmanip.testing import synthetic
 from catmanip.viz import PALETTE, segmentation_overlay
 
 
 def test_overlay_colours_objects_and_outlines_boxes():
     scene = synthetic.default_scene(seed=2, num_objects=3)
     frame = synthetic.render(scene)
-    obs = P.observe_scene(P.depth_to_cloud(frame.depth, INTRINSICS), frame.color)
+    obs = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS), frame.color)
     gray = np.full_like(frame.color, 128)
     out = segmentation_overlay(obs, gray, alpha=1.0)
     assert out.shape == (480, 640, 3) and out.dtype == np.uint8
@@ -35,7 +36,7 @@ def test_overlay_colours_objects_and_outlines_boxes():
 def test_overlay_bad_input():
     scene = synthetic.default_scene(seed=0, num_objects=2)
     frame = synthetic.render(scene)
-    cloud = P.depth_to_cloud(frame.depth, INTRINSICS)
+    cloud = P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS)
     obs = P.observe_scene(cloud)
     with pytest.raises(InputError, match="uint8 array of shape"):
         segmentation_overlay(obs, np.zeros((10, 10, 3), np.uint8))

@@ -2,14 +2,15 @@
 """Readers and writers of catmanip's file formats.
 
 - ``camera.json``: :class:`CameraIntrinsics` (``width, height, fx, fy, cx, cy, depth_scale``; optional
-  ``T_world_camera``).
+  ``T_world_camera``); :data:`DEFAULT_INTRINSICS` is the default RealSense-like camera (640x480, fx = fy = 615,
+  depth in millimetres).
 - Images: 8-bit RGB PNG and 16-bit depth PNG (``depth_scale`` units per metre, 1000 for millimetres,
   0 = no measurement).
 - Recordings: a folder of numbered colour and depth PNGs with camera.json (:mod:`catmanip.io.recording`).
 - Point clouds: PCD (ascii, binary, binary_compressed; XYZ or XYZRGBA) through PCL's pcl_io.
 """
 
-from catmanip.io.camera import CameraIntrinsics, read_camera_json, write_camera_json
+from catmanip.io.camera import DEFAULT_INTRINSICS, CameraIntrinsics, read_camera_json, write_camera_json
 from catmanip.io.images import (
     RGBDFrame,
     read_color_png,
@@ -22,6 +23,7 @@ from catmanip.io.pcd import PointCloud, read_pcd, write_pcd
 from catmanip.io.recording import Recording, RecordingWriter, open_recording
 
 __all__ = [
+    "DEFAULT_INTRINSICS",
     "CameraIntrinsics",
     "PointCloud",
     "RGBDFrame",

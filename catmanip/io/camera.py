@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Pinhole camera intrinsics and ``camera.json``."""
+"""Pinhole camera intrinsics, the default camera and ``camera.json``."""
 
 from __future__ import annotations
 
@@ -83,6 +83,14 @@ class CameraIntrinsics:
         if missing:
             raise InputError(f"camera: expected keys {list(_KEYS)} (+ depth_scale), missing {missing}")
         return cls(**{key: data[key] for key in _KEYS}, depth_scale=data.get("depth_scale", 1000.0))
+
+
+DEFAULT_INTRINSICS = CameraIntrinsics(
+    width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5, depth_scale=1000.0
+)
+"""The default camera, close to a RealSense D435's colour stream at 640x480: fx = fy = 615 pixels, the
+principal point at the image centre (319.5, 239.5), depth PNGs in millimetres (``depth_scale`` 1000). The
+simulated world renders with it unless given other intrinsics, and the synthetic test frames use it."""
 
 
 def read_camera_json(path: str | Path) -> tuple[CameraIntrinsics, np.ndarray | None]:

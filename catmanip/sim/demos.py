@@ -25,6 +25,7 @@ import numpy as np
 from catmanip import tasks
 from catmanip._geometry import interpolate_pose, pose, rot_z, translated
 from catmanip.exceptions import InputError
+from catmanip.io.camera import DEFAULT_INTRINSICS
 from catmanip.io.recording import RecordingWriter
 from catmanip.sim import objects as fam
 from catmanip.sim.types import DISTRACTOR_CATEGORIES, TASK_CATEGORIES, ObjectModel
@@ -185,9 +186,7 @@ def sample_scene(
 
 def _all_visible(T_world_camera: np.ndarray, points: np.ndarray, margin: float = 40.0) -> bool:
     """Whether all (N, 3) world points project inside the default image with ``margin`` pixels to spare."""
-    from catmanip.synthetic import default_intrinsics
-
-    K = default_intrinsics()
+    K = DEFAULT_INTRINSICS
     p = (np.linalg.inv(T_world_camera) @ np.c_[points, np.ones(len(points))].T)[:3]
     if np.any(p[2] < 0.1):
         return False
@@ -484,13 +483,12 @@ def write_item(
     are static scenes (returns None).
     """
     from catmanip.sim.meshio import load_objects_json
-    from catmanip.synthetic import default_intrinsics
 
     rng = np.random.default_rng([int(seed), int(index)])
     extra: tuple[ObjectModel, ...] = ()
     if objects_json is not None:
         extra = tuple(load_objects_json(objects_json))
-    intrinsics = default_intrinsics()
+    intrinsics = DEFAULT_INTRINSICS
     run = run_demo if split == "train" else run_test_scene
     writer = RecordingWriter(folder, intrinsics, overwrite=overwrite)
     truth = run(task, split, rng, writer, noise=noise, extra=extra, num_distractors=num_distractors)

@@ -547,8 +547,8 @@ class World:
         poses: One (4, 4) ``T_world_object`` per model (initial pose; the mocap pose of agents).
         table_size: (length along x, width along y) of the table top, metres.
         table_thickness: Thickness of the table box, metres.
-        intrinsics: Camera intrinsics (fx must equal fy); default 640x480, fx = fy = 615, cx = 319.5,
-            cy = 239.5.
+        intrinsics: Camera intrinsics (fx must equal fy); default :data:`catmanip.io.DEFAULT_INTRINSICS`
+            (640x480, fx = fy = 615, cx = 319.5, cy = 239.5).
         T_world_camera: (4, 4) OpenCV camera pose; default :func:`sample_camera`'s pose at 1 m, elevation
             50 degrees, azimuth 0.
         depth_range: (near, far) clip distances along the optical axis, metres: surfaces outside are not
@@ -615,9 +615,9 @@ class World:
         self._is_agent = [m.category in AGENT_CATEGORIES for m in models]
         self._radius = np.array([_bounding_radius(m) for m in models])
         if intrinsics is None:
-            from catmanip.synthetic import default_intrinsics
+            from catmanip.io.camera import DEFAULT_INTRINSICS
 
-            intrinsics = default_intrinsics()
+            intrinsics = DEFAULT_INTRINSICS
         self._intrinsics = self._check_intrinsics(intrinsics)
         if T_world_camera is None:
             el = math.radians(50.0)

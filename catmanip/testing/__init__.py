@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Helpers for catmanip's tests, examples and benchmarks: where the shared sensor data lives and the
-default synthetic camera. Nothing here is needed at run time."""
+"""Helpers for catmanip's tests, examples and benchmarks: where the shared sensor data lives, colour masks,
+and the analytic ray-caster of synthetic RGB-D frames (:mod:`catmanip.testing.synthetic`). No library
+module imports this package (only the ``catmanip demo`` command, which is glue); the default camera is
+:data:`catmanip.io.DEFAULT_INTRINSICS`."""
 
 from __future__ import annotations
 
@@ -9,19 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from catmanip import synthetic
-
 #: Folder of data shared beside the checkout (``../shared/data``); ``CATMANIP_SHARED_DATA`` overrides it.
 SHARED_DATA = Path(
-    os.environ.get("CATMANIP_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+    os.environ.get("CATMANIP_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data")
 )
 MILK_PCD = SHARED_DATA / "real" / "milk_cartoon_all_small_clorox.pcd"
 MUG_PCD = SHARED_DATA / "real" / "table_scene_mug_stereo_textured.pcd"
 
-#: The synthetic RealSense-like camera: 640x480, fx = fy = 615, depth PNGs in millimetres.
-INTRINSICS = synthetic.default_intrinsics()
-
-__all__ = ["INTRINSICS", "MILK_PCD", "MUG_PCD", "SHARED_DATA"]
+__all__ = ["MILK_PCD", "MUG_PCD", "SHARED_DATA", "color_mask", "robot_link_color"]
 
 
 def robot_link_color(urdf_path: str | Path) -> np.ndarray:

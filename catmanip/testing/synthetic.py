@@ -4,7 +4,8 @@
 The renderer intersects one pinhole ray per pixel with a finite table rectangle and a set of
 primitive objects standing on it (boxes and upright cylinders). Every intersection is computed in
 closed form and vectorised over pixels, so the rendered depth is exact up to float32 rounding. The
-frames serve as known-answer inputs for plane fitting, segmentation and object-frame estimation.
+frames serve as known-answer inputs for plane fitting, segmentation and object-frame estimation in
+the tests, the examples, the benchmarks and ``catmanip demo``; the library itself never imports it.
 
 Conventions:
     * Poses are 4x4 float64 homogeneous transforms ``T_a_b`` (pose of frame ``b`` expressed in
@@ -22,60 +23,24 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from catmanip.exceptions import InputError
-
-if TYPE_CHECKING:
-    from catmanip.io.camera import CameraIntrinsics
+from catmanip.io.camera import DEFAULT_INTRINSICS
 
 __all__ = [
-    "DEFAULT_CX",
-    "DEFAULT_CY",
-    "DEFAULT_FX",
-    "DEFAULT_FY",
-    "DEFAULT_HEIGHT",
-    "DEFAULT_WIDTH",
     "Box",
     "Cylinder",
     "RenderedFrame",
     "SyntheticScene",
-    "default_intrinsics",
     "default_scene",
     "look_at",
     "render",
 ]
 
-DEFAULT_WIDTH: int = 640
-"""Default image width in pixels."""
-DEFAULT_HEIGHT: int = 480
-"""Default image height in pixels."""
-DEFAULT_FX: float = 615.0
-"""Default horizontal focal length in pixels."""
-DEFAULT_FY: float = 615.0
-"""Default vertical focal length in pixels."""
-DEFAULT_CX: float = 319.5
-"""Default principal point column in pixels."""
-DEFAULT_CY: float = 239.5
-"""Default principal point row in pixels."""
-
-
-def default_intrinsics() -> CameraIntrinsics:
-    """The renderer's default camera as :class:`catmanip.io.CameraIntrinsics` (depth PNGs in millimetres)."""
-    from catmanip.io.camera import CameraIntrinsics  # lazily: catmanip.io loads the C++ core
-
-    return CameraIntrinsics(
-        width=DEFAULT_WIDTH,
-        height=DEFAULT_HEIGHT,
-        fx=DEFAULT_FX,
-        fy=DEFAULT_FY,
-        cx=DEFAULT_CX,
-        cy=DEFAULT_CY,
-        depth_scale=1000.0,
-    )
-
+# The default image: catmanip.io.DEFAULT_INTRINSICS (640x480, fx = fy = 615, principal point at the centre).
+_K = DEFAULT_INTRINSICS
 
 _RIGID_TOL = 1e-6
 _AMBIENT = 0.55
@@ -721,12 +686,12 @@ def default_scene(seed: int | None = 0, num_objects: int = 4) -> SyntheticScene:
             if _objects_visible(
                 T_camera_table,
                 objects,
-                DEFAULT_WIDTH,
-                DEFAULT_HEIGHT,
-                DEFAULT_FX,
-                DEFAULT_FY,
-                DEFAULT_CX,
-                DEFAULT_CY,
+                _K.width,
+                _K.height,
+                _K.fx,
+                _K.fy,
+                _K.cx,
+                _K.cy,
                 _VISIBILITY_MARGIN_PX,
             ):
                 return SyntheticScene(T_camera_table, tuple(objects), (1.2, 0.8), table_color)
@@ -941,12 +906,12 @@ def _roi(
 
 def render(
     scene: SyntheticScene,
-    width: int = DEFAULT_WIDTH,
-    height: int = DEFAULT_HEIGHT,
-    fx: float = DEFAULT_FX,
-    fy: float = DEFAULT_FY,
-    cx: float = DEFAULT_CX,
-    cy: float = DEFAULT_CY,
+    width: int = _K.width,
+    height: int = _K.height,
+    fx: float = _K.fx,
+    fy: float = _K.fy,
+    cx: float = _K.cx,
+    cy: float = _K.cy,
     *,
     noise_std: float = 0.0,
     seed: int | None = None,
@@ -958,6 +923,8 @@ def render(
     and caps); the nearest hit with ``t > 0`` is kept. Solids are seen from outside only (a camera
     inside an object does not see that object); the table is a two-sided rectangle. Surfaces are
     Lambert-shaded with a fixed directional light plus an ambient term (deterministic).
+
+    The default image size and intrinsics are :data:`catmanip.io.DEFAULT_INTRINSICS`'s.
 
     Args:
         scene: The scene to render.
