@@ -30,7 +30,7 @@ samples against the joint position, speed (1 + 1e-3) and acceleration (1.05) lim
 
 Part 2, execution (not pinned). ``--scenes`` simulated test scenes per task (10; 1 with ``--quick``),
 generated with ``write_item(task, "test", seed, i)``; each is planned from its first frame with the truth
-keyposes (:func:`~catmanip.robot.task_plan.plan_recording`) and executed in MuJoCo
+keyposes (:func:`~catmanip.pipeline.plan_recording`) and executed in MuJoCo
 (:func:`~catmanip.sim.run_plan.execute_plan`). A scene whose keyposes have no IK solution is unreachable
 (counted apart); a reachable scene succeeds when the planned tool was grasped and the task's criterion holds
 on the final physical state. Target: >= 95 % of the reachable scenes succeed.
@@ -341,7 +341,8 @@ def part_motions(n: int, seed: int) -> bool:
 
 
 def part_execution(per_task: int, seed: int, robot_name: str) -> bool:
-    from catmanip.robot import load_panda, plan_recording
+    from catmanip.pipeline import plan_recording
+    from catmanip.robot import load_panda
     from catmanip.sim.demos import write_item
     from catmanip.sim.run_plan import execute_plan
 

@@ -215,8 +215,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plans a scene's task with the robot (keyposes from truth), writes the trajectory and the preview."""
-    from catmanip.robot import load_iiwa14, load_panda
-    from catmanip.robot.task_plan import RobotPlacement, plan_recording
+    from catmanip.pipeline import plan_recording
+    from catmanip.robot import RobotPlacement, load_iiwa14, load_panda
 
     if args.model is not None:
         from catmanip.exceptions import CheckpointError
@@ -266,7 +266,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.html or args.live:
         from catmanip.viz.plan_preview import show_plan
 
-        with show_plan(planned, robot) as pv:
+        with show_plan(plan, planned.observation, planned.T_world_camera, robot) as pv:
             if args.html:
                 print(f"wrote {pv.save_html(args.html)}")
             if args.live:

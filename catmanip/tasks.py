@@ -23,6 +23,10 @@ from catmanip.exceptions import InputError
 
 TASKS = ("stack_small_on_large", "stack_large_on_small", "pour", "paint")
 
+#: Categories of the agents that act in a scene: the demonstrator's hand and, in test scenes, the robot's
+#: gripper standing where the robot will be. The agent is the tool of step 1; it is not an object to move.
+AGENT_CATEGORIES = ("hand", "gripper")
+
 
 @dataclass(frozen=True)
 class TaskSpec:

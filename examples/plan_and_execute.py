@@ -18,7 +18,8 @@ from catmanip.sim.world import select_gl_backend
 
 select_gl_backend()  # before MuJoCo loads: EGL, else OSMesa
 
-from catmanip.robot import load_iiwa14, plan_recording  # noqa: E402
+from catmanip.pipeline import plan_recording  # noqa: E402
+from catmanip.robot import load_iiwa14  # noqa: E402
 from catmanip.sim.demos import write_item  # noqa: E402
 from catmanip.sim.run_plan import execute_plan  # noqa: E402
 from catmanip.viz.plan_preview import show_plan  # noqa: E402
@@ -33,7 +34,7 @@ def main(out: Path) -> int:
     for s in plan.segments:
         print(f"  {s.name:>10}: {s.trajectory.duration:5.2f} s, planned in {s.compute_ms:6.1f} ms")
     plan.trajectory.to_json(out / "trajectory.json")
-    with show_plan(planned, robot) as preview:
+    with show_plan(plan, planned.observation, planned.T_world_camera, robot) as preview:
         preview.save_html(out / "plan.html")
     done = execute_plan(out / "scene", plan, robot)
     print(f"executed: grasped object {done.result.grasped}, success {done.success} {done.outcome.metrics}")

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.task_plan end to end on simulated test scenes: plan from the observed frame with the truth
-keyposes, check the trajectory, execute it in MuJoCo, judge the task; and the errors."""
+"""catmanip.pipeline and catmanip.robot.task_plan end to end on simulated test scenes: plan from the observed
+frame with the truth keyposes, check the trajectory, execute it in MuJoCo, judge the task; and the errors."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ from catmanip.decision import decisions_from_truth
 from catmanip.exceptions import IKError, InputError, PlanningError
 from catmanip.io.camera import write_camera_json
 from catmanip.io.recording import RecordingWriter, open_recording
+from catmanip.pipeline import plan_recording
 from catmanip.robot import load_iiwa14, load_panda
 from catmanip.robot.collision import CollisionWorld
 from catmanip.robot.planning import JointTrajectory
-from catmanip.robot.task_plan import RobotPlacement, plan_recording
+from catmanip.robot.task_plan import RobotPlacement
 from catmanip.sim.demos import write_item
 from catmanip.sim.run_plan import execute_plan
 

@@ -3,7 +3,8 @@
 inverse kinematics with placo (:mod:`catmanip.robot.ik`), the collision world with coal
 (:mod:`catmanip.robot.collision`), planning with OMPL and retiming with toppra
 (:mod:`catmanip.robot.planning`), and decisions turned into one task trajectory
-(:mod:`catmanip.robot.task_plan`)."""
+(:mod:`catmanip.robot.task_plan`). Planning a recording end to end, from its
+frames to the plan, is :mod:`catmanip.pipeline`."""
 
 from __future__ import annotations
 
@@ -29,12 +30,10 @@ from catmanip.robot.planning import (
 )
 from catmanip.robot.task_plan import (
     DEFAULT_T_WORLD_BASE,
-    PlannedScene,
     RobotPlacement,
     Segment,
     TaskPlan,
     ToolSymmetry,
-    plan_recording,
     plan_task,
     scene_obstacles,
     task_symmetry,
@@ -51,7 +50,6 @@ __all__ = [
     "IKResult",
     "JointTrajectory",
     "Obstacle",
-    "PlannedScene",
     "RobotModel",
     "RobotPlacement",
     "Segment",
@@ -64,7 +62,6 @@ __all__ = [
     "new_collision_data",
     "plan_motion",
     "plan_path",
-    "plan_recording",
     "plan_task",
     "retime",
     "scene_obstacles",

@@ -46,21 +46,18 @@ from catmanip._checks import check_transform
 from catmanip._geometry import interpolate_pose, pose, rot_z, rotation_about, rotation_angle, translated
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
+from catmanip.perception import SceneObservation
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel
 from catmanip.robot.planning import JointTrajectory, plan_motion, retime
-from catmanip.sim.types import AGENT_CATEGORIES
 
 __all__ = [
     "DEFAULT_T_WORLD_BASE",
-    "PlannedScene",
     "RobotPlacement",
     "Segment",
     "TaskPlan",
     "ToolSymmetry",
-    "match_truth_objects",
-    "plan_recording",
     "plan_task",
     "scene_obstacles",
     "task_symmetry",
@@ -142,7 +139,7 @@ class RobotPlacement:
 
 
 def scene_obstacles(
-    observation: object,
+    observation: SceneObservation,
     T_world_camera: np.ndarray,
     *,
     names: Mapping[int, str] | None = None,
@@ -170,8 +167,6 @@ def scene_obstacles(
             not on the table: wrong plane or wrong camera pose), an object with too few points for a hull,
             or a bad argument.
     """
-    from catmanip.perception.scene import SceneObservation
-
     if not isinstance(observation, SceneObservation):
         raise InputError(f"observation: expected a SceneObservation, got {type(observation).__name__}")
     T_wc = _check_T(T_world_camera, "T_world_camera")
@@ -747,128 +742,3 @@ def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
         grasp_turn=c.theta,
         place_turn=c.phi,
     )
-
-
-# ----------------------------------------------------------------------------------------- recordings
-
-
-@dataclass(frozen=True)
-class PlannedScene:
-    """A recording planned end to end (see :func:`plan_recording`).
-
-    Attributes:
-        plan: The task plan.
-        observation: The segmented frame the collision world came from.
-        T_world_camera: (4, 4) camera pose.
-        obstacles: The world-frame obstacles (table first).
-        names: Obstacle name of each observed object id.
-        frames: World frames (4, 4) the decisions are expressed in, by object name.
-        decisions: The (grasp, place) decisions.
-        source: ``"truth"`` or ``"decisions"``.
-    """
-
-    plan: TaskPlan
-    observation: object
-    T_world_camera: np.ndarray
-    obstacles: tuple[Obstacle, ...]
-    names: dict[int, str]
-    frames: dict[str, np.ndarray]
-    decisions: tuple[Decision, Decision]
-    source: str
-
-
-def match_truth_objects(
-    observation: object, T_world_camera: np.ndarray, truth: dict, frame: int = 0, tolerance: float = 0.05
-) -> dict[int, str]:
-    """Names of the observed objects after the simulator's objects: each truth object's visible centre
-    (its frame origin raised by half its height) is matched to the nearest observed centroid (world, within
-    ``tolerance`` metres, one to one, nearest pairs first). Unmatched observations keep no name."""
-    T_wc = _check_T(T_world_camera, "T_world_camera")
-    poses = truth["frames"][frame]
-    objs = truth["objects"]
-    cand = []
-    for o in observation.objects:  # type: ignore[attr-defined]
-        c = T_wc[:3, :3] @ o.centroid + T_wc[:3, 3]
-        for t in objs:
-            T = np.asarray(poses[t["name"]], dtype=np.float64)
-            centre = T[:3, 3] + T[:3, 2] * 0.5 * float(t["height"])
-            d = float(np.linalg.norm(c - centre))
-            if t["category"] in AGENT_CATEGORIES:  # its frame is at the grasp point, its body around
-                d = max(0.0, float(np.linalg.norm(c - T[:3, 3])) - 0.1)
-            cand.append((d, o.id, t["name"]))
-    names: dict[int, str] = {}
-    used: set[str] = set()
-    for d, oid, nm in sorted(cand):
-        if d <= tolerance and oid not in names and nm not in used:
-            names[oid] = nm
-            used.add(nm)
-    return names
-
-
-def plan_recording(
-    path: str | Path,
-    robot: RobotModel,
-    *,
-    decisions: tuple[Decision, Decision] | None = None,
-    placement: RobotPlacement | None = None,
-    frame: int = 0,
-    params: object = None,
-    **plan_kw: object,
-) -> PlannedScene:
-    """Segments frame ``frame`` of a recording, builds the collision world and plans the task.
-
-    Args:
-        path: A recording folder (camera.json with ``T_world_camera``, depth/, color/).
-        robot: The arm.
-        decisions: The (grasp, place) decisions in the observed objects' PCA frames, with objects named
-            ``"object_<id>"``; None: the ideal decisions of the scene's ``truth.json`` (simulated test scenes;
-            the objects are then named after truth by :func:`match_truth_objects`, and observations of the
-            scene's own gripper or hand are left out, since the robot takes its place).
-        placement: Robot placement; default :class:`RobotPlacement` with the recording's camera pose.
-        frame: Frame index.
-        params: :class:`~catmanip.perception.SceneParams` for the segmentation.
-        **plan_kw: Passed to :func:`plan_task` (``seed``, ``planner``, ``timeout``, ``q_start``, ...).
-
-    Raises:
-        DataFileError: Unreadable recording or truth.
-        InputError: No camera pose, no objects observed, the task's objects not observed.
-        PerceptionError: No support plane in view.
-        IKError, PlanningError: As :func:`plan_task`.
-    """
-    from catmanip.io.recording import open_recording
-    from catmanip.perception.core import depth_to_cloud
-    from catmanip.perception.scene import observe_scene
-
-    rec = open_recording(path)
-    placement = placement or RobotPlacement()
-    T_wc = placement.T_world_camera if placement.T_world_camera is not None else rec.T_world_camera
-    if T_wc is None:
-        raise InputError(
-            f"'{path}': no camera pose: camera.json has no T_world_camera and the placement gives none; "
-            "calibrate the camera and pass it in the placement file"
-        )
-    rgbd = rec.frame(frame)
-    cloud = depth_to_cloud(rgbd.depth, rgbd.intrinsics)
-    obs = observe_scene(cloud, rgbd.color, params=params)  # type: ignore[arg-type]
-    if not obs.objects:
-        raise InputError(f"'{path}' frame {frame}: no objects on the table, nothing to manipulate")
-    if decisions is None:
-        truth = rec.truth()
-        names = match_truth_objects(obs, T_wc, truth, frame)
-        agents = {o["name"] for o in truth["objects"] if o["category"] in AGENT_CATEGORIES}
-        from catmanip.decision import decisions_from_truth
-
-        decisions = decisions_from_truth(truth)
-        tool_kp = next((o["keypoints"] for o in truth["objects"] if o["name"] == decisions[1].tool), {})
-        plan_kw.setdefault("symmetry", task_symmetry(decisions[0].task, tool_kp))
-        frames = {n: np.asarray(T, dtype=np.float64) for n, T in truth["frames"][frame].items()}
-        source = "truth"
-    else:
-        names, agents, source = {}, set(), "decisions"
-        frames = {f"object_{o.id}": T_wc @ o.T_camera_object for o in obs.objects}
-    obstacles = scene_obstacles(obs, T_wc, names=names, cloud=cloud)
-    obstacles = [o for o in obstacles if o.name not in agents]
-    plan = plan_task(
-        robot, obstacles, decisions[0], decisions[1], frames, T_world_base=placement.T_world_base, **plan_kw
-    )  # type: ignore[arg-type]
-    return PlannedScene(plan, obs, T_wc, tuple(obstacles), names, frames, decisions, source)

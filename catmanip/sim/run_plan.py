@@ -125,7 +125,7 @@ def execute_plan(
 
     Args:
         truth: The scene's truth dictionary or its recording folder.
-        plan: From :func:`~catmanip.robot.task_plan.plan_recording` / :func:`~catmanip.robot.task_plan.plan_task`.
+        plan: From :func:`~catmanip.pipeline.plan_recording` / :func:`~catmanip.robot.task_plan.plan_task`.
         robot: The robot it was planned for.
         frame: The frame whose object poses start the execution (the one planned on).
         writer: Write the execution's rendered frames (demo format) there.

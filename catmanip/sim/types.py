@@ -11,10 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# the agents (the demonstrator's hand, the test scenes' gripper) are step 1's tool: a notion of the tasks
+from catmanip.tasks import AGENT_CATEGORIES as AGENT_CATEGORIES
+
 #: The categories the procedural families generate; user meshes may bring others.
 TASK_CATEGORIES = ("box", "bottle", "cup", "brush")
 DISTRACTOR_CATEGORIES = ("can", "ball", "bowl", "cone")
-AGENT_CATEGORIES = ("hand", "gripper")
 SPLITS = ("train", "test")
 
 
