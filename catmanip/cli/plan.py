@@ -1,0 +1,98 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""``catmanip plan``: a scene's task planned with the robot (keyposes from truth), the trajectory written as
+JSON/CSV, optionally executed in the simulated world (and recorded) and previewed in meshcat."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Registers the subcommand and its options."""
+    p = sub.add_parser("plan", help="plan a scene's task with the robot; write the trajectory and a preview")
+    p.add_argument("--scene", required=True, help="recording folder (a test scene from catmanip generate)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--truth", action="store_true", help="keyposes from the scene's truth.json")
+    src.add_argument("--model", help="keyposes from a learned policy checkpoint (MODEL.pt)")
+    p.add_argument("--robot", choices=("iiwa14", "panda"), default="iiwa14", help="robot (iiwa14)")
+    p.add_argument("--placement", help="JSON with robot, T_world_base and T_world_camera (overrides --robot)")
+    p.add_argument("--frame", type=int, default=0, help="frame to plan on (0)")
+    p.add_argument("--json", help="write the trajectory as JSON here")
+    p.add_argument("--csv", help="write the trajectory as CSV here")
+    p.add_argument("--html", help="write a self-contained meshcat preview here")
+    p.add_argument("--live", action="store_true", help="serve the preview live (local meshcat) until Enter")
+    p.add_argument("--execute", action="store_true", help="run the trajectory in the simulated world")
+    p.add_argument("--record", help="run it and write the rendered frames here (demo format)")
+    p.add_argument("--planner", default="RRTConnect", help="OMPL planner (RRTConnect)")
+    p.add_argument("--timeout", type=float, default=2.0, help="planning budget per motion, seconds (2)")
+    p.add_argument("--seed", type=int, default=0, help="planner seed (0)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plans a scene's task with the robot (keyposes from truth), writes the trajectory and the preview.
+
+    Returns:
+        0 (failures raise a ``CatmanipError``, which ``main`` reports with exit status 2).
+    """
+    from catmanip.pipeline import plan_recording
+    from catmanip.robot import RobotPlacement, load_iiwa14, load_panda
+
+    if args.model is not None:
+        from catmanip.exceptions import CheckpointError
+
+        raise CheckpointError(
+            f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
+            "part of it yet); plan with --truth on simulated test scenes"
+        )
+    placement = (
+        RobotPlacement.from_json(args.placement) if args.placement else RobotPlacement(robot=args.robot)
+    )
+    robot = load_iiwa14() if placement.robot == "iiwa14" else load_panda()
+    planned = plan_recording(
+        args.scene, robot, placement=placement, frame=args.frame, seed=args.seed, planner=args.planner,
+        timeout=args.timeout,
+    )  # fmt: skip
+    plan = planned.plan
+    traj = plan.trajectory
+    for s in plan.segments:
+        print(f"{s.name:>10}: {s.trajectory.duration:6.2f} s  ({s.compute_ms:6.1f} ms to plan)")
+    print(
+        f"{robot.name}: {plan.tool} -> {plan.target}, {traj.duration:.2f} s, {len(traj.t)} samples, "
+        f"planned in {plan.compute_ms:.0f} ms (keyposes from {planned.source})"
+    )
+    if args.json:
+        print(f"wrote {traj.to_json(args.json)}")
+    if args.csv:
+        print(f"wrote {traj.to_csv(args.csv)}")
+    if args.execute or args.record:
+        from catmanip.sim.run_plan import execute_plan
+
+        writer = None
+        if args.record:
+            from catmanip.io.recording import RecordingWriter, open_recording
+
+            writer = RecordingWriter(args.record, open_recording(args.scene).intrinsics)
+        ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)
+        if writer is not None:
+            from catmanip.io.camera import write_camera_json
+
+            write_camera_json(writer.partial / "camera.json", writer.intrinsics, planned.T_world_camera)
+            print(f"wrote {writer.close()} ({ex.result.num_frames} frames)")
+        metrics = ", ".join(f"{k} {v:.4g}" for k, v in ex.outcome.metrics.items())
+        print(
+            f"simulation: grasped {ex.result.grasped}; {'SUCCESS' if ex.success else 'FAILURE'} ({metrics})"
+        )
+    if args.html or args.live:
+        from catmanip.viz.plan_preview import show_plan
+
+        with show_plan(plan, planned.observation, planned.T_world_camera, robot) as pv:
+            if args.html:
+                print(f"wrote {pv.save_html(args.html)}")
+            if args.live:
+                print(f"live preview at {pv.url()} (local meshcat server); press Enter to stop")
+                try:
+                    input()
+                except (EOFError, KeyboardInterrupt):
+                    pass
+    return 0

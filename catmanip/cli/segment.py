@@ -1,0 +1,69 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""``catmanip segment``: an organized PCD or a 16-bit depth PNG into the support plane and its objects."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from catmanip.cli.common import (
+    add_segmentation_options,
+    object_table,
+    scene_params,
+    write_json,
+    write_overlay,
+)
+from catmanip.exceptions import InputError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Registers the subcommand and its options."""
+    p = sub.add_parser("segment", help="segment a PCD or depth PNG into the support plane and objects")
+    p.add_argument("input", metavar="INPUT", help="organized .pcd, or 16-bit depth .png in millimetres")
+    p.add_argument("--color", help="colour PNG matching a depth PNG")
+    p.add_argument("--camera", help="camera.json of a depth PNG (default: beside it)")
+    p.add_argument("--json", help="write the objects as JSON here")
+    p.add_argument("--overlay", help="write a PNG of the objects drawn over the image here")
+    add_segmentation_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Segments the input, prints the object table, writes the overlay and JSON asked for; returns 0."""
+    from catmanip.io import read_camera_json, read_pcd, read_rgbd
+    from catmanip.perception import observe_scene
+
+    source_path = Path(args.input)
+    suffix = source_path.suffix.lower()
+    if suffix == ".pcd":
+        if args.color or args.camera:
+            raise InputError(
+                "--color/--camera apply to depth PNG input; a PCD carries its own points and colours"
+            )
+        source = read_pcd(source_path)
+    elif suffix == ".png":
+        camera = Path(args.camera) if args.camera else source_path.parent / "camera.json"
+        if not camera.is_file() and source_path.parent.name == "depth":
+            camera = source_path.parent.parent / "camera.json"
+        if not camera.is_file():
+            raise InputError(
+                f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
+            )
+        read_camera_json(camera)  # validates the file before the images are read
+        source = read_rgbd(source_path, camera, args.color)
+    else:
+        raise InputError(f"INPUT: expected an organized .pcd or a 16-bit depth .png, got '{source_path}'")
+    observation = observe_scene(source, params=scene_params(args))
+    print(object_table(observation))
+    if args.overlay:
+        write_overlay(
+            Path(args.overlay),
+            observation,
+            getattr(source, "color", None) if suffix == ".png" else getattr(source, "colors", None),
+        )
+    if args.json:
+        data = observation.to_json_dict()
+        data["input"] = str(source_path)
+        write_json(Path(args.json), data)
+        print(f"wrote {args.json}")
+    return 0
