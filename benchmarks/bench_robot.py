@@ -57,8 +57,8 @@ warnings.simplefilter("ignore", DeprecationWarning)
 from catmanip.exceptions import IKError, InputError, PlanningError  # noqa: E402
 from catmanip.robot import load_iiwa14, plan_motion, solve_ik  # noqa: E402
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle  # noqa: E402
-from catmanip.robot.planning import JointTrajectory  # noqa: E402
 from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE  # noqa: E402
+from catmanip.robot.trajectory import JointTrajectory  # noqa: E402
 from catmanip.tasks import TASKS  # noqa: E402
 
 MOTION_TARGET_MS = 150.0
@@ -175,7 +175,7 @@ def stock_motion(world: CollisionWorld, qs: np.ndarray, qg: np.ndarray, seed: in
     from ompl import geometric as og
     from ompl import util as ou
 
-    from catmanip.robot.planning import _densify
+    from catmanip.robot.retiming import _densify
 
     robot = world.robot
     padded = world.padded(0.02)

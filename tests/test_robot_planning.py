@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.planning: obstacle world, OMPL and builtin RRT-Connect with shortcutting, toppra retiming,
-checks, errors."""
+"""catmanip.robot.planning and catmanip.robot.retiming (on the same obstacle worlds): OMPL and builtin
+RRT-Connect with shortcutting, toppra retiming, plan_motion, checks, errors, OMPL's log level."""
 
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -12,15 +14,10 @@ import pytest
 
 from catmanip.exceptions import InputError, PlanningError
 from catmanip.robot import load_iiwa14
-from catmanip.robot.planning import (
-    PLANNERS,
-    CollisionWorld,
-    JointTrajectory,
-    Obstacle,
-    plan_motion,
-    plan_path,
-    retime,
-)
+from catmanip.robot.collision import CollisionWorld, Obstacle
+from catmanip.robot.planning import PLANNERS, plan_motion, plan_path
+from catmanip.robot.retiming import retime
+from catmanip.robot.trajectory import JointTrajectory
 
 Q_A = np.array([-0.9, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
 Q_B = np.array([0.9, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
@@ -182,11 +179,17 @@ def _split_world(robot) -> CollisionWorld:
     return CollisionWorld(robot, obstacles)
 
 
+#: Start and goal on either side of the split world's walls.
+_SPLIT_ENDS = (
+    np.array([np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0]),
+    np.array([-np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0]),
+)
+
+
 @pytest.mark.parametrize("planner", ["RRTConnect", "KPIECE1", "builtin"])
 def test_impossible_problem_raises_planning_error_in_time(robot, planner):
     world = _split_world(robot)
-    qs = np.array([np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
-    qg = np.array([-np.pi / 2, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
+    qs, qg = _SPLIT_ENDS
     assert not world.in_collision(qs) and not world.in_collision(qg)
     t0 = time.perf_counter()
     with pytest.raises(PlanningError, match="no collision-free path") as info:
@@ -224,6 +227,33 @@ def test_margin_inflates_obstacles(robot):
     box = Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0.0, 0.6445)))
     assert not CollisionWorld(robot, [box]).in_collision(np.zeros(7))
     assert CollisionWorld(robot, [box], margin=0.02).in_collision(np.zeros(7))
+
+
+def test_importing_the_planner_leaves_ompl_log_level_alone():
+    code = (
+        "import ompl.util as ou\n"
+        "before = ou.getLogLevel()\n"
+        "import catmanip.robot.planning\n"
+        "print(before.name, ou.getLogLevel().name)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["LOG_DEBUG", "LOG_DEBUG"]  # the wheel's default, unchanged
+
+
+def test_a_plan_restores_the_callers_ompl_log_level(robot, wall_world):
+    import ompl.util as ou
+
+    caller = ou.getLogLevel()
+    try:
+        for level in (ou.LogLevel.LOG_INFO, ou.LogLevel.LOG_ERROR):
+            ou.setLogLevel(level)
+            plan_path(wall_world, Q_A, Q_B, seed=1)
+            assert ou.getLogLevel() == level
+            with pytest.raises(PlanningError):  # restored when the plan fails, too
+                plan_path(_split_world(robot), *_SPLIT_ENDS, timeout=0.05)
+            assert ou.getLogLevel() == level
+    finally:
+        ou.setLogLevel(caller)
 
 
 def test_retime_straight_segment_and_inputs(robot):

@@ -15,8 +15,8 @@ from catmanip.io.recording import RecordingWriter, open_recording
 from catmanip.pipeline import plan_recording
 from catmanip.robot import load_iiwa14, load_panda
 from catmanip.robot.collision import CollisionWorld
-from catmanip.robot.planning import JointTrajectory
 from catmanip.robot.task_plan import RobotPlacement
+from catmanip.robot.trajectory import JointTrajectory
 from catmanip.sim.demos import write_item
 from catmanip.sim.run_plan import execute_plan
 

@@ -1,16 +1,18 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.planning.JointTrajectory: validation, gripper commands, JSON/CSV files, concatenate, hold."""
+"""catmanip.robot.trajectory.JointTrajectory: validation, gripper commands, JSON/CSV files, concatenate, hold."""
 
 from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from catmanip.exceptions import DataFileError, InputError
-from catmanip.robot.planning import MAX_FILE_DT, JointTrajectory
+from catmanip.robot.trajectory import MAX_FILE_DT, JointTrajectory, sample_times
 
 NAMES = ("j1", "j2", "j3")
 
@@ -216,3 +218,24 @@ def test_written_files_have_an_ordinary_mode(tmp_path):
             assert stat.S_IMODE(p.stat().st_mode) == 0o644
     finally:
         os.umask(umask)
+
+
+def test_sample_times_every_dt_plus_the_exact_end():
+    np.testing.assert_allclose(sample_times(0.25, 0.1), [0.0, 0.1, 0.2, 0.25])
+    np.testing.assert_allclose(sample_times(0.3, 0.1), [0.0, 0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(sample_times(0.0, 0.1), [0.0])
+
+
+def test_importing_the_trajectory_loads_no_planner_and_no_robot_model():
+    # a reader of trajectory files (the simulator, a preview, a learning package) needs numpy only
+    code = (
+        "import sys\n"
+        "from catmanip.robot.trajectory import JointTrajectory\n"
+        "from catmanip.robot import JointTrajectory as same\n"
+        "assert same is JointTrajectory\n"
+        "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    loaded = set(out.split())
+    assert "numpy" in loaded and "catmanip" in loaded
+    assert not loaded & {"ompl", "toppra", "pinocchio", "coal", "hppfcl", "placo"}

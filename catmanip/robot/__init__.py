@@ -1,43 +1,79 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """The robot: models (iiwa14, panda) with kinematics, limits and self-collision (:mod:`catmanip.robot.model`),
 inverse kinematics with placo (:mod:`catmanip.robot.ik`), the collision world with coal
-(:mod:`catmanip.robot.collision`), planning with OMPL and retiming with toppra
-(:mod:`catmanip.robot.planning`), and decisions turned into one task trajectory
-(:mod:`catmanip.robot.task_plan`). Planning a recording end to end, from its
-frames to the plan, is :mod:`catmanip.pipeline`."""
+(:mod:`catmanip.robot.collision`), planning with OMPL (:mod:`catmanip.robot.planning`), retiming with toppra
+(:mod:`catmanip.robot.retiming`), the timed trajectory they produce (:mod:`catmanip.robot.trajectory`), and
+decisions turned into one task trajectory (:mod:`catmanip.robot.task_plan`). Planning a recording end to end,
+from its frames to the plan, is :mod:`catmanip.pipeline`.
+
+The names below are loaded from their module on first use, so that importing one module of the package
+(``catmanip.robot.trajectory`` needs numpy only) imports none of pinocchio, placo, OMPL or toppra.
+"""
 
 from __future__ import annotations
 
-from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
-from catmanip.robot.ik import IKResult, solve_ik
-from catmanip.robot.model import (
-    PANDA_FINGER_OPENING,
-    ROBOTS_DIR,
-    RobotModel,
-    find_robot_data_share,
-    find_robots_dir,
-    load_iiwa14,
-    load_panda,
-    new_collision_data,
-)
-from catmanip.robot.planning import (
-    MAX_FILE_DT,
-    PLANNERS,
-    JointTrajectory,
-    plan_motion,
-    plan_path,
-    retime,
-)
-from catmanip.robot.task_plan import (
-    DEFAULT_T_WORLD_BASE,
-    RobotPlacement,
-    Segment,
-    TaskPlan,
-    ToolSymmetry,
-    plan_task,
-    scene_obstacles,
-    task_symmetry,
-)
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
+    from catmanip.robot.ik import IKResult, solve_ik
+    from catmanip.robot.model import (
+        PANDA_FINGER_OPENING,
+        ROBOTS_DIR,
+        RobotModel,
+        find_robot_data_share,
+        find_robots_dir,
+        load_iiwa14,
+        load_panda,
+        new_collision_data,
+    )
+    from catmanip.robot.planning import PLANNERS, plan_motion, plan_path
+    from catmanip.robot.retiming import retime
+    from catmanip.robot.task_plan import (
+        DEFAULT_T_WORLD_BASE,
+        RobotPlacement,
+        Segment,
+        TaskPlan,
+        ToolSymmetry,
+        plan_task,
+        scene_obstacles,
+        task_symmetry,
+    )
+    from catmanip.robot.trajectory import MAX_FILE_DT, JointTrajectory, sample_times
+
+#: Each public name of the package and the module of the package that defines it.
+_EXPORTS: dict[str, str] = {
+    "Attachment": "collision",
+    "CollisionWorld": "collision",
+    "Obstacle": "collision",
+    "IKResult": "ik",
+    "solve_ik": "ik",
+    "PANDA_FINGER_OPENING": "model",
+    "ROBOTS_DIR": "model",
+    "RobotModel": "model",
+    "find_robot_data_share": "model",
+    "find_robots_dir": "model",
+    "load_iiwa14": "model",
+    "load_panda": "model",
+    "new_collision_data": "model",
+    "PLANNERS": "planning",
+    "plan_motion": "planning",
+    "plan_path": "planning",
+    "retime": "retiming",
+    "DEFAULT_T_WORLD_BASE": "task_plan",
+    "RobotPlacement": "task_plan",
+    "Segment": "task_plan",
+    "TaskPlan": "task_plan",
+    "ToolSymmetry": "task_plan",
+    "plan_task": "task_plan",
+    "scene_obstacles": "task_plan",
+    "task_symmetry": "task_plan",
+    "MAX_FILE_DT": "trajectory",
+    "JointTrajectory": "trajectory",
+    "sample_times": "trajectory",
+}
+_SUBMODULES = frozenset(_EXPORTS.values())
 
 __all__ = [
     "DEFAULT_T_WORLD_BASE",
@@ -64,7 +100,22 @@ __all__ = [
     "plan_path",
     "plan_task",
     "retime",
+    "sample_times",
     "scene_obstacles",
     "solve_ik",
     "task_symmetry",
 ]
+
+
+def __getattr__(name: str) -> object:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+        globals()[name] = value  # the next lookup finds it without this hook
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, *_SUBMODULES})

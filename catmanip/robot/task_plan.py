@@ -50,7 +50,9 @@ from catmanip.perception import SceneObservation
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel
-from catmanip.robot.planning import JointTrajectory, plan_motion, retime
+from catmanip.robot.planning import plan_motion
+from catmanip.robot.retiming import retime
+from catmanip.robot.trajectory import JointTrajectory
 
 __all__ = [
     "DEFAULT_T_WORLD_BASE",

@@ -700,7 +700,7 @@ def execute(
         world: A world with the robot's kinematic bodies.
         robot: The arm.
         T_world_base: (4, 4) robot base pose in the world.
-        trajectory: E.g. a :class:`~catmanip.robot.planning.JointTrajectory`.
+        trajectory: E.g. a :class:`~catmanip.robot.trajectory.JointTrajectory`.
         **kwargs: Options of :func:`execute_trajectory`.
     """
     for attr in ("t", "q"):

@@ -27,7 +27,7 @@ from catmanip.viz.overlay import PALETTE
 
 if TYPE_CHECKING:
     from catmanip.robot.model import RobotModel
-    from catmanip.robot.planning import JointTrajectory
+    from catmanip.robot.trajectory import JointTrajectory
 
 _log = logging.getLogger(__name__)
 
