@@ -22,13 +22,8 @@ void bind_depth(py::module_& m) {
           throw std::invalid_argument("depth: expected a C-contiguous (H, W) uint16 or float32 array, got an " +
                                       describe(depth));
         }
-        if (depth.shape(0) != height || depth.shape(1) != width) {
-          throw std::invalid_argument("depth: expected a " + std::to_string(width) + "x" + std::to_string(height) +
-                                      " image (width x height) as the intrinsics say, got " +
-                                      std::to_string(depth.shape(1)) + "x" + std::to_string(depth.shape(0)) +
-                                      "; pass the camera.json recorded with this image");
-        }
-        perception::CameraIntrinsics K{width, height, fx, fy, cx, cy};
+        const perception::CameraIntrinsics K{width, height, fx, fy, cx, cy};
+        K.check_image_size(static_cast<long>(depth.shape(1)), static_cast<long>(depth.shape(0)), "depth");
         perception::OrganizedCloud cloud;
         {
           py::gil_scoped_release release;

@@ -27,8 +27,8 @@ void bind_io(py::module_& m) {
         const std::uint8_t* c = colors_arg(colors, "colors", p.rows);
         py::gil_scoped_release release;
         perception::OrganizedCloud cloud;
-        cloud.width = p.organized ? p.width : static_cast<int>(p.rows);
-        cloud.height = p.organized ? p.height : 1;
+        cloud.width = p.width;
+        cloud.height = p.height;
         cloud.points = p.view();
         if (c) cloud.colors = perception::ColorsView(c, p.rows, 3);
         perception::write_pcd(path, cloud, format);

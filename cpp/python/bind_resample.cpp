@@ -1,26 +1,15 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "catmanip/perception/resample.hpp"
 
-#include <stdexcept>
-
 #include "common.hpp"
 
 namespace catmanip::bindings {
-
-namespace {
-void check_count(long count) {
-  if (count < 1 || count > (1L << 28)) {
-    throw std::invalid_argument("count: expected 1 <= count <= 2^28, got " + std::to_string(count));
-  }
-}
-}  // namespace
 
 void bind_resample(py::module_& m) {
   m.def(
       "farthest_point_sampling",
       [](const py::object& points, long count) {
         const PointsArg p = points_arg(points, "points", false);
-        check_count(count);
         std::vector<std::int64_t> idx;
         {
           py::gil_scoped_release release;
@@ -33,8 +22,6 @@ void bind_resample(py::module_& m) {
   m.def(
       "random_sampling",
       [](long num_points, long count, std::uint64_t seed) {
-        check_count(count);
-        if (num_points > (1L << 31)) throw std::invalid_argument("num_points: expected at most 2^31");
         std::vector<std::int64_t> idx = perception::random_sampling(num_points, count, seed);
         const auto n = static_cast<py::ssize_t>(idx.size());
         return vector_to_numpy(std::move(idx), {n});

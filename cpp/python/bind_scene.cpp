@@ -18,8 +18,7 @@ void bind_scene(py::module_& m) {
         perception::SceneSegmentation s;
         {
           py::gil_scoped_release release;
-          s = perception::segment_scene(p.view(), p.organized ? p.width : static_cast<int>(p.rows),
-                                        p.organized ? p.height : 1, params);
+          s = perception::segment_scene(p.view(), p.width, p.height, params);
         }
         std::vector<py::ssize_t> shape = p.organized ? std::vector<py::ssize_t>{p.height, p.width}
                                                      : std::vector<py::ssize_t>{p.rows};

@@ -28,11 +28,7 @@ void bind_segmentation(py::module_& m) {
         perception::Segmentation seg;
         {
           py::gil_scoped_release release;
-          perception::OrganizedCloud cloud;
-          cloud.width = p.width;
-          cloud.height = p.height;
-          cloud.points = p.view();
-          seg = perception::segment_organized(cloud, pl, params);
+          seg = perception::segment_organized(p.view(), p.width, p.height, pl, params);
         }
         return py::make_tuple(vector_to_numpy(std::move(seg.labels), {p.height, p.width}), seg.num_objects);
       },

@@ -27,7 +27,7 @@ struct PointsArg {
   const float* data = nullptr;
   long rows = 0;
   int height = 1;  ///< 1 for (N, 3) input
-  int width = 0;
+  int width = 0;   ///< W, or N (capped at 2^30, which the core then rejects) for (N, 3) input
   bool organized = false;
   perception::PointsView view() const { return perception::PointsView(data, rows, 3); }
 };

@@ -9,13 +9,21 @@
 #include <string>
 
 namespace catmanip::perception {
+namespace {
+
+void check_count(const char* function, long count) {
+  if (count < 1 || count > kMaxSampleCount) {
+    throw std::invalid_argument(std::string(function) + ": expected 1 <= count <= 2^28, got " +
+                                std::to_string(count));
+  }
+}
+
+}  // namespace
 
 std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count) {
+  check_count("farthest_point_sampling", count);
   const long n = points.rows();
   if (n < 1) throw std::invalid_argument("farthest_point_sampling: expected at least 1 point, got 0");
-  if (count < 1) {
-    throw std::invalid_argument("farthest_point_sampling: expected count >= 1, got " + std::to_string(count));
-  }
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (long i = 0; i < n; ++i) {
     if (!points.row(i).allFinite()) {
@@ -78,8 +86,11 @@ std::uint64_t uniform_below(std::mt19937_64& rng, std::uint64_t bound) {
 }  // namespace
 
 std::vector<std::int64_t> random_sampling(long num_points, long count, std::uint64_t seed) {
-  if (num_points < 1) throw std::invalid_argument("random_sampling: expected at least 1 point, got 0");
-  if (count < 1) throw std::invalid_argument("random_sampling: expected count >= 1, got " + std::to_string(count));
+  check_count("random_sampling", count);
+  if (num_points < 1 || num_points > kMaxSamplePopulation) {
+    throw std::invalid_argument("random_sampling: expected 1 <= num_points <= 2^31, got " +
+                                std::to_string(num_points));
+  }
   std::mt19937_64 rng(seed);
   std::vector<std::int64_t> idx(static_cast<std::size_t>(num_points));
   std::iota(idx.begin(), idx.end(), 0);

@@ -21,6 +21,15 @@ void CameraIntrinsics::validate() const {
   }
 }
 
+void CameraIntrinsics::check_image_size(long image_width, long image_height, const std::string& what) const {
+  if (image_width != width || image_height != height) {
+    throw std::invalid_argument(what + ": expected a " + std::to_string(width) + "x" + std::to_string(height) +
+                                " image (width x height) as the intrinsics say, got " +
+                                std::to_string(image_width) + "x" + std::to_string(image_height) +
+                                "; pass the camera.json recorded with this image");
+  }
+}
+
 std::string shape_string(long rows, long cols) {
   return "(" + std::to_string(rows) + ", " + std::to_string(cols) + ")";
 }

@@ -184,6 +184,9 @@ TEST(Depth, InvalidIntrinsicsAndRangesThrow) {
     EXPECT_THROW(depth_to_cloud(depth16.data(), bad[k], 1000.0), std::invalid_argument) << "case " << k;
   }
   EXPECT_NO_THROW(good.validate());
+  EXPECT_NO_THROW(good.check_image_size(good.width, good.height));
+  EXPECT_THROW(good.check_image_size(good.height, good.width), std::invalid_argument);  // transposed
+  EXPECT_THROW(good.check_image_size(good.width + 1, good.height), std::invalid_argument);
   EXPECT_THROW(depth_to_cloud(depth.data(), good, 0.0), std::invalid_argument);
   EXPECT_THROW(depth_to_cloud(depth.data(), good, -1.0), std::invalid_argument);
   EXPECT_THROW(depth_to_cloud(depth.data(), good, nan), std::invalid_argument);

@@ -15,6 +15,8 @@
 namespace {
 
 using catmanip::perception::farthest_point_sampling;
+using catmanip::perception::kMaxSampleCount;
+using catmanip::perception::kMaxSamplePopulation;
 using catmanip::perception::random_sampling;
 using catmanip::test::Points;
 using catmanip::test::view;
@@ -107,6 +109,7 @@ TEST(Resample, FpsInvalidInputThrows) {
   p.setRandom();
   EXPECT_THROW(farthest_point_sampling(view(p), 0), std::invalid_argument);
   EXPECT_THROW(farthest_point_sampling(view(p), -3), std::invalid_argument);
+  EXPECT_THROW(farthest_point_sampling(view(p), kMaxSampleCount + 1), std::invalid_argument);
   p(2, 1) = catmanip::test::kNaN;
   EXPECT_THROW(farthest_point_sampling(view(p), 2), std::invalid_argument);
 }
@@ -154,6 +157,8 @@ TEST(Resample, RandomSamplingBeyondNUsesEveryIndexFirst) {
   EXPECT_THROW(random_sampling(0, 5, 1), std::invalid_argument);
   EXPECT_THROW(random_sampling(5, 0, 1), std::invalid_argument);
   EXPECT_THROW(random_sampling(-1, 5, 1), std::invalid_argument);
+  EXPECT_THROW(random_sampling(5, kMaxSampleCount + 1, 1), std::invalid_argument);
+  EXPECT_THROW(random_sampling(kMaxSamplePopulation + 1, 5, 1), std::invalid_argument);
 }
 
 }  // namespace

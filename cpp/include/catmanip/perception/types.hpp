@@ -32,6 +32,9 @@ struct CameraIntrinsics {
 
   /// \brief Throws std::invalid_argument unless sizes are positive and focal lengths finite and > 0.
   void validate() const;
+  /// \brief Throws std::invalid_argument unless an image of `image_width` x `image_height` pixels has
+  /// the size these intrinsics are for; `what` names the image in the message.
+  void check_image_size(long image_width, long image_height, const std::string& what = "image") const;
 };
 
 /// \brief An organized cloud: one point per pixel in row-major order (row v, column u at v*width+u),
