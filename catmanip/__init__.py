@@ -10,8 +10,12 @@ from catmanip.exceptions import (
     CatmanipError,
     CheckpointError,
     DataFileError,
+    IKError,
     InputError,
+    LabellingError,
     PerceptionError,
+    PlanningError,
+    RendererError,
 )
 
 __version__ = "0.1.0"
@@ -20,7 +24,11 @@ __all__ = [
     "CatmanipError",
     "CheckpointError",
     "DataFileError",
+    "IKError",
     "InputError",
+    "LabellingError",
     "PerceptionError",
+    "PlanningError",
+    "RendererError",
     "__version__",
 ]

@@ -41,6 +41,10 @@ class PlanningError(CatmanipError):
     """No collision-free path was found in time."""
 
 
+class RendererError(CatmanipError):
+    """No OpenGL backend for MuJoCo's offscreen renderer could be set up, or rendering failed."""
+
+
 __all__ = [
     "CatmanipError",
     "CheckpointError",
@@ -50,4 +54,5 @@ __all__ = [
     "LabellingError",
     "PerceptionError",
     "PlanningError",
+    "RendererError",
 ]

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from catmanip.sim.world import RendererError, select_gl_backend
+from catmanip.exceptions import RendererError
+from catmanip.sim.world import select_gl_backend
 
 REPO = Path(__file__).parents[1]
 SCRIPT = REPO / "benchmarks" / "bench_sim.py"

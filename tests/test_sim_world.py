@@ -12,8 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from catmanip.exceptions import InputError
-from catmanip.sim.world import RendererError, select_gl_backend
+from catmanip.exceptions import InputError, RendererError
+from catmanip.sim.world import select_gl_backend
 
 # MuJoCo reads MUJOCO_GL on its first import: choose the backend before anything imports it.
 try:

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from catmanip._checks import check_transform
-from catmanip.exceptions import CatmanipError, InputError
+from catmanip.exceptions import InputError, RendererError
 from catmanip.sim.types import AGENT_CATEGORIES, Mesh, ObjectModel
 
 if TYPE_CHECKING:
@@ -51,7 +51,6 @@ __all__ = [
     "KinematicBody",
     "KinematicGeom",
     "RenderOutput",
-    "RendererError",
     "World",
     "look_at",
     "sample_camera",
@@ -60,10 +59,6 @@ __all__ = [
 ]
 
 _LOG = logging.getLogger(__name__)
-
-
-class RendererError(CatmanipError):
-    """No OpenGL backend for MuJoCo's offscreen renderer could be set up, or rendering failed."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -83,8 +78,6 @@ con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
 con.free()
 ctx.free()
 """
-
-_selected_backend: str | None = None
 
 
 def _probe_backend(name: str, timeout: float = 60.0) -> tuple[bool, str]:
@@ -114,7 +107,7 @@ def select_gl_backend() -> str:
     A value already in ``MUJOCO_GL`` is kept as it is (and not checked). Otherwise ``"egl"`` and then
     ``"osmesa"`` are probed, each in a subprocess that creates an offscreen context, and the first that
     works is set. Call this before anything imports ``mujoco``: MuJoCo reads the variable only on its first
-    import. The result is cached for the process.
+    import. Once set, the variable is the answer: a second call returns it without probing again.
 
     Returns:
         The backend name, e.g. ``"egl"``.
@@ -124,14 +117,11 @@ def select_gl_backend() -> str:
             Debian packages to install), or ``mujoco`` was already imported without ``MUJOCO_GL`` on a
             machine without a display.
     """
-    global _selected_backend
     current = os.environ.get("MUJOCO_GL", "").strip()
     if current:
-        _selected_backend = current
         return current
     if "mujoco" in sys.modules:
         if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
-            _selected_backend = "glfw"
             return "glfw"
         raise RendererError(
             "mujoco was imported before MUJOCO_GL was set, so it cannot use a headless GL backend any more; "
@@ -142,7 +132,6 @@ def select_gl_backend() -> str:
         ok, why = _probe_backend(name)
         if ok:
             os.environ["MUJOCO_GL"] = name
-            _selected_backend = name
             _LOG.info("MuJoCo GL backend: %s", name)
             return name
         failures.append(f"MUJOCO_GL={name} failed ({why}); it needs the Debian packages: {packages}")
@@ -1079,16 +1068,6 @@ class World:
                 a = self._qpos[m.name]
                 out[m.name] = _pose(self.data.qpos[a : a + 3], self.data.qpos[a + 3 : a + 7])
         return out
-
-    def set_object_pose(self, name: str, T_world_object: np.ndarray) -> None:
-        """Teleports a free object to a pose and zeroes its velocity."""
-        self._check_name(name, agent=False)
-        T = _check_pose(T_world_object, "T_world_object")
-        a, d = self._qpos[name], self._dof[name]
-        self.data.qpos[a : a + 3] = T[:3, 3]
-        self.data.qpos[a + 3 : a + 7] = _quat_from_matrix(T[:3, :3])
-        self.data.qvel[d : d + 6] = 0.0
-        _mujoco().mj_forward(self.model, self.data)
 
     def set_mocap_pose(self, name: str, T_world_agent: np.ndarray) -> None:
         """Sets the pose of an agent (hand / gripper mocap body); it takes effect at the next step or render.
