@@ -13,8 +13,6 @@ decisions read from a simulator's truth they are the object models' frames.
 
 from __future__ import annotations
 
-import json
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +20,7 @@ import numpy as np
 
 from catmanip._checks import check_transform
 from catmanip.exceptions import DataFileError, InputError
+from catmanip.io.truth import SceneTruth, read_truth
 
 __all__ = ["HAND", "Decision", "decisions_from_truth"]
 
@@ -69,36 +68,28 @@ class Decision:
         object.__setattr__(self, "T_target_tool", _check_transform(self.T_target_tool, "T_target_tool"))
 
 
-def decisions_from_truth(truth: dict | str | Path) -> tuple[Decision, Decision]:
+def decisions_from_truth(truth: SceneTruth | str | Path) -> tuple[Decision, Decision]:
     """The ideal decisions of a simulated test scene (its ``truth.json`` ``steps``), in object-model frames.
 
     Args:
-        truth: The parsed truth dictionary or the path of a ``truth.json``.
+        truth: The scene's truth, or the path of a ``truth.json`` (or of the recording folder holding it).
 
     Raises:
-        DataFileError: unreadable file, or no two steps in it.
+        DataFileError: unreadable or malformed truth, or no two steps (grasp, then place) in it.
     """
-    if not isinstance(truth, dict):
-        path = Path(truth)
-        try:
-            truth = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise DataFileError(f"'{path}' does not exist: expected a scene's truth.json") from None
-        except (OSError, json.JSONDecodeError) as err:
-            raise DataFileError(f"'{path}' is not readable JSON ({err})") from None
-    steps: Sequence[dict] = truth.get("steps", []) if isinstance(truth, dict) else []
-    if len(steps) != 2:
+    if not isinstance(truth, SceneTruth):
+        truth = read_truth(truth)
+    if len(truth.steps) != 2 or [s.step for s in truth.steps] != [1, 2]:
         raise DataFileError(
             f"truth: expected two steps (grasp, then place) with tool, target and T_target_tool, got "
-            f"{len(steps)}; is this a test scene (catmanip generate --split test)?"
+            f"{len(truth.steps)} (steps {[s.step for s in truth.steps]}); is this a test scene "
+            "(catmanip generate --split test)?"
         )
     out = []
-    for s in steps:
+    for s in truth.steps:
         try:
-            tool = HAND if int(s["step"]) == 1 else str(s["tool"])
-            out.append(
-                Decision(str(truth["task"]), int(s["step"]), tool, str(s["target"]), s["T_target_tool"])
-            )
-        except (KeyError, TypeError, ValueError, InputError) as err:
-            raise DataFileError(f"truth: a malformed step {s!r:.200} ({err})") from None
+            tool = HAND if s.step == 1 else s.tool
+            out.append(Decision(truth.task, s.step, tool, s.target, s.T_target_tool))
+        except InputError as err:
+            raise DataFileError(f"truth: a malformed step {s.step} ({err})") from None
     return out[0], out[1]

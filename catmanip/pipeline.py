@@ -25,11 +25,11 @@ from catmanip._checks import check_transform
 from catmanip.decision import Decision, decisions_from_truth
 from catmanip.exceptions import InputError
 from catmanip.io.recording import open_recording
+from catmanip.io.truth import SceneTruth
 from catmanip.perception import SceneObservation, SceneParams, depth_to_cloud, observe_scene
 from catmanip.robot.collision import Obstacle
 from catmanip.robot.model import RobotModel
 from catmanip.robot.task_plan import RobotPlacement, TaskPlan, plan_task, scene_obstacles, task_symmetry
-from catmanip.tasks import AGENT_CATEGORIES
 
 __all__ = ["PlannedScene", "match_truth_objects", "plan_recording"]
 
@@ -62,7 +62,7 @@ class PlannedScene:
 def match_truth_objects(
     observation: SceneObservation,
     T_world_camera: np.ndarray,
-    truth: dict,
+    truth: SceneTruth,
     frame: int = 0,
     tolerance: float = 0.05,
 ) -> dict[int, str]:
@@ -75,7 +75,7 @@ def match_truth_objects(
     Args:
         observation: The segmented frame (camera frame).
         T_world_camera: (4, 4) camera pose.
-        truth: The scene's ground truth.
+        truth: The scene's ground truth (:meth:`~catmanip.io.Recording.truth`).
         frame: The frame whose object poses are matched.
         tolerance: Largest centre distance of a match, metres.
 
@@ -83,18 +83,17 @@ def match_truth_objects(
         The truth name of each matched observed object id; unmatched observations keep no name.
     """
     T_world_camera = check_transform(T_world_camera, "T_world_camera", tol=1e-5)
-    poses = truth["frames"][frame]
-    objs = truth["objects"]
+    poses = truth.poses(frame)
     cand = []
     for o in observation.objects:
         c = T_world_camera[:3, :3] @ o.centroid + T_world_camera[:3, 3]
-        for t in objs:
-            T = np.asarray(poses[t["name"]], dtype=np.float64)
-            centre = T[:3, 3] + T[:3, 2] * 0.5 * float(t["height"])
+        for t in truth.objects:
+            T = poses[t.name]
+            centre = T[:3, 3] + T[:3, 2] * 0.5 * t.height
             d = float(np.linalg.norm(c - centre))
-            if t["category"] in AGENT_CATEGORIES:  # its frame is at the grasp point, its body around
+            if t.is_agent:  # its frame is at the grasp point, its body around
                 d = max(0.0, float(np.linalg.norm(c - T[:3, 3])) - 0.1)
-            cand.append((d, o.id, t["name"]))
+            cand.append((d, o.id, t.name))
     names: dict[int, str] = {}
     used: set[str] = set()
     for d, oid, nm in sorted(cand):
@@ -152,11 +151,11 @@ def plan_recording(
     if decisions is None:
         truth = rec.truth()
         names = match_truth_objects(obs, T_world_camera, truth, frame)
-        agents = {o["name"] for o in truth["objects"] if o["category"] in AGENT_CATEGORIES}
+        agents = set(truth.agents)
         decisions = decisions_from_truth(truth)
-        tool_kp = next((o["keypoints"] for o in truth["objects"] if o["name"] == decisions[1].tool), {})
+        tool_kp = truth.object(decisions[1].tool).keypoints
         plan_kw.setdefault("symmetry", task_symmetry(decisions[0].task, tool_kp))
-        frames = {n: np.asarray(T, dtype=np.float64) for n, T in truth["frames"][frame].items()}
+        frames = dict(truth.poses(frame))
         source = "truth"
     else:
         names, agents, source = {}, set(), "decisions"

@@ -29,12 +29,10 @@ def main(out: Path) -> int:
     truth = rec.truth()  # evaluation only: nothing on the learning path reads it
     obs = observe_scene(rec.frame(0))
     print(f"{TASK} demonstration: {rec.num_frames} frames, task criterion met: {met}")
-    print(f"frame 0: {len(obs.objects)} objects segmented, {len(truth['objects'])} in the scene")
-    for step in truth["steps"]:
-        print(
-            f"  step {step['step']}: tool {step['tool']} -> target {step['target']} at frame {step['key_frame']}"
-        )
-    return 0 if met and len(obs.objects) == len(truth["objects"]) else 1
+    print(f"frame 0: {len(obs.objects)} objects segmented, {len(truth.objects)} in the scene")
+    for step in truth.steps:
+        print(f"  step {step.step}: tool {step.tool} -> target {step.target} at frame {step.key_frame}")
+    return 0 if met and len(obs.objects) == len(truth.objects) else 1
 
 
 if __name__ == "__main__":

@@ -27,7 +27,18 @@ def test_write_then_read(tmp_path):
     with RecordingWriter(tmp_path / "demo_0000", K, T) as w:
         for color, depth in frames(3):
             w.add_frame(color, depth)
-        w.write_truth({"task": "pour", "pose": np.eye(4)})
+        pose = np.eye(4)
+        pose[:3, 3] = (0.1, 0.2, 0.3)
+        w.write_truth(
+            {
+                "task": "pour",
+                "objects": [
+                    {"name": "cup", "category": "cup", "params": {}, "color": [1, 2, 3], "height": 0.1}
+                ],
+                "frames": [{"cup": pose}],  # arrays become lists
+                "steps": [],
+            }
+        )
         assert (tmp_path / "demo_0000.partial").is_dir() and not (tmp_path / "demo_0000").exists()
     rec = open_recording(tmp_path / "demo_0000")
     assert rec.num_frames == 3 and rec.intrinsics == K and rec.has_truth
@@ -36,7 +47,7 @@ def test_write_then_read(tmp_path):
     assert f.depth.dtype == np.uint16 and int(f.depth[0, 0]) == 520  # 0.52 m in millimetres
     first_color = next(frames(1))[0]
     np.testing.assert_array_equal(rec.frame(0).color, first_color)
-    assert rec.truth()["pose"] == np.eye(4).tolist()
+    np.testing.assert_array_equal(rec.truth().poses(0)["cup"], pose)
     assert len(list(rec.frames())) == 3
     assert not (tmp_path / "demo_0000.partial").exists()
 

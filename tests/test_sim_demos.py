@@ -13,6 +13,7 @@ import pytest
 
 from catmanip import InputError, tasks
 from catmanip.io import open_recording
+from catmanip.io.truth import read_truth
 from catmanip.perception import observe_scene
 from catmanip.sim.world import select_gl_backend
 
@@ -36,21 +37,20 @@ def test_demonstration_meets_the_task_criterion(task, tmp_path):
     assert success is True
     rec = open_recording(tmp_path / "d")
     truth = rec.truth()
-    assert 30 <= rec.num_frames <= 60 and len(truth["frames"]) == rec.num_frames
-    assert truth["success"] and truth["kind"] == "demonstration"
-    step1, step2 = truth["steps"]
+    assert 30 <= rec.num_frames <= 60 and truth.num_frames == rec.num_frames
+    assert truth.success and truth.kind == "demonstration"
+    step1, step2 = truth.steps
     assert (
-        step1["tool"] == "hand"
-        and step2["target"]
+        step1.tool == "hand"
+        and step2.target
         == tasks.choose_pair(
-            task,
-            {o["name"]: (o["category"], o["params"]) for o in truth["objects"] if o["category"] != "hand"},
+            task, {o.name: (o.category, dict(o.params)) for o in truth.objects if o.category != "hand"}
         )[1]
     )
-    assert step1["target"] == step2["tool"] and 0 < step1["key_frame"] < step2["key_frame"] < rec.num_frames
+    assert step1.target == step2.tool and 0 < step1.key_frame < step2.key_frame < rec.num_frames
     # The grasped object moves with the hand between the two key frames: its pose in the hand is constant.
-    f1, f2 = truth["frames"][step1["key_frame"]], truth["frames"][step2["key_frame"]]
-    rel = [np.linalg.inv(np.array(f["hand"])) @ np.array(f[step2["tool"]]) for f in (f1, f2)]
+    f1, f2 = truth.poses(step1.key_frame), truth.poses(step2.key_frame)
+    rel = [np.linalg.inv(f["hand"]) @ f[step2.tool] for f in (f1, f2)]
     np.testing.assert_allclose(rel[0], rel[1], atol=3e-3)  # the weld is soft: a few mrad under load
     # Camera.json carries the pose; frames are the renderer's size.
     assert rec.T_world_camera is not None and rec.frame(0).depth.shape == (480, 640)
@@ -62,9 +62,8 @@ def test_demonstrations_vary_and_are_deterministic(tmp_path):
     assert all(r.ok and r.success for r in a + b)
     da, db = digest(tmp_path / "a"), digest(tmp_path / "b")
     assert da == db  # same seed, same files, whatever the number of workers
-    t0 = json.loads((tmp_path / "a" / "demo_0000" / "truth.json").read_text())
-    t1 = json.loads((tmp_path / "a" / "demo_0001" / "truth.json").read_text())
-    assert t0["steps"][1]["T_target_tool"] != t1["steps"][1]["T_target_tool"]  # natural variation
+    t0, t1 = (read_truth(tmp_path / "a" / f"demo_000{i}") for i in (0, 1))
+    assert not np.array_equal(t0.steps[1].T_target_tool, t1.steps[1].T_target_tool)  # natural variation
     index = json.loads((tmp_path / "a" / "index.json").read_text())
     assert [i["name"] for i in index["items"]] == ["demo_0000", "demo_0001"]
 
@@ -74,29 +73,29 @@ def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
     assert demos.write_item(task, "test", 2, 0, tmp_path / "s") is None
     rec = open_recording(tmp_path / "s")
     truth = rec.truth()
-    assert rec.num_frames == 1 and truth["kind"] == "test_scene" and truth["agent"] == "gripper"
-    objects = {o["name"]: o for o in truth["objects"]}
-    poses = {n: np.array(T) for n, T in truth["frames"][0].items()}
-    step1, step2 = truth["steps"]
-    tool, target = objects[step2["tool"]], objects[step2["target"]]
-    placed = poses[target["name"]] @ np.array(step2["T_target_tool"])
-    kp = {k: np.array(v) for k, v in tool["keypoints"].items()}
+    assert rec.num_frames == 1 and truth.kind == "test_scene" and truth.agent == "gripper"
+    assert truth.agents == ("gripper",) and truth.success is None
+    poses = truth.poses(0)
+    step1, step2 = truth.steps
+    assert step1.key_frame is None and step2.key_frame is None
+    tool, target = truth.object(step2.tool), truth.object(step2.target)
+    placed = poses[target.name] @ step2.T_target_tool
     out = tasks.evaluate(
         task,
-        tool["params"],
-        kp,
-        tool["height"],
+        dict(tool.params),
+        dict(tool.keypoints),
+        tool.height,
         placed,
-        target["params"],
-        target["height"],
-        poses[target["name"]],
+        dict(target.params),
+        target.height,
+        poses[target.name],
     )
     assert out.success, out.metrics
-    grasp = poses[tool["name"]] @ np.array(step1["T_target_tool"])
-    assert np.linalg.norm(grasp[:3, 3] - poses[tool["name"]][:3, 3]) < 0.15  # the gripper at the tool
+    grasp = poses[tool.name] @ step1.T_target_tool
+    assert np.linalg.norm(grasp[:3, 3] - poses[tool.name][:3, 3]) < 0.15  # the gripper at the tool
     # The perception core finds every object of the scene (the gripper included) near its true place.
     obs = observe_scene(rec.frame(0))
-    assert len(obs.objects) == len(truth["objects"])
+    assert len(obs.objects) == len(truth.objects)
     T_wc = rec.T_world_camera
     found = np.array([(T_wc @ np.r_[o.centroid, 1.0])[:3] for o in obs.objects])
     for name, T in poses.items():
@@ -137,10 +136,7 @@ def test_user_meshes_join_scenes(tmp_path):
     )
     res = generate_dataset("pour", "test", 4, 1, tmp_path / "out", objects_json=spec)
     assert all(r.ok for r in res)
-    sources = [
-        [o["source"] for o in json.loads((tmp_path / "out" / r.name / "truth.json").read_text())["objects"]]
-        for r in res
-    ]
+    sources = [[o.source for o in read_truth(tmp_path / "out" / r.name).objects] for r in res]
     with_cube = [s for s in sources if any(x.endswith("cube.obj") for x in s)]
     assert 0 < len(with_cube) < 4  # each user object joins a scene with probability 1/2
 
@@ -150,18 +146,19 @@ def test_masks_match_objects_and_perception(tmp_path):
     rec = open_recording(tmp_path / "s")
     truth, mask, frame = rec.truth(), rec.mask(0), rec.frame(0)
     assert mask.shape == (480, 640) and mask.dtype == np.uint16
-    assert len(truth["objects"]) == 6  # gripper + 2 boxes + 3 distractors
+    assert len(truth.objects) == 6  # gripper + 2 boxes + 3 distractors
     # Every object's mask pixels back-project onto points within its bounding sphere.
     from catmanip.perception import depth_to_cloud
 
     cloud = depth_to_cloud(frame.depth, rec.intrinsics).reshape(-1, 3).astype(np.float64)
     world = (rec.T_world_camera @ np.c_[cloud, np.ones(len(cloud))].T).T[:, :3]
-    poses = truth["frames"][0]
-    for o in truth["objects"]:
-        sel = (mask.reshape(-1) == o["mask_value"]) & np.isfinite(world[:, 0])
-        assert sel.sum() > 200, o["name"]
-        centre = np.array(poses[o["name"]])[:3, 3]
-        assert np.linalg.norm(world[sel] - centre, axis=1).max() < 0.2, o["name"]
+    poses = truth.poses(0)
+    for i, o in enumerate(truth.objects):
+        assert (o.instance_id, o.mask_value) == (i + 1, i + 2)
+        sel = (mask.reshape(-1) == o.mask_value) & np.isfinite(world[:, 0])
+        assert sel.sum() > 200, o.name
+        centre = poses[o.name][:3, 3]
+        assert np.linalg.norm(world[sel] - centre, axis=1).max() < 0.2, o.name
     # Perception's objects coincide with the masks (IoU against the best-overlapping object mask).
     obs = observe_scene(frame)
     assert len(obs.objects) == 6
@@ -218,9 +215,9 @@ def test_user_mesh_takes_a_task_role(tmp_path):
     assert all(r.ok for r in res)
     used = []
     for r in res:
-        truth = json.loads((tmp_path / "out" / r.name / "truth.json").read_text())
-        bottle = next(o for o in truth["objects"] if o["name"] == "bottle")
-        if bottle["source"].endswith("my_bottle.obj"):
-            used.append(truth["success"])
-            assert bottle["keypoints"]["opening"] == pytest.approx([0.0, 0.0, 0.2], abs=1e-6)
+        truth = read_truth(tmp_path / "out" / r.name / "truth.json")
+        bottle = truth.object("bottle")
+        if bottle.source.endswith("my_bottle.obj"):
+            used.append(truth.success)
+            assert bottle.keypoints["opening"] == pytest.approx([0.0, 0.0, 0.2], abs=1e-6)
     assert used and all(used)  # it took the role at least once, and the demonstrations still succeed

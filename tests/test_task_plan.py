@@ -79,7 +79,7 @@ def test_stacking_plan_meets_the_keyposes_and_succeeds_in_simulation(iiwa, scene
     assert set(np.unique(traj.gripper)) == {0.0, 1.0} and len(traj.t) <= ends[-1]
     # the tcp reaches the grasp keypose at the end of the approach (the truth grasp, or its half turn)
     q_grasp = plan.segments[1].trajectory.q[-1]
-    T_truth_grasp = np.asarray(truth["frames"][0][plan.tool]) @ grasp.T_target_tool
+    T_truth_grasp = truth.poses(0)[plan.tool] @ grasp.T_target_tool
     d, a = _pose_error(_tcp_world(plan, iiwa, q_grasp), plan.keyposes["grasp"])
     assert d < 2e-3 and a < 0.01
     assert np.allclose(plan.keyposes["grasp"][:3, 3], T_truth_grasp[:3, 3], atol=1e-9)
@@ -90,12 +90,11 @@ def test_stacking_plan_meets_the_keyposes_and_succeeds_in_simulation(iiwa, scene
     T_tool = _tcp_world(plan, iiwa, q_place) @ plan.T_tcp_tool
     d, a = _pose_error(T_tool, plan.T_world_tool_place)
     assert d < 2e-3 and a < 0.01
-    objs = {o["name"]: o for o in truth["objects"]}
-    tool, target = objs[plan.tool], objs[plan.target]
-    T_target = np.asarray(truth["frames"][0][plan.target])
+    tool, target = truth.object(plan.tool), truth.object(plan.target)
+    T_target = truth.poses(0)[plan.target]
     ok = tasks.evaluate(
-        "stack_small_on_large", tool["params"], tool["keypoints"], tool["height"], T_tool,
-        target["params"], target["height"], T_target,
+        "stack_small_on_large", dict(tool.params), dict(tool.keypoints), tool.height, T_tool,
+        dict(target.params), target.height, T_target,
     )  # fmt: skip
     assert ok.success
     # dense re-check of the whole trajectory against the obstacles the tool and target are not part of
@@ -191,7 +190,7 @@ def test_decisions_in_pca_frames_give_the_same_world_keyposes(iiwa, scenes):
     by_name = {v: k for k, v in ref.names.items()}
     T_wc = ref.T_world_camera
     pca = {n: T_wc @ ref.observation.objects[i].T_camera_object for n, i in by_name.items()}
-    model = {n: np.asarray(truth["frames"][0][n]) for n in (grasp.target, place.target)}
+    model = {n: truth.poses(0)[n] for n in (grasp.target, place.target)}
     tool, target = place.tool, place.target
     # step 1: the grasp in the tool's PCA frame; step 2: the tool's PCA frame (carried rigidly from its
     # observed pose to the placed model pose) in the target's PCA frame
@@ -219,22 +218,27 @@ def ref_symmetry(ref, truth, pca, model):
     from catmanip.robot.task_plan import ToolSymmetry, task_symmetry
 
     tool = ref.plan.tool
-    kp = next(o["keypoints"] for o in truth["objects"] if o["name"] == tool)
-    s = task_symmetry(truth["task"], kp)
+    s = task_symmetry(truth.task, truth.object(tool).keypoints)
     T = np.linalg.inv(pca[tool]) @ model[tool]
     return ToolSymmetry(T[:3, :3] @ s.axis, T[:3, :3] @ s.point + T[:3, 3], s.grasp_angles, s.place_angles)
 
 
 def test_scene_world_rejects_a_malformed_truth(iiwa, scenes):
+    import json
+
     from catmanip.exceptions import DataFileError
+    from catmanip.io.truth import SceneTruth
     from catmanip.sim.run_plan import scene_models, scene_world
 
     truth = open_recording(scenes["pour"]).truth()
     models, poses = scene_models(truth)
-    assert len(models) == len(poses) == len(truth["objects"]) - 1
+    assert len(models) == len(poses) == len(truth.objects) - 1
     assert all(m.category != "gripper" for m in models)
-    bad = {**truth, "camera": {"T_world_camera": truth["camera"]["T_world_camera"], "fx": 600.0}}
+    raw = json.loads((scenes["pour"] / "truth.json").read_text())
+    bad = {**raw, "camera": {"T_world_camera": raw["camera"]["T_world_camera"], "fx": 600.0}}
     with pytest.raises(DataFileError, match="camera"):
-        scene_world(bad, iiwa, np.eye(4))
+        scene_world(SceneTruth.from_dict(bad), iiwa, np.eye(4))
     with pytest.raises(DataFileError, match="frame"):
-        scene_models({"objects": truth["objects"], "frames": []})
+        scene_models(SceneTruth.from_dict({**raw, "frames": []}))
+    with pytest.raises(InputError, match="frame"):
+        scene_models(truth, frame=1)  # a test scene has one frame

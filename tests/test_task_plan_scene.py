@@ -13,6 +13,7 @@ import catmanip.testing.synthetic as syn
 from catmanip.decision import HAND, Decision, decisions_from_truth
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
+from catmanip.io.truth import SceneTruth
 from catmanip.perception import observe_scene
 from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement, scene_obstacles
 
@@ -125,6 +126,11 @@ def test_decision_validation_and_truth(tmp_path):
         Decision("pour", 2, "x", "x", np.eye(4))
     truth = {
         "task": "pour",
+        "objects": [
+            {"name": n, "category": c, "params": {}, "color": [1, 2, 3], "height": 0.1}
+            for n, c in (("gripper", "gripper"), ("bottle_0", "bottle"), ("cup_0", "cup"))
+        ],
+        "frames": [{n: np.eye(4).tolist() for n in ("gripper", "bottle_0", "cup_0")}],
         "steps": [
             {"step": 1, "tool": "gripper", "target": "bottle_0", "T_target_tool": np.eye(4).tolist()},
             {"step": 2, "tool": "bottle_0", "target": "cup_0", "T_target_tool": np.eye(4).tolist()},
@@ -134,10 +140,14 @@ def test_decision_validation_and_truth(tmp_path):
     path.write_text(json.dumps(truth))
     g, p = decisions_from_truth(path)
     assert (g.tool, g.target, p.tool, p.target) == (HAND, "bottle_0", "bottle_0", "cup_0")
+    assert decisions_from_truth(tmp_path)[1].target == "cup_0"  # the folder holding truth.json
     with pytest.raises(DataFileError, match="two steps"):
-        decisions_from_truth({"task": "pour", "steps": []})
+        decisions_from_truth(SceneTruth.from_dict({**truth, "steps": []}))
+    with pytest.raises(DataFileError, match="two steps"):
+        decisions_from_truth(SceneTruth.from_dict({**truth, "steps": truth["steps"][::-1]}))
     with pytest.raises(DataFileError, match="does not exist"):
         decisions_from_truth(tmp_path / "none.json")
     truth["steps"][1]["T_target_tool"] = [[1, 2]]
-    with pytest.raises(DataFileError, match="malformed"):
-        decisions_from_truth(truth)
+    path.write_text(json.dumps(truth))
+    with pytest.raises(DataFileError, match=r"steps\[1\]\.T_target_tool"):
+        decisions_from_truth(path)

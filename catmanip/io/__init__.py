@@ -7,6 +7,8 @@
 - Images: 8-bit RGB PNG and 16-bit depth PNG (``depth_scale`` units per metre, 1000 for millimetres,
   0 = no measurement).
 - Recordings: a folder of numbered colour and depth PNGs with camera.json (:mod:`catmanip.io.recording`).
+- Simulator ground truth (``truth.json`` of simulated recordings, for evaluation only):
+  :mod:`catmanip.io.truth`.
 - Point clouds: PCD (ascii, binary, binary_compressed; XYZ or XYZRGBA) through PCL's pcl_io.
 """
 

@@ -7,7 +7,8 @@ simulator writes it::
     DIR/depth/000000.png     16-bit depth in camera.json's depth_scale units per metre (1000: mm), 0 = none
     DIR/masks/000000.png     16-bit instance masks (simulator only, evaluation only): 0 = nothing,
                              1 = table, 2 + i = object i of truth.json
-    DIR/truth.json           simulator ground truth, for evaluation only (absent in real recordings)
+    DIR/truth.json           simulator ground truth, for evaluation only (absent in real recordings;
+                             read by :mod:`catmanip.io.truth`)
 
 Frames are numbered from 0 without gaps. Nothing on the learning path reads truth.json.
 """
@@ -26,6 +27,7 @@ import numpy as np
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import CameraIntrinsics, read_camera_json, write_camera_json
 from catmanip.io.images import RGBDFrame, read_color_png, read_depth_png, write_color_png, write_depth_png
+from catmanip.io.truth import SceneTruth, read_truth
 
 PARTIAL_SUFFIX = ".partial"
 
@@ -80,17 +82,18 @@ class Recording:
     def has_truth(self) -> bool:
         return (self.path / "truth.json").is_file()
 
-    def truth(self) -> dict:
-        """The simulator's ground truth (evaluation only)."""
+    def truth(self) -> SceneTruth:
+        """The simulator's ground truth (evaluation and test-scene planning only; see :mod:`catmanip.io.truth`).
+
+        Raises:
+            DataFileError: No truth.json (a real recording), or one that is not readable or malformed.
+        """
         path = self.path / "truth.json"
         if not path.is_file():
             raise DataFileError(
                 f"'{self.path}' has no truth.json (a real recording?); truth is for evaluation only"
             )
-        try:
-            return json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise DataFileError(f"'{path}' is not readable JSON ({err})") from None
+        return read_truth(path)
 
 
 def open_recording(path: str | Path) -> Recording:

@@ -16,13 +16,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from catmanip.exceptions import DataFileError, InputError
+from catmanip.exceptions import InputError
+from catmanip.io.recording import RecordingWriter, open_recording
+from catmanip.io.truth import SceneTruth
 from catmanip.sim.execute import ExecutionResult, build_world, execute, judge
-from catmanip.sim.types import AGENT_CATEGORIES, ObjectModel
+from catmanip.sim.types import ObjectModel
 from catmanip.tasks import Outcome
 
 if TYPE_CHECKING:
-    from catmanip.io.recording import RecordingWriter
     from catmanip.robot.model import RobotModel
     from catmanip.robot.task_plan import TaskPlan
     from catmanip.sim.world import World
@@ -30,64 +31,58 @@ if TYPE_CHECKING:
 __all__ = ["ExecutedPlan", "execute_plan", "scene_models", "scene_world"]
 
 
-def _truth(truth: dict | str | Path) -> dict:
-    if isinstance(truth, dict):
+def _truth(truth: SceneTruth | str | Path) -> SceneTruth:
+    if isinstance(truth, SceneTruth):
         return truth
-    from catmanip.io.recording import open_recording
-
     return open_recording(truth).truth()
 
 
-def scene_models(truth: dict | str | Path, frame: int = 0) -> tuple[list[ObjectModel], list[np.ndarray]]:
+def scene_models(
+    truth: SceneTruth | str | Path, frame: int = 0
+) -> tuple[list[ObjectModel], list[np.ndarray]]:
     """The scene's objects (agents left out) and their (4, 4) world poses at ``frame``.
 
     Args:
-        truth: A truth dictionary, or a recording folder holding ``truth.json``.
+        truth: The scene's truth, or a recording folder holding ``truth.json``.
+        frame: Index of the frame whose poses are taken.
 
     Raises:
-        DataFileError: A malformed truth, or a frame out of range.
-        InputError: An object of a user mesh (only procedural objects can be rebuilt from truth).
+        DataFileError: An unreadable or malformed truth.
+        InputError: A frame out of range, or an object of a user mesh (only procedural objects can be
+            rebuilt from truth).
     """
     from catmanip.sim.objects import object_from_params
 
     t = _truth(truth)
-    try:
-        poses = t["frames"][frame]
-        objects = t["objects"]
-    except (KeyError, IndexError, TypeError):
-        raise DataFileError(
-            f"truth: expected objects and frames (frame {frame}), got keys {list(t)}"
-        ) from None
+    poses = t.poses(frame)
     models, out_poses = [], []
-    for o in objects:
-        if o["category"] in AGENT_CATEGORIES:
+    for o in t.objects:
+        if o.is_agent:
             continue
-        if o.get("source", "procedural") != "procedural":
+        if o.source != "procedural":
             raise InputError(
-                f"object {o['name']!r} comes from the mesh {o['source']!r}: rebuild the world with "
+                f"object {o.name!r} comes from the mesh {o.source!r}: rebuild the world with "
                 "catmanip.sim.execute.build_world and the mesh's ObjectModel instead"
             )
-        models.append(object_from_params(o["category"], o["params"], o["color"], o["name"]))
-        out_poses.append(np.asarray(poses[o["name"]], dtype=np.float64))
+        models.append(object_from_params(o.category, dict(o.params), o.color, o.name))
+        out_poses.append(poses[o.name])
     return models, out_poses
 
 
 def scene_world(
-    truth: dict | str | Path, robot: RobotModel, T_world_base: np.ndarray, q0: Any = None, frame: int = 0
+    truth: SceneTruth | str | Path,
+    robot: RobotModel,
+    T_world_base: np.ndarray,
+    q0: Any = None,
+    frame: int = 0,
 ) -> World:
     """The scene's world at ``frame`` with the robot in it (camera as recorded)."""
-    from catmanip.io.camera import CameraIntrinsics
-
     t = _truth(truth)
     models, poses = scene_models(t, frame)
-    cam = t.get("camera", {})
     kw: dict[str, Any] = {}
-    if "T_world_camera" in cam:
-        kw["T_world_camera"] = np.asarray(cam["T_world_camera"], dtype=np.float64)
-        try:
-            kw["intrinsics"] = CameraIntrinsics.from_dict(cam)
-        except InputError as err:
-            raise DataFileError(f"truth: the camera entry does not describe a camera ({err})") from None
+    if t.T_world_camera is not None:
+        kw["T_world_camera"] = t.T_world_camera
+        kw["intrinsics"] = t.intrinsics
     return build_world(models, poses, robot, T_world_base, q0, **kw)
 
 
@@ -124,7 +119,7 @@ def execute_plan(
     """Replays ``plan`` in the scene's world and judges the task on the physical result.
 
     Args:
-        truth: The scene's truth dictionary or its recording folder.
+        truth: The scene's truth, or its recording folder.
         plan: From :func:`~catmanip.pipeline.plan_recording` / :func:`~catmanip.robot.task_plan.plan_task`.
         robot: The robot it was planned for.
         frame: The frame whose object poses start the execution (the one planned on).
@@ -141,7 +136,7 @@ def execute_plan(
         by_name = {m.name: m for m in world.models}
         if plan.tool not in by_name or plan.target not in by_name:
             raise InputError(f"the plan moves {plan.tool!r} onto {plan.target!r}, not objects of this scene")
-        outcome = judge(t["task"], result, by_name[plan.tool], by_name[plan.target])
+        outcome = judge(t.task, result, by_name[plan.tool], by_name[plan.target])
     finally:
         world.close()
     return ExecutedPlan(result, outcome, result.grasped == plan.tool)
