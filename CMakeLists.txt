@@ -20,15 +20,15 @@ if(SKBUILD OR CATMANIP_BUILD_PYTHON)
     cpp/python/module.cpp
     cpp/python/common.cpp
     cpp/python/bind_depth.cpp
-    cpp/python/bind_filters.cpp
+    cpp/python/bind_voxel_grid.cpp
     cpp/python/bind_plane.cpp
     cpp/python/bind_segmentation.cpp
     cpp/python/bind_knn.cpp
-    cpp/python/bind_pca.cpp
+    cpp/python/bind_pca_frame.cpp
     cpp/python/bind_resample.cpp
-    cpp/python/bind_io.cpp
+    cpp/python/bind_pcd_io.cpp
     cpp/python/bind_scene.cpp
-    cpp/python/bind_bench.cpp
+    cpp/python/bind_stock_pipeline.cpp
     WITH_SOABI)
   target_link_libraries(_perception PRIVATE catmanip::perception pybind11::headers)
   set_target_properties(_perception PROPERTIES CXX_EXTENSIONS OFF CXX_VISIBILITY_PRESET hidden)

@@ -58,14 +58,14 @@ py::array vector_to_numpy(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
 
 void bind_errors(py::module_& m);
 void bind_depth(py::module_& m);
-void bind_filters(py::module_& m);
+void bind_voxel_grid(py::module_& m);
 void bind_plane(py::module_& m);
 void bind_segmentation(py::module_& m);
 void bind_knn(py::module_& m);
-void bind_pca(py::module_& m);
+void bind_pca_frame(py::module_& m);
 void bind_resample(py::module_& m);
-void bind_io(py::module_& m);
+void bind_pcd_io(py::module_& m);
 void bind_scene(py::module_& m);
-void bind_bench(py::module_& m);
+void bind_stock_pipeline(py::module_& m);
 
 }  // namespace catmanip::bindings

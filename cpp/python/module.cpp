@@ -7,13 +7,13 @@ PYBIND11_MODULE(_perception, m) {
   m.doc() = "Private bindings of the catmanip C++ perception core; use catmanip.perception.";
   bind_errors(m);
   bind_depth(m);
-  bind_filters(m);
+  bind_voxel_grid(m);
   bind_plane(m);
   bind_segmentation(m);
   bind_knn(m);
-  bind_pca(m);
+  bind_pca_frame(m);
   bind_resample(m);
-  bind_io(m);
+  bind_pcd_io(m);
   bind_scene(m);
-  bind_bench(m);
+  bind_stock_pipeline(m);
 }

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 find_package(GTest REQUIRED)
 add_executable(catmanip_perception_tests
-  test_depth.cpp test_plane.cpp test_segmentation.cpp test_knn.cpp test_pca.cpp test_resample.cpp
+  test_depth.cpp test_plane.cpp test_segmentation.cpp test_knn.cpp test_pca_frame.cpp test_resample.cpp
   test_voxel_grid.cpp test_pcd_io.cpp test_scene.cpp)
 target_link_libraries(catmanip_perception_tests PRIVATE catmanip::perception GTest::gtest GTest::gtest_main)
 set_target_properties(catmanip_perception_tests PROPERTIES CXX_EXTENSIONS OFF)

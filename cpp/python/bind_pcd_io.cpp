@@ -5,7 +5,7 @@
 
 namespace catmanip::bindings {
 
-void bind_io(py::module_& m) {
+void bind_pcd_io(py::module_& m) {
   m.def(
       "read_pcd",
       [](const std::string& path) {

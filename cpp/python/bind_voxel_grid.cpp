@@ -5,7 +5,7 @@
 
 namespace catmanip::bindings {
 
-void bind_filters(py::module_& m) {
+void bind_voxel_grid(py::module_& m) {
   m.def(
       "voxel_grid",
       [](const py::object& points, const py::object& colors, double leaf_size) {

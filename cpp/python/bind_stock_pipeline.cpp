@@ -5,7 +5,7 @@
 
 namespace catmanip::bindings {
 
-void bind_bench(py::module_& m) {
+void bind_stock_pipeline(py::module_& m) {
   m.def(
       "stock_pcl_pipeline",
       [](const py::object& points, double leaf_size, double distance_threshold, double min_height,

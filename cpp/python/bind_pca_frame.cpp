@@ -5,7 +5,7 @@
 
 namespace catmanip::bindings {
 
-void bind_pca(py::module_& m) {
+void bind_pca_frame(py::module_& m) {
   py::class_<perception::PcaParams>(m, "PcaParams")
       .def(py::init<>())
       .def_readwrite("reference_axes", &perception::PcaParams::reference_axes)
