@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.task_plan: obstacles from an observed frame; catmanip.decision."""
+"""catmanip.robot.scene_obstacles: obstacles from an observed frame; robot placement; catmanip.decision."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
 from catmanip.io.truth import SceneTruth
 from catmanip.perception import observe_scene
-from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement, scene_obstacles
+from catmanip.robot.scene_obstacles import scene_obstacles
+from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement
 
 
 def _inside(obstacle, p: np.ndarray) -> bool:

@@ -2,8 +2,9 @@
 """The robot: models (iiwa14, panda) with kinematics, limits and self-collision (:mod:`catmanip.robot.model`),
 inverse kinematics with placo (:mod:`catmanip.robot.ik`), the collision world with coal
 (:mod:`catmanip.robot.collision`), planning with OMPL (:mod:`catmanip.robot.planning`), retiming with toppra
-(:mod:`catmanip.robot.retiming`), the timed trajectory they produce (:mod:`catmanip.robot.trajectory`), and
-decisions turned into one task trajectory (:mod:`catmanip.robot.task_plan`). Planning a recording end to end,
+(:mod:`catmanip.robot.retiming`), the timed trajectory they produce (:mod:`catmanip.robot.trajectory`), the
+collision world of an observed scene (:mod:`catmanip.robot.scene_obstacles`), and decisions turned into one
+task trajectory (:mod:`catmanip.robot.task_plan`). Planning a recording end to end,
 from its frames to the plan, is :mod:`catmanip.pipeline`.
 
 The names below are loaded from their module on first use, so that importing one module of the package
@@ -30,6 +31,7 @@ if TYPE_CHECKING:
     )
     from catmanip.robot.planning import PLANNERS, plan_motion, plan_path
     from catmanip.robot.retiming import retime
+    from catmanip.robot.scene_obstacles import scene_obstacles
     from catmanip.robot.task_plan import (
         DEFAULT_T_WORLD_BASE,
         RobotPlacement,
@@ -37,7 +39,6 @@ if TYPE_CHECKING:
         TaskPlan,
         ToolSymmetry,
         plan_task,
-        scene_obstacles,
         task_symmetry,
     )
     from catmanip.robot.trajectory import MAX_FILE_DT, JointTrajectory, sample_times
@@ -67,7 +68,7 @@ _EXPORTS: dict[str, str] = {
     "TaskPlan": "task_plan",
     "ToolSymmetry": "task_plan",
     "plan_task": "task_plan",
-    "scene_obstacles": "task_plan",
+    "scene_obstacles": "scene_obstacles",
     "task_symmetry": "task_plan",
     "MAX_FILE_DT": "trajectory",
     "JointTrajectory": "trajectory",

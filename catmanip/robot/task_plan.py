@@ -2,8 +2,9 @@
 """From two decisions to one robot trajectory: grasp, lift, carry, place, release, retreat.
 
 The low-level policy of the paper (MoveIt there). Inputs are world-frame: obstacles built from what the
-camera saw (:func:`scene_obstacles`), the frames the decisions are expressed in (PCA frames of observed
-objects, or a simulator's object frames) and the robot's calibrated placement (:class:`RobotPlacement`).
+camera saw (:func:`~catmanip.robot.scene_obstacles.scene_obstacles`), the frames the decisions are expressed
+in (PCA frames of observed objects, or a simulator's object frames) and the robot's calibrated placement
+(:class:`RobotPlacement`).
 
 Motions, in order (each one a :class:`Segment`):
 
@@ -33,10 +34,11 @@ a segment needs (hand and grasped object, carried object and table or target) al
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +48,6 @@ from catmanip._checks import check_transform
 from catmanip._geometry import interpolate_pose, pose, rot_z, rotation_about, rotation_angle, translated
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
-from catmanip.perception import SceneObservation
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel
@@ -61,7 +62,6 @@ __all__ = [
     "TaskPlan",
     "ToolSymmetry",
     "plan_task",
-    "scene_obstacles",
     "task_symmetry",
 ]
 
@@ -135,96 +135,6 @@ class RobotPlacement:
             raise DataFileError(
                 f"'{path}': expected JSON with robot, T_world_base (4x4) and T_world_camera (4x4 or null): {err}"
             ) from None
-
-
-# ------------------------------------------------------------------------------------------------- scene
-
-
-def scene_obstacles(
-    observation: SceneObservation,
-    T_world_camera: np.ndarray,
-    *,
-    names: Mapping[int, str] | None = None,
-    cloud: np.ndarray | None = None,
-    table_thickness: float = 0.05,
-    table_margin: float = 0.3,
-    below_tolerance: float = 0.01,
-) -> list[Obstacle]:
-    """Collision obstacles (world frame) from a segmented frame: the table and one hull per object.
-
-    Each object becomes the convex hull of its observed points together with their projections on the
-    support plane (the camera sees only the front of an object; the hull reaches down to the table so the
-    arm does not pass under it). The table is a box ``table_thickness`` thick under the plane, spanning the
-    plane's inlier points when ``cloud`` is given (the points the observation was made from), else the
-    objects' footprint enlarged by ``table_margin`` on every side.
-
-    Args:
-        observation: A :class:`~catmanip.perception.SceneObservation`.
-        T_world_camera: (4, 4) camera pose.
-        names: Obstacle name per object id (default ``"object_<id>"``); the table is ``"table"``.
-        cloud: (H, W, 3) or (N, 3) camera-frame points the observation came from, or None.
-
-    Raises:
-        InputError: An object reaches more than ``below_tolerance`` below the table plane (its points are
-            not on the table: wrong plane or wrong camera pose), an object with too few points for a hull,
-            or a bad argument.
-    """
-    if not isinstance(observation, SceneObservation):
-        raise InputError(f"observation: expected a SceneObservation, got {type(observation).__name__}")
-    T_wc = _check_T(T_world_camera, "T_world_camera")
-    names = dict(names or {})
-    n_c = observation.plane.normal
-    d_c = float(observation.plane.coefficients[3])
-    R, t = T_wc[:3, :3], T_wc[:3, 3]
-    normal = R @ n_c  # world, toward the camera (up)
-    out: list[Obstacle] = []
-    footprint = []
-    for o in observation.objects:
-        name = names.get(o.id, f"object_{o.id}")
-        if o.min_height < -below_tolerance:
-            raise InputError(
-                f"object {name!r} reaches {-o.min_height * 100:.1f} cm below the table plane: it cannot "
-                "intersect the table; check the plane fit and the camera pose"
-            )
-        P = np.asarray(o.points, dtype=np.float64)
-        h = P @ n_c + d_c
-        base = P - np.outer(h, n_c)
-        pts = np.vstack([P, base]) @ R.T + t
-        if len(pts) < 8:
-            raise InputError(f"object {name!r} has {len(o.points)} points: too few for a hull")
-        try:
-            out.append(Obstacle.hull(pts, name=name))
-        except InputError as err:
-            raise InputError(f"object {name!r}: {err}") from None
-        footprint.append(base @ R.T + t)
-    # table frame: z along the normal, x along the world x projected into the plane
-    x = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
-    if np.linalg.norm(x) < 1e-6:
-        x = np.array([0.0, 1.0, 0.0]) - normal[1] * normal
-    x /= np.linalg.norm(x)
-    y = np.cross(normal, x)
-    origin = R @ (-d_c * n_c) + t  # the point of the plane nearest the camera origin
-    if cloud is not None:
-        C = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
-        inl = np.asarray(observation.plane.inliers).reshape(-1)
-        if inl.shape[0] != C.shape[0]:
-            raise InputError(
-                f"cloud: expected the {inl.shape[0]} points the observation was made from, got {C.shape[0]}"
-            )
-        support = C[inl] @ R.T + t
-        margin = 0.0
-    else:
-        support = np.vstack(footprint) if footprint else origin[None]
-        margin = table_margin
-    uv = (support - origin) @ np.column_stack([x, y])
-    lo, hi = uv.min(axis=0) - margin, uv.max(axis=0) + margin
-    centre_uv = 0.5 * (lo + hi)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, normal])
-    T[:3, 3] = origin + centre_uv[0] * x + centre_uv[1] * y - 0.5 * table_thickness * normal
-    half = (0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1]), 0.5 * table_thickness)
-    out.insert(0, Obstacle.box(half, T, name="table"))
-    return out
 
 
 def _to_base(obstacles: Sequence[Obstacle], T_base_world: np.ndarray) -> list[Obstacle]:
@@ -487,7 +397,8 @@ def plan_task(
     Args:
         robot: The arm (:func:`~catmanip.robot.load_iiwa14`, :func:`~catmanip.robot.load_panda`).
         obstacles: World-frame obstacles; the grasped and the target objects must be among them by name
-            (see :func:`scene_obstacles`), so that the tool can be attached and its contacts allowed.
+            (see :func:`~catmanip.robot.scene_obstacles.scene_obstacles`), so that the tool can be attached
+            and its contacts allowed.
         grasp: The step-1 decision (tool :data:`~catmanip.decision.HAND`, target = the object to grasp).
         place: The step-2 decision (tool = the grasped object).
         frames: World poses (4, 4) of the objects' frames the decisions are expressed in, by name (PCA frames
@@ -510,29 +421,87 @@ def plan_task(
         IKError: A keypose is out of reach, or all its IK solutions collide (message: which and where).
         PlanningError: No collision-free path within ``timeout``, or a straight segment needs a wrist flip.
     """
+    tool, target = _check_decisions(grasp, place, obstacles, frames)
+    for k, v in (("approach", approach), ("lift", lift), ("gripper_time", gripper_time)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{k}: expected a positive number, got {v!r}")
+    T_world_base = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
+    release = grasp.task in RELEASING_TASKS if release is None else bool(release)
+    T_world_tool = _check_T(frames[tool], f"frames[{tool!r}]")
+    T_world_target = _check_T(frames[target], f"frames[{target!r}]")
+    P = _Planner(robot, T_world_base, seed, planner, timeout)
+    task = _task(P, obstacles, tool, target, q_start, release, approach, lift, gripper_time)
+    # keyposes first (IK only, cheap), nearest the decided ones first; the first candidate whose keyposes all
+    # have collision-free IK is planned, and a planning failure moves on to the next candidate
+    errors: list[Exception] = []
+    candidates = _candidates(P, task, grasp, place, T_world_tool, T_world_target, symmetry, errors)
+    for candidate in itertools.islice(candidates, max(1, max_plans)):
+        try:
+            return _plan_segments(P, task, candidate)
+        except (IKError, PlanningError) as err:
+            errors.append(err)
+    raise _failure(errors, symmetry) from None
+
+
+def _check_decisions(
+    grasp: Decision, place: Decision, obstacles: Sequence[Obstacle], frames: Mapping[str, np.ndarray]
+) -> tuple[str, str]:
+    """The tool and the target of two consistent decisions, both among the obstacles and the frames."""
     if grasp.step != 1 or grasp.tool != HAND or place.step != 2:
         raise InputError("plan_task: expected the step-1 (hand) decision then the step-2 decision")
     if place.tool != grasp.target:
         raise InputError(
             f"plan_task: step 2 must move the grasped object {grasp.target!r}, got tool {place.tool!r}"
         )
-    tool, target = place.tool, place.target
-    by_name = {o.name: o for o in obstacles}
-    for nm in (tool, target):
-        if nm not in by_name:
+    names = {o.name for o in obstacles}
+    for nm in (place.tool, place.target):
+        if nm not in names:
             raise InputError(
-                f"plan_task: no obstacle named {nm!r} among {sorted(by_name)}: the object was not observed"
+                f"plan_task: no obstacle named {nm!r} among {sorted(names)}: the object was not observed"
             )
         if nm not in frames:
             raise InputError(f"plan_task: no frame for {nm!r}; frames has {sorted(frames)}")
-    for k, v in (("approach", approach), ("lift", lift), ("gripper_time", gripper_time)):
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{k}: expected a positive number, got {v!r}")
-    T_wb = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
-    release = grasp.task in RELEASING_TASKS if release is None else bool(release)
-    T_w_obj = _check_T(frames[tool], f"frames[{tool!r}]")
-    T_w_target = _check_T(frames[target], f"frames[{target!r}]")
-    P = _Planner(robot, T_wb, seed, planner, timeout)
+    return place.tool, place.target
+
+
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """What stays the same over the candidate keyposes of one :func:`plan_task` call."""
+
+    base_world: CollisionWorld  # the scene, base frame
+    near_tool: CollisionWorld  # the scene, the hand allowed to touch the tool
+    free_tool: CollisionWorld  # the scene without the tool (it is carried)
+    tool_obstacle: Obstacle  # the tool as the caller gave it (world frame)
+    hand_pairs: tuple[tuple[str, str], ...]
+    tool: str
+    target: str
+    q0: np.ndarray
+    release: bool
+    approach: float
+    lift: float
+    gripper_time: float
+
+    def carrying(self, T_world_tcp: np.ndarray, tcp_frame: str) -> CollisionWorld:
+        """The scene with the tool held by the tcp at ``T_world_tcp`` (its grasp), the hand allowed to touch
+        it."""
+        T_tcp_obst = np.linalg.inv(T_world_tcp) @ self.tool_obstacle.T_base_obstacle  # the tool in the world
+        held = Attachment(self.tool_obstacle.moved(T_tcp_obst), frame=tcp_frame)
+        return self.free_tool.attach(held).allow(*self.hand_pairs)
+
+
+def _task(
+    P: _Planner,
+    obstacles: Sequence[Obstacle],
+    tool: str,
+    target: str,
+    q_start: object,
+    release: bool,
+    approach: float,
+    lift: float,
+    gripper_time: float,
+) -> _Task:
+    """The scene's collision worlds (base frame) and the checked start configuration."""
+    robot = P.robot
     base_world = CollisionWorld(robot, _to_base(obstacles, P.T_base_world))
     q0 = robot.q_home if q_start is None else robot.check_q(q_start, "q_start")
     if not robot.in_limits(q0, tol=1e-9):
@@ -542,88 +511,97 @@ def plan_task(
             f"q_start: the start configuration collides with the scene or itself "
             f"({base_world.colliding_pairs(q0)[:3]}); move the robot clear first"
         )
-    hand_pairs = [(h, tool) for h in P.hand]
+    hand_pairs = tuple((h, tool) for h in P.hand)
     free_tool = base_world.without(tool)
-    tool_obst = by_name[tool]
-    tool_obst_w = tool_obst.T_base_obstacle  # world frame (the caller's obstacles are in the world)
-
-    def carrying(T_world_tcp: np.ndarray) -> CollisionWorld:
-        T_tcp_obst = np.linalg.inv(T_world_tcp) @ tool_obst_w
-        return free_tool.attach(Attachment(tool_obst.moved(T_tcp_obst), frame=robot.tcp_frame))
-
-    T_place0 = T_w_target @ place.T_target_tool
-    up = np.array([0.0, 0.0, 1.0])
     near_tool = base_world.allow(*hand_pairs)
-    task = _Task(
-        base_world, near_tool, tuple(hand_pairs), tool, target, q0, release, approach, lift, gripper_time
-    )
-    errors: list[Exception] = []
-    tried = 0
-    # keyposes first (IK only, cheap), in order of distance from the decided ones; the first candidate whose
-    # keyposes all have collision-free IK is planned; a planning failure moves on to the next candidate
+    tool_obstacle = {o.name: o for o in obstacles}[tool]  # the caller's obstacles are in the world frame
+    return _Task(
+        base_world, near_tool, free_tool, tool_obstacle, hand_pairs, tool, target, q0, release, approach,
+        lift, gripper_time,
+    )  # fmt: skip
+
+
+def _candidates(
+    P: _Planner,
+    task: _Task,
+    grasp: Decision,
+    place: Decision,
+    T_world_tool: np.ndarray,
+    T_world_target: np.ndarray,
+    symmetry: ToolSymmetry | None,
+    errors: list[Exception],
+) -> Iterator[_Candidate]:
+    """The candidate keyposes whose IK succeeds, nearest the decided ones first (lazily: each is computed
+    when the previous one failed to plan). For each grasp (the decided one turned about the tool's symmetry
+    axis, and half a turn about the approach axis) that the hand reaches along its straight approach, the
+    place poses (the decided one turned about the tool's symmetry axis) reachable carrying the tool. IK and
+    approach failures are appended to ``errors``."""
+    T_place0 = T_world_target @ place.T_target_tool
+    up = np.array([0.0, 0.0, 1.0])
     for flipped, theta in _grasp_candidates(symmetry):
-        T_grasp = T_w_obj @ _about(symmetry, theta) @ grasp.T_target_tool
+        T_grasp = T_world_tool @ _about(symmetry, theta) @ grasp.T_target_tool
         if flipped:
             T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
-        T_pre = translated(T_grasp, -approach * T_grasp[:3, 2])
-        # the grasp's IK and the straight approach to it; other IK branches (random seeds) when the approach
-        # line runs into a joint limit or needs a wrist flip
-        found = None
-        for attempt in range(3):
-            seed_q = q0 if attempt == 0 else P.random_q([P.seed, 7919, attempt])
-            try:
-                q_grasp = P.ik(near_tool, T_grasp, seed_q, "grasp")
-                q_pre = P.ik(base_world, T_pre, q_grasp, "pre-grasp")
-                t_app = time.perf_counter()
-                W = P.straight(near_tool, T_pre, T_grasp, q_pre, "approach")
-                found = (q_grasp, q_pre, W, time.perf_counter() - t_app)
-                break
-            except (IKError, PlanningError) as err:
-                errors.append(err)
-                if isinstance(err, IKError) and attempt == 0 and "out of reach" in str(err):
-                    break  # no branch reaches it
-        if found is None:
+        T_pre = translated(T_grasp, -task.approach * T_grasp[:3, 2])
+        reached = _reach_grasp(P, task, T_grasp, T_pre, errors)
+        if reached is None:
             continue
-        q_grasp, q_pre, W_approach, approach_s = found
-        T_world_tcp = T_wb @ robot.fk(q_grasp)
-        T_tcp_tool = np.linalg.inv(T_world_tcp) @ T_w_obj  # measured: fk of the grasp
-        carry_world = carrying(T_world_tcp).allow(*hand_pairs)
+        q_grasp, q_pre, W_approach, approach_s = reached
+        T_world_tcp = P.T_world_base @ P.robot.fk(q_grasp)
+        T_tcp_tool = np.linalg.inv(T_world_tcp) @ T_world_tool  # measured: fk of the grasp
+        carry_world = task.carrying(T_world_tcp, P.robot.tcp_frame)
         # what the tool rests on or leans against when grasped (the table, an object segmented off it) may
         # touch it while it is lifted off: the obstacles of the (held tool, obstacle) pairs in contact
-        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
-        place_world = carry_world.allow((tool, target))
+        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == task.tool}))
+        place_world = carry_world.allow((task.tool, task.target))
         for phi in _place_angles(symmetry):
             T_world_tool_place = T_place0 @ _about(symmetry, phi)
             T_place = T_world_tool_place @ np.linalg.inv(T_tcp_tool)
-            T_pre_place = translated(T_place, approach * up)
+            T_pre_place = translated(T_place, task.approach * up)
             try:
                 q_pre_place = P.ik(carry_world, T_pre_place, q_grasp, "pre-place")
                 P.ik(place_world, T_place, q_pre_place, "place")
             except IKError as err:
                 errors.append(err)
                 continue
-            tried += 1
-            cand = _Candidate(
+            yield _Candidate(
                 flipped, theta, phi, T_grasp, T_pre, T_place, T_pre_place, T_tcp_tool, T_world_tool_place,
                 q_pre, q_pre_place, W_approach, approach_s, carry_world, place_world, resting,
             )  # fmt: skip
-            try:
-                return _plan_segments(P, task, cand)
-            except (IKError, PlanningError) as err:
-                errors.append(err)
-            if tried >= max_plans:
-                break
-        if tried >= max_plans:
-            break
+
+
+def _reach_grasp(
+    P: _Planner, task: _Task, T_grasp: np.ndarray, T_pre: np.ndarray, errors: list[Exception]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
+    """The grasp's IK, the pre-grasp's and the straight approach between them, trying other IK branches
+    (random seeds) when the approach runs into a joint limit or needs a wrist flip: ``(q_grasp, q_pre,
+    approach waypoints, seconds the approach took)``, or None (the failures appended to ``errors``)."""
+    for attempt in range(3):
+        seed_q = task.q0 if attempt == 0 else P.random_q([P.seed, 7919, attempt])
+        try:
+            q_grasp = P.ik(task.near_tool, T_grasp, seed_q, "grasp")
+            q_pre = P.ik(task.base_world, T_pre, q_grasp, "pre-grasp")
+            t_app = time.perf_counter()
+            W = P.straight(task.near_tool, T_pre, T_grasp, q_pre, "approach")
+            return q_grasp, q_pre, W, time.perf_counter() - t_app
+        except (IKError, PlanningError) as err:
+            errors.append(err)
+            if isinstance(err, IKError) and attempt == 0 and "out of reach" in str(err):
+                return None  # no branch reaches it
+    return None
+
+
+def _failure(errors: list[Exception], symmetry: ToolSymmetry | None) -> Exception:
+    """The error that says most about why no candidate could be planned, with the count and another one."""
     if not errors:  # no candidate at all (cannot happen with the defaults)
-        raise PlanningError("plan_task: no candidate keyposes to try")
+        return PlanningError("plan_task: no candidate keyposes to try")
     planning = [e for e in errors if isinstance(e, PlanningError)]
     main = planning[-1] if planning else errors[0]  # a planning failure says more than an IK one
-    raise type(main)(
+    return type(main)(
         f"{main} [{len(errors)} candidate keyposes failed in all (the grasp turned about the approach axis"
         f"{' and the tool about its symmetry axis' if symmetry else ''}); "
         f"{'first' if main is not errors[0] else 'last'}: {errors[0] if main is not errors[0] else errors[-1]}]"
-    ) from None
+    )
 
 
 def _about(symmetry: ToolSymmetry | None, angle: float) -> np.ndarray:
@@ -645,22 +623,6 @@ def _grasp_candidates(symmetry: ToolSymmetry | None) -> list[tuple[bool, float]]
 
 def _place_angles(symmetry: ToolSymmetry | None) -> list[float]:
     return _ordered(symmetry.place_angles) if symmetry else [0.0]
-
-
-@dataclass(frozen=True, eq=False)
-class _Task:
-    """What stays the same over the candidate keyposes of one :func:`plan_task` call."""
-
-    base_world: CollisionWorld  # the scene, base frame
-    near_tool: CollisionWorld  # the scene, the hand allowed to touch the tool
-    hand_pairs: tuple[tuple[str, str], ...]
-    tool: str
-    target: str
-    q0: np.ndarray
-    release: bool
-    approach: float
-    lift: float
-    gripper_time: float
 
 
 @dataclass(frozen=True, eq=False)
