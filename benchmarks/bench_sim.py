@@ -4,7 +4,7 @@
 
 Part 1, render (one core, see ``_one_core.py``). A 640x480 frame of a table with 8 objects from
 :mod:`catmanip.sim.objects` (one of each task and distractor category, train split, seeded) and the hand,
-in a :class:`~catmanip.sim.world.World` with a camera from :func:`~catmanip.sim.world.sample_camera`.
+in a :class:`~catmanip.sim.world.World` with a camera from :func:`~catmanip.sim.layout.sample_camera`.
 
 - MuJoCo: ``World.render(segmentation=False)`` (RGB + depth) and ``render(segmentation=True)`` (RGB + depth
   + instance ids);
@@ -47,7 +47,9 @@ import numpy as np
 from _timing import timed_interleaved
 
 from catmanip.sim import objects as fam
-from catmanip.sim.world import World, look_at, sample_camera, sample_layout, select_gl_backend
+from catmanip.sim.gl import select_gl_backend
+from catmanip.sim.layout import look_at, sample_camera, sample_layout
+from catmanip.sim.world import World
 
 HAVE_OPEN3D = importlib.util.find_spec("open3d") is not None
 REPO = Path(__file__).resolve().parents[1]
@@ -261,7 +263,7 @@ if hasattr(os, "sched_setaffinity"):
     cpus = sorted(os.sched_getaffinity(0))
 else:
     cpus = list(range(os.cpu_count() or 1))
-from catmanip.sim.world import select_gl_backend
+from catmanip.sim.gl import select_gl_backend
 select_gl_backend()
 from catmanip.sim.generate import generate_dataset
 out = {"cpus": cpus}

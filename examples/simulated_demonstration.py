@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from catmanip.sim.world import select_gl_backend
+from catmanip.sim.gl import select_gl_backend
 
 select_gl_backend()  # before MuJoCo loads: EGL, else OSMesa
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from catmanip.exceptions import RendererError
-from catmanip.sim.world import select_gl_backend
+from catmanip.sim.gl import select_gl_backend
 
 REPO = Path(__file__).parents[1]
 SCRIPT = REPO / "benchmarks" / "bench_sim.py"

@@ -27,7 +27,7 @@ def test_every_catmanip_error_is_exported_from_the_package():
 
 
 def test_no_catmanip_error_is_defined_outside_the_exceptions_module():
-    import catmanip.sim.world  # noqa: F401  (the renderer's error used to live there)
+    import catmanip.sim.world  # noqa: F401  (imports the GL and renderer modules, where errors used to live)
 
     def subclasses(cls: type) -> set[type]:
         out = set(cls.__subclasses__())

@@ -15,7 +15,7 @@ from catmanip import InputError, tasks
 from catmanip.io import open_recording
 from catmanip.io.truth import read_truth
 from catmanip.perception import observe_scene
-from catmanip.sim.world import select_gl_backend
+from catmanip.sim.gl import select_gl_backend
 
 select_gl_backend()
 

@@ -17,7 +17,8 @@ from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel, load_iiwa14, load_panda
 from catmanip.sim import objects as fam
 from catmanip.sim.execute import build_world, execute, execute_trajectory, judge, robot_bodies
-from catmanip.sim.world import KinematicBody, KinematicGeom, World
+from catmanip.sim.types import KinematicBody, KinematicGeom
+from catmanip.sim.world import World
 
 BOX = {"sx": 0.05, "sy": 0.07, "sz": 0.06}
 BOX_XY = np.array([0.0, 0.1])

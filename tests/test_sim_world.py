@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from catmanip.exceptions import InputError, RendererError
-from catmanip.sim.world import select_gl_backend
+from catmanip.sim.gl import select_gl_backend
 
 # MuJoCo reads MUJOCO_GL on its first import: choose the backend before anything imports it.
 try:
@@ -23,9 +23,11 @@ except RendererError as _err:  # pragma: no cover - machines without EGL / OSMes
 
 from catmanip.io.camera import CameraIntrinsics
 from catmanip.perception import depth_to_cloud, observe_scene
+from catmanip.sim.layout import look_at, sample_camera, sample_layout
 from catmanip.sim.noise import apply_depth_noise
+from catmanip.sim.render import RenderOutput
 from catmanip.sim.types import Mesh, ObjectModel
-from catmanip.sim.world import RenderOutput, World, look_at, sample_camera, sample_layout
+from catmanip.sim.world import World
 
 TABLE = (1.2, 0.8)
 DEFAULT_K = CameraIntrinsics(640, 480, 615.0, 615.0, 319.5, 239.5)
@@ -122,17 +124,17 @@ def test_gl_backend_is_set_and_mujoco_imports() -> None:
 
 
 def test_select_gl_backend_names_what_it_tried(monkeypatch: pytest.MonkeyPatch) -> None:
-    from catmanip.sim import world as world_module
+    from catmanip.sim import gl as gl_module
 
     monkeypatch.delenv("MUJOCO_GL")
     monkeypatch.delitem(sys.modules, "mujoco", raising=False)  # as if mujoco had not been imported yet
-    monkeypatch.setattr(world_module, "_probe_backend", lambda name, timeout=60.0: (False, "no library"))
+    monkeypatch.setattr(gl_module, "_probe_backend", lambda name, timeout=60.0: (False, "no library"))
     with pytest.raises(RendererError) as info:
         select_gl_backend()
     message = str(info.value)
     for part in ("MUJOCO_GL=egl", "MUJOCO_GL=osmesa", "libegl1 libgl1-mesa-dri", "libosmesa6"):
         assert part in message
-    monkeypatch.setattr(world_module, "_probe_backend", lambda name, timeout=60.0: (name == "osmesa", "no"))
+    monkeypatch.setattr(gl_module, "_probe_backend", lambda name, timeout=60.0: (name == "osmesa", "no"))
     assert select_gl_backend() == "osmesa"
     assert os.environ["MUJOCO_GL"] == "osmesa"
 

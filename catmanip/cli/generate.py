@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from catmanip.sim.generate import check_request, generate_dataset, summarize
-    from catmanip.sim.world import select_gl_backend
+    from catmanip.sim.gl import select_gl_backend
 
     check_request(args.task, args.split, args.count, args.workers, args.out, args.overwrite)
     select_gl_backend()  # fail early, with the fix, if no offscreen GL works

@@ -1,5 +1,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """The simulated world: procedural object families (:mod:`catmanip.sim.objects`), user meshes
-(:mod:`catmanip.sim.meshio`), the MuJoCo world and its RGB-D renderer (:mod:`catmanip.sim.world`), the depth
-noise model (:mod:`catmanip.sim.noise`), and batch generation of demonstrations and test scenes
-(:mod:`catmanip.sim.generate`). Submodules are imported on demand: MuJoCo loads only with the world."""
+(:mod:`catmanip.sim.meshio`), the MuJoCo world (:mod:`catmanip.sim.world`) with its MJCF writer
+(:mod:`catmanip.sim.mjcf`), RGB-D renderer (:mod:`catmanip.sim.render`) and GL back-end
+(:mod:`catmanip.sim.gl`), the scene layout (:mod:`catmanip.sim.layout`), the depth noise model
+(:mod:`catmanip.sim.noise`), batch generation of demonstrations and test scenes (:mod:`catmanip.sim.generate`)
+and the execution of robot trajectories (:mod:`catmanip.sim.execute`, :mod:`catmanip.sim.run_plan`).
+Submodules are imported on demand: MuJoCo loads only with the world."""

@@ -146,7 +146,7 @@ def sample_scene(
     agent: str = "hand",
 ) -> SceneSetup:
     """A random scene of ``task``: its objects, 1-5 distractors (plus ``extra`` user objects), the agent."""
-    from catmanip.sim.world import sample_camera, sample_layout
+    from catmanip.sim.layout import sample_camera, sample_layout
 
     roles = tuple(m for m in extra if m.category in TASK_CATEGORIES)
     others = [m for m in extra if m.category not in TASK_CATEGORIES]

@@ -2,7 +2,7 @@
 """Executing a robot's joint trajectory in the simulated world: grasp, carry, release, settle, judge.
 
 The robot in MuJoCo (the choice): **kinematic replay**. Every collision geometry of the arm and its
-gripper becomes one MuJoCo mocap body (a :class:`~catmanip.sim.world.KinematicBody`) whose pose is set
+gripper becomes one MuJoCo mocap body (a :class:`~catmanip.sim.types.KinematicBody`) whose pose is set
 from the forward kinematics of ``q(t)`` before every 2 ms physics step, ``q`` interpolated linearly
 between the trajectory's samples. The arm is thus position-controlled and infinitely stiff: it follows
 the trajectory exactly, whatever it touches, and an arm that sweeps through an object pushes it out of
@@ -50,9 +50,11 @@ import numpy as np
 import pinocchio as pin
 
 from catmanip import tasks
+from catmanip._checks import check_transform
 from catmanip.exceptions import InputError
-from catmanip.sim.types import AGENT_CATEGORIES, ObjectModel
-from catmanip.sim.world import KinematicBody, KinematicGeom, World, _check_pose, _mujoco
+from catmanip.sim.gl import import_mujoco
+from catmanip.sim.types import AGENT_CATEGORIES, KinematicBody, KinematicGeom, ObjectModel
+from catmanip.sim.world import World
 
 if TYPE_CHECKING:
     from catmanip.io.recording import RecordingWriter
@@ -171,7 +173,7 @@ def robot_bodies(
     Raises:
         InputError: bad pose or ``q``, or an unsupported geometry type.
     """
-    T = _check_pose(T_world_base, "T_world_base")
+    T = check_transform(T_world_base, "T_world_base")
     qa = robot.q_home if q is None else robot.check_q(q)
     kin = _Kinematics(robot, T, prefix)
     poses = kin.poses(np.asarray(qa, dtype=np.float64))
@@ -486,7 +488,7 @@ def execute_trajectory(
     """
     if not isinstance(world, World):
         raise InputError(f"world: expected a catmanip.sim.world.World, got {type(world).__name__}")
-    T_base = _check_pose(T_world_base, "T_world_base")
+    T_base = check_transform(T_world_base, "T_world_base")
     ta, qa, ga = _check_inputs(robot, t, q, gripper)
     for name, value, lo_ok in (("settle_time", settle_time, 0.0), ("frame_period", frame_period, None)):
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -588,7 +590,7 @@ def execute_trajectory(
 
     def close_gripper(now: float) -> None:
         nonlocal held, open_event
-        _mujoco().mj_kinematics(world.model, world.data)
+        import_mujoco().mj_kinematics(world.model, world.data)
         T_world_tcp = world.kinematic_poses()[kin.tcp_name]
         T_tcp_world = np.linalg.inv(T_world_tcp)
         poses = world.object_poses()
@@ -616,7 +618,7 @@ def execute_trajectory(
 
     # Start: the robot at q[0], welds released, contacts computed.
     set_q(qa[0])
-    _mujoco().mj_forward(world.model, world.data)
+    import_mujoco().mj_forward(world.model, world.data)
     t0, t_end = float(ta[0]), float(ta[-1])
     n_steps = math.floor((t_end - t0) / dt + 1e-9)
     elapsed = 0.0

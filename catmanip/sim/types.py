@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Data types shared by the simulated world: meshes, object models and scene layouts.
+"""Data types shared by the simulated world: meshes, object models and kinematic bodies.
 
 Frames: every object model is described in its own frame, origin at the centre of its footprint on the
 support surface (the object rests on z = 0), z up. Poses are 4x4 float64 ``T_a_b``; metres, radians.
@@ -66,3 +66,50 @@ class ObjectModel:
     def height(self) -> float:
         """Height of the visual mesh above its base, metres."""
         return float(self.visual.vertices[:, 2].max())
+
+
+#: Primitive kinds of :class:`KinematicGeom` and the number of ``size`` values each takes.
+KINEMATIC_SIZES = {"box": 3, "cylinder": 2, "sphere": 1, "mesh": 0}
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicGeom:
+    """One geometry of a :class:`KinematicBody`, in MuJoCo's conventions.
+
+    Attributes:
+        kind: ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"mesh"``.
+        size: MuJoCo's sizes, metres: box half-extents (3), cylinder (radius, half-length) with the axis
+            along the geom's z, centred on its origin (2), sphere (radius,) (1); empty for a mesh.
+        T_body_geom: (4, 4) pose of the geometry in its body's frame.
+        vertices: (V >= 4, 3) mesh vertices in the geometry frame (metres), only for ``"mesh"``; MuJoCo
+            renders and collides their convex hull.
+    """
+
+    kind: str
+    size: tuple[float, ...] = ()
+    T_body_geom: np.ndarray = field(default_factory=lambda: np.eye(4))
+    vertices: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicBody:
+    """A body whose pose is set, never simulated: a MuJoCo mocap body with contact geometry.
+
+    It is infinitely stiff: it pushes objects it moves into (contacts with objects and agents' targets,
+    like the agents' collision geometry: not with the table or other kinematic bodies) and is rendered in
+    ``color``. Gravity and contacts do not move it; :meth:`World.set_kinematic_poses` does.
+
+    Attributes:
+        name: Unique among the world's objects and kinematic bodies (e.g. ``"robot/iiwa_link_3_0"``).
+        geoms: Its geometries (none for a bare frame, e.g. a grasp frame objects are welded to).
+        T_world_body: (4, 4) initial pose.
+        color: RGB 0-255 of its geometries.
+        weldable: Compile a weld equality to every free object, so that :meth:`World.weld` can attach
+            objects to it.
+    """
+
+    name: str
+    geoms: tuple[KinematicGeom, ...] = ()
+    T_world_body: np.ndarray = field(default_factory=lambda: np.eye(4))
+    color: tuple[int, int, int] = (235, 125, 40)
+    weldable: bool = False
