@@ -30,7 +30,7 @@ if(SKBUILD OR CATMANIP_BUILD_PYTHON)
     cpp/python/bind_scene.cpp
     cpp/python/bind_stock_pipeline.cpp
     WITH_SOABI)
-  target_link_libraries(_perception PRIVATE catmanip::perception pybind11::headers)
+  target_link_libraries(_perception PRIVATE catmanip::perception catmanip::stock_pipeline pybind11::headers)
   set_target_properties(_perception PROPERTIES CXX_EXTENSIONS OFF CXX_VISIBILITY_PRESET hidden)
   install(TARGETS _perception LIBRARY DESTINATION catmanip COMPONENT python)
   # the robot descriptions travel in the wheel (catmanip/robots); an editable install reads the repository's

@@ -29,7 +29,6 @@ add_library(catmanip_perception
   src/resample.cpp
   src/pcd_io.cpp
   src/scene.cpp
-  src/stock_pipeline.cpp
 )
 add_library(catmanip::perception ALIAS catmanip_perception)
 set_target_properties(catmanip_perception PROPERTIES
@@ -46,6 +45,17 @@ target_include_directories(catmanip_perception PUBLIC
 target_link_libraries(catmanip_perception PUBLIC Eigen3::Eigen PRIVATE ${PCL_LIBRARIES})
 target_include_directories(catmanip_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(catmanip_perception PRIVATE ${PCL_DEFINITIONS})
+
+# The stock PCL pipeline, the reference of benchmarks/bench_perception.py: a private target that the
+# Python module links (catmanip._perception.stock_pcl_pipeline) and that is neither installed nor exported.
+add_library(catmanip_stock_pipeline STATIC EXCLUDE_FROM_ALL reference/stock_pipeline.cpp)
+add_library(catmanip::stock_pipeline ALIAS catmanip_stock_pipeline)
+set_target_properties(catmanip_stock_pipeline PROPERTIES POSITION_INDEPENDENT_CODE ON CXX_EXTENSIONS OFF)
+target_compile_options(catmanip_stock_pipeline PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -O3>)
+target_include_directories(catmanip_stock_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/reference)
+target_link_libraries(catmanip_stock_pipeline PUBLIC catmanip::perception PRIVATE ${PCL_LIBRARIES})
+target_include_directories(catmanip_stock_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(catmanip_stock_pipeline PRIVATE ${PCL_DEFINITIONS})
 
 if(CATMANIP_BUILD_TOOLS)
   add_executable(catmanip-segment tools/catmanip_segment.cpp)

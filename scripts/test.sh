@@ -18,6 +18,11 @@ ctest --test-dir build/cpp --output-on-failure -j "$jobs"
 echo "== C++: install and build tests/cmake_consumer against the installed package"
 rm -rf build/cpp-install build/consumer
 cmake --install build/cpp --prefix build/cpp-install > /dev/null
+# The stock-PCL reference pipeline belongs to the benchmark: no installed header, library or file names it.
+if grep -rlq stock_pcl_pipeline build/cpp-install; then
+  echo "the installed package contains the stock-PCL reference pipeline:"; grep -rl stock_pcl_pipeline build/cpp-install
+  exit 1
+fi
 cmake -S tests/cmake_consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$root/build/cpp-install" -Wno-dev > /dev/null
 cmake --build build/consumer
 build/consumer/catmanip_consumer

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include "catmanip/perception/stock_pipeline.hpp"
+#include "stock_pipeline.hpp"
 
 #include "common.hpp"
 
@@ -11,16 +11,16 @@ void bind_stock_pipeline(py::module_& m) {
       [](const py::object& points, double leaf_size, double distance_threshold, double min_height,
          double cluster_tolerance, int min_points) {
         const PointsArg p = points_arg(points, "points", true);
-        perception::StockPipelineParams params;
+        reference::StockPipelineParams params;
         params.leaf_size = leaf_size;
         params.distance_threshold = distance_threshold;
         params.min_height = min_height;
         params.cluster_tolerance = cluster_tolerance;
         params.min_points = min_points;
-        perception::StockPipelineResult r;
+        reference::StockPipelineResult r;
         {
           py::gil_scoped_release release;
-          r = perception::stock_pcl_pipeline(p.view(), params);
+          r = reference::stock_pcl_pipeline(p.view(), params);
         }
         Eigen::MatrixXd centroids(static_cast<long>(r.centroids.size()), 3);
         for (std::size_t i = 0; i < r.centroids.size(); ++i) centroids.row(static_cast<long>(i)) = r.centroids[i];

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include "catmanip/perception/stock_pipeline.hpp"
+#include "stock_pipeline.hpp"
 
 #include <pcl/common/centroid.h>
 #include <pcl/common/pca.h>
@@ -17,7 +17,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace catmanip::perception {
+namespace catmanip::reference {
 
 StockPipelineResult stock_pcl_pipeline(const PointsView& points, const StockPipelineParams& params) {
   if (!(params.leaf_size >= 1e-4 && params.distance_threshold > 0.0 && params.cluster_tolerance > 0.0 &&
@@ -85,4 +85,4 @@ StockPipelineResult stock_pcl_pipeline(const PointsView& points, const StockPipe
   return out;
 }
 
-}  // namespace catmanip::perception
+}  // namespace catmanip::reference

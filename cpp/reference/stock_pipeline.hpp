@@ -1,14 +1,17 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// \file stock_pipeline.hpp
-/// \brief The stock PCL pipeline (VoxelGrid + SACSegmentation + EuclideanClusterExtraction + PCA), kept
-/// as the reference that benchmarks and tests compare segment_scene() with.
+/// \brief The stock PCL pipeline (VoxelGrid + SACSegmentation + EuclideanClusterExtraction + PCA), the
+/// reference that benchmarks/bench_perception.py compares segment_scene() with. It is not part of the
+/// library: the private target catmanip_stock_pipeline is neither installed nor exported.
 #pragma once
 
 #include <vector>
 
 #include "catmanip/perception/types.hpp"
 
-namespace catmanip::perception {
+namespace catmanip::reference {
+
+using perception::PointsView;
 
 /// \brief Parameters of the stock pipeline.
 struct StockPipelineParams {
@@ -33,4 +36,4 @@ struct StockPipelineResult {
 /// \throws std::runtime_error when SACSegmentation finds no plane.
 StockPipelineResult stock_pcl_pipeline(const PointsView& points, const StockPipelineParams& params = {});
 
-}  // namespace catmanip::perception
+}  // namespace catmanip::reference
