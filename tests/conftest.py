@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Shared fixtures: the real sensor frames in ../shared/data (skipped with a reason where absent)."""
+"""Shared fixtures: the real sensor frames in ../shared/data (skipped with a reason where absent) and the
+robots (one instance per test module, as each module had before)."""
 
 from __future__ import annotations
 
@@ -24,3 +25,19 @@ def milk_pcd() -> Path:
 @pytest.fixture
 def mug_pcd() -> Path:
     return _real(MUG_PCD)
+
+
+@pytest.fixture(scope="module")
+def iiwa():
+    """The iiwa14 with its gripper (``catmanip.robot.load_iiwa14``)."""
+    from catmanip.robot import load_iiwa14
+
+    return load_iiwa14()
+
+
+@pytest.fixture(scope="module")
+def panda():
+    """example-robot-data's Panda (``catmanip.robot.load_panda``)."""
+    from catmanip.robot import load_panda
+
+    return load_panda()

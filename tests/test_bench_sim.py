@@ -8,8 +8,6 @@ MuJoCo and Open3D agree on depth and instance ids, and the demonstration counts 
 from __future__ import annotations
 
 import importlib.util
-import math
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +16,7 @@ import pytest
 
 from catmanip.exceptions import RendererError
 from catmanip.sim.gl import select_gl_backend
+from catmanip.testing import positive, result_line
 
 REPO = Path(__file__).parents[1]
 SCRIPT = REPO / "benchmarks" / "bench_sim.py"
@@ -34,20 +33,6 @@ if importlib.util.find_spec("open3d") is None:  # pragma: no cover - the optiona
 NUM = r"([\d.]+)"
 
 
-def _one(lines: list[str], pattern: str) -> re.Match[str]:
-    hits = [m for m in (re.search(pattern, ln) for ln in lines) if m]
-    assert len(hits) == 1, f"expected one RESULT line matching {pattern!r}, got {len(hits)}:\n" + "\n".join(
-        lines
-    )
-    return hits[0]
-
-
-def _pos(text: str) -> float:
-    v = float(text)
-    assert math.isfinite(v) and v > 0, text
-    return v
-
-
 def test_bench_sim_quick() -> None:
     proc = subprocess.run(
         [sys.executable, str(SCRIPT), "--quick"],
@@ -60,28 +45,28 @@ def test_bench_sim_quick() -> None:
     assert proc.returncode == 0, f"bench_sim.py exited {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT")]
     assert lines, f"bench_sim.py printed no RESULT lines:\n{proc.stdout}"
-    assert _one(lines, r"^RESULT status (\S+)").group(1) == "OK"
+    assert result_line(lines, r"^RESULT status (\S+)").group(1) == "OK"
     assert not [ln for ln in lines if ln.startswith("RESULT DISAGREEMENT")]
 
     # Render times and the ratios, which must be those of the printed medians (2 decimals).
-    m = _one(
+    m = result_line(
         lines,
         rf"^RESULT render 640x480 \(8 objects \+ hand \+ table, one core, .*\): MuJoCo RGB\+depth {NUM} ms, "
         rf"MuJoCo RGB\+depth\+seg {NUM} ms, Open3D raycast \(depth\+ids, scene build per frame\) {NUM} ms; "
         r"target MuJoCo RGB\+depth <= 50 ms: (PASS|FAIL)$",
     )
-    rgbd, seg, o3d = (_pos(m.group(i)) for i in (1, 2, 3))
-    m = _one(
+    rgbd, seg, o3d = (positive(m.group(i)) for i in (1, 2, 3))
+    m = result_line(
         lines,
         rf"^RESULT render ratio Open3D raycast \(depth\+ids\) / MuJoCo \(RGB\+depth\) = {NUM}x, "
         rf"/ MuJoCo \(RGB\+depth\+seg\) = {NUM}x$",
     )
-    r_rgbd, r_seg = _pos(m.group(1)), _pos(m.group(2))
+    r_rgbd, r_seg = positive(m.group(1)), positive(m.group(2))
     assert r_rgbd == pytest.approx(o3d / rgbd, rel=0.02, abs=0.01)
     assert r_seg == pytest.approx(o3d / seg, rel=0.02, abs=0.01)
 
     # The depth and instance agreement were checked, on most of the image.
-    m = _one(
+    m = result_line(
         lines,
         rf"^RESULT render agreement MuJoCo vs Open3D: depth checked on (\d+) pixels, median \|diff\| {NUM} mm "
         rf"\(< 1 mm: (PASS|FAIL)\); instance ids {NUM} % of (\d+) pixels \(> 99 %: (PASS|FAIL)\); Open3D t_hit "
@@ -94,21 +79,21 @@ def test_bench_sim_quick() -> None:
     assert inst_pct > 99.0 and inst_ok == "PASS"
 
     # Generation: 4 demonstrations with 2 workers (quick), 2 with 1 worker, not pinned.
-    m = _one(
+    m = result_line(
         lines,
         rf"^RESULT generation stack_small_on_large \(not pinned, (\d+) CPUs\): workers=2 4 demos in {NUM} s, "
         rf"{NUM} s per demo; workers=1 {NUM} s per demo over 2; parallel speed-up \(s per demo, workers=1 / "
         rf"workers=2\) {NUM}x$",
     )
     assert int(m.group(1)) >= 1
-    total, per_demo = _pos(m.group(2)), _pos(m.group(3))
-    _pos(m.group(4)), _pos(m.group(5))
+    total, per_demo = positive(m.group(2)), positive(m.group(3))
+    positive(m.group(4)), positive(m.group(5))
     assert per_demo == pytest.approx(total / 4, rel=0.05, abs=0.01)
-    m = _one(
+    m = result_line(
         lines,
         rf"^RESULT generation 80 demos with 2 workers: {NUM} s \(extrapolated linearly from 4\); target <= 240 s: "
         r"(PASS|FAIL); task criterion met by (\d+)/4 demos \((\d+) written\)$",
     )
-    assert _pos(m.group(1)) == pytest.approx(per_demo * 80, rel=0.05)
+    assert positive(m.group(1)) == pytest.approx(per_demo * 80, rel=0.05)
     assert int(m.group(4)) == 4  # every demonstration was written
     assert 0 <= int(m.group(3)) <= 4

@@ -8,7 +8,6 @@ agreement are.
 from __future__ import annotations
 
 import importlib.util
-import math
 import re
 import subprocess
 import sys
@@ -16,6 +15,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
+from catmanip.testing import positive, result_line
 
 BENCH = Path(__file__).parents[1] / "benchmarks"
 REAL_DIR = Path("/work/shared/data/real")
@@ -38,20 +39,6 @@ def _run(script: str, *args: str) -> list[str]:
     return lines
 
 
-def _one(lines: list[str], pattern: str) -> re.Match[str]:
-    hits = [m for m in (re.search(pattern, ln) for ln in lines) if m]
-    assert len(hits) == 1, f"expected one RESULT line matching {pattern!r}, got {len(hits)}:\n" + "\n".join(
-        lines
-    )
-    return hits[0]
-
-
-def _ms(text: str) -> float:
-    v = float(text)
-    assert math.isfinite(v) and v > 0, text
-    return v
-
-
 FRAME = re.compile(
     r"^RESULT frame (?P<name>\S+): objects cat/stock/o3d(?:/gt)? = (?P<cat>\d+)/(?P<stock>\d+)/(?P<o3d>\d+|-)"
     r"(?:/(?P<gt>\d+))?, matched stock (?P<m_stock>\d+) o3d (?P<m_o3d>\d+|-)(?: gt (?P<m_gt>\d+))?;"
@@ -60,23 +47,29 @@ FRAME = re.compile(
 
 def test_bench_perception_quick() -> None:
     lines = _run("bench_perception.py")
-    assert _one(lines, r"^RESULT status (\S+)").group(1) == "OK"
+    assert result_line(lines, r"^RESULT status (\S+)").group(1) == "OK"
     assert not [ln for ln in lines if ln.startswith("RESULT DISAGREEMENT")]
-    m = _one(
+    m = result_line(
         lines,
         r"^RESULT catmanip observe_scene median ([\d.]+) ms .*C\+\+ timings_ms total median ([\d.]+) ms;"
         r" target <= 10 ms: (PASS|FAIL)",
     )
-    wall, cpp = _ms(m.group(1)), _ms(m.group(2))
+    wall, cpp = positive(m.group(1)), positive(m.group(2))
     assert cpp <= wall * 1.5  # the C++ part is inside the Python call (medians of separate samples)
-    _ms(_one(lines, r"^RESULT catmanip FPS resample to 1024 points: median ([\d.]+) ms per frame").group(1))
-    m = _one(
+    positive(
+        result_line(
+            lines, r"^RESULT catmanip FPS resample to 1024 points: median ([\d.]+) ms per frame"
+        ).group(1)
+    )
+    m = result_line(
         lines, r"^RESULT stock PCL median ([\d.]+) ms; stock PCL / catmanip = ([\d.]+)x .*: (PASS|FAIL)$"
     )
-    _ms(m.group(1)), _ms(m.group(2))
+    positive(m.group(1)), positive(m.group(2))
     if HAVE_OPEN3D:
-        m = _one(lines, r"^RESULT Open3D median ([\d.]+) ms; Open3D / catmanip = ([\d.]+)x .*: (PASS|FAIL)$")
-        _ms(m.group(1)), _ms(m.group(2))
+        m = result_line(
+            lines, r"^RESULT Open3D median ([\d.]+) ms; Open3D / catmanip = ([\d.]+)x .*: (PASS|FAIL)$"
+        )
+        positive(m.group(1)), positive(m.group(2))
 
     frames = {m.group("name"): m for m in (FRAME.match(ln) for ln in lines) if m}
     synthetic = [f for name, f in frames.items() if name.startswith("synthetic-seed")]
@@ -105,7 +98,7 @@ def test_bench_perception_quick() -> None:
 
 def test_bench_knn_quick() -> None:
     lines = _run("bench_knn.py")
-    assert _one(lines, r"^RESULT status (\S+)").group(1) == "OK"
+    assert result_line(lines, r"^RESULT status (\S+)").group(1) == "OK"
     assert not [ln for ln in lines if ln.startswith("RESULT DISAGREEMENT")]
     pattern = (
         r"^RESULT knn (?P<case>.+?) k=20: catmanip (?P<cat>[\d.]+) ms, cKDTree (?P<ckd>[\d.]+) ms, torch "
@@ -116,7 +109,7 @@ def test_bench_knn_quick() -> None:
     assert set(cases) == {"random-1024", "random-2000", "lattice-16^3 (ties)"}
     for m in cases.values():
         for key in ("cat", "ckd", "torch"):
-            _ms(m.group(key))
+            positive(m.group(key))
         assert int(m.group("mis")) == 0
         assert float(m.group("agree")) == 100.0
     assert int(cases["random-1024"].group("ties")) == 0  # random float32 points: no exact ties expected

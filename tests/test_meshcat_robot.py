@@ -12,15 +12,9 @@ import pytest
 
 from catmanip import InputError
 from catmanip.io import read_color_png
-from catmanip.robot.model import load_iiwa14
 from catmanip.robot.trajectory import JointTrajectory
 from catmanip.testing import color_mask, robot_link_color
 from catmanip.viz import Preview, screenshot
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_iiwa14()
 
 
 def _payload(html: str) -> bytes:

@@ -9,26 +9,20 @@ import numpy as np
 import pytest
 
 from catmanip.exceptions import InputError
-from catmanip.robot import load_iiwa14
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_iiwa14()
 
 
 def _corners(half: np.ndarray) -> np.ndarray:
     return np.array([np.multiply(s, half) for s in itertools.product((-1, 1), repeat=3)], dtype=np.float64)
 
 
-def test_hull_of_box_corners_matches_the_box(robot):
+def test_hull_of_box_corners_matches_the_box(iiwa):
     half = np.array([0.08, 0.2, 0.15])
     T = Obstacle.at((0.55, 0.1, 0.45))
-    box = CollisionWorld(robot, [Obstacle.box(half, T)])
-    hull = CollisionWorld(robot, [Obstacle.hull(_corners(half), T)])
+    box = CollisionWorld(iiwa, [Obstacle.box(half, T)])
+    hull = CollisionWorld(iiwa, [Obstacle.hull(_corners(half), T)])
     rng = np.random.default_rng(3)
-    qs = rng.uniform(robot.q_min, robot.q_max, size=(300, 7))
+    qs = rng.uniform(iiwa.q_min, iiwa.q_max, size=(300, 7))
     a = np.array([box.in_collision(q) for q in qs])
     b = np.array([hull.in_collision(q) for q in qs])
     assert 0.05 < a.mean() < 0.95  # the sample sees both outcomes
@@ -46,14 +40,14 @@ def test_hull_validation():
         Obstacle("box", (0.1, 0.1, 0.1), vertices=np.zeros((4, 3)))
 
 
-def test_attached_object_collides_and_touches_its_own_hand(robot):
+def test_attached_object_collides_and_touches_its_own_hand(iiwa):
     q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.1, 0.0])
-    T_tcp = robot.frame_pose(q, "tcp")
+    T_tcp = iiwa.frame_pose(q, "tcp")
     # a wall 12 cm beyond the tcp along its approach axis: the bare arm is clear of it
     wall_T = T_tcp.copy()
     wall_T[:3, 3] = T_tcp[:3, 3] + 0.12 * T_tcp[:3, 2]
     wall = Obstacle.box((0.2, 0.2, 0.01), wall_T, name="wall")
-    world = CollisionWorld(robot, [wall])
+    world = CollisionWorld(iiwa, [wall])
     assert not world.in_collision(q)
     # a 30 cm long stick held in the gripper, along the approach axis, reaches through the wall
     stick = Obstacle.box((0.01, 0.01, 0.15), Obstacle.at((0.0, 0.0, 0.1)), name="stick")
@@ -61,9 +55,9 @@ def test_attached_object_collides_and_touches_its_own_hand(robot):
     assert carrying.in_collision(q)
     assert any("stick" in a and "wall" in b for a, b in carrying.colliding_pairs(q))
     # it overlaps the fingers and the palm, which is allowed: without the wall it is free
-    assert not CollisionWorld(robot, attached=[Attachment(stick)]).in_collision(q)
+    assert not CollisionWorld(iiwa, attached=[Attachment(stick)]).in_collision(q)
     # unless the hand is not allowed to touch it
-    strict = CollisionWorld(robot, attached=[Attachment(stick, touch=("nothing",))])
+    strict = CollisionWorld(iiwa, attached=[Attachment(stick, touch=("nothing",))])
     assert strict.in_collision(q)
     # allowed pairs switch the stick-wall pair off; padding keeps the attachment
     assert not carrying.allow(("stick", "wall")).in_collision(q)
@@ -71,12 +65,12 @@ def test_attached_object_collides_and_touches_its_own_hand(robot):
     assert not carrying.detach().in_collision(q)
 
 
-def test_allowed_patterns_and_without(robot):
+def test_allowed_patterns_and_without(iiwa):
     q = np.zeros(7)
-    T_tcp = robot.frame_pose(q, "tcp")
+    T_tcp = iiwa.frame_pose(q, "tcp")
     touching = Obstacle("sphere", (0.05,), T_tcp, name="ball_7")
     world = CollisionWorld(
-        robot, [touching, Obstacle.box((0.1, 0.1, 0.1), Obstacle.at((1, 1, 0)), name="far")]
+        iiwa, [touching, Obstacle.box((0.1, 0.1, 0.1), Obstacle.at((1, 1, 0)), name="far")]
     )
     assert world.in_collision(q)
     assert not world.allow(("gripper_*", "ball_*")).in_collision(q)
@@ -85,28 +79,28 @@ def test_allowed_patterns_and_without(robot):
     with pytest.raises(InputError, match="no obstacles named"):
         world.without("nope")
     with pytest.raises(InputError, match="pattern"):
-        CollisionWorld(robot, allowed=[("a",)])  # type: ignore[list-item]
+        CollisionWorld(iiwa, allowed=[("a",)])  # type: ignore[list-item]
     with pytest.raises(InputError, match="no frame"):
-        CollisionWorld(robot, attached=[Attachment(touching, frame="no_such_frame")])
+        CollisionWorld(iiwa, attached=[Attachment(touching, frame="no_such_frame")])
     with pytest.raises(InputError, match="Obstacle"):
-        CollisionWorld(robot, [object()])  # type: ignore[list-item]
+        CollisionWorld(iiwa, [object()])  # type: ignore[list-item]
 
 
-def test_attachment_moves_with_the_arm(robot):
+def test_attachment_moves_with_the_arm(iiwa):
     ball = Obstacle("sphere", (0.05,), Obstacle.at((0.0, 0.0, 0.3)), name="ball")  # 30 cm past the tcp
-    world = CollisionWorld(robot, attached=[Attachment(ball)])
+    world = CollisionWorld(iiwa, attached=[Attachment(ball)])
     rng = np.random.default_rng(5)
     probe_hits = 0
-    for q in rng.uniform(robot.q_min, robot.q_max, size=(40, 7)):
-        p = robot.frame_pose(q, "tcp") @ np.array([0.0, 0.0, 0.3, 1.0])
-        probe = CollisionWorld(robot, [Obstacle("sphere", (0.01,), Obstacle.at(p[:3]), name="probe")])
+    for q in rng.uniform(iiwa.q_min, iiwa.q_max, size=(40, 7)):
+        p = iiwa.frame_pose(q, "tcp") @ np.array([0.0, 0.0, 0.3, 1.0])
+        probe = CollisionWorld(iiwa, [Obstacle("sphere", (0.01,), Obstacle.at(p[:3]), name="probe")])
         carrying = probe.attach(Attachment(ball))
         probe_hits += carrying.in_collision(q) and not probe.in_collision(q)
     assert probe_hits >= 30  # every configuration where only the ball can touch the probe
     assert len(world.attached) == 1
 
 
-def test_broad_phase_agrees_with_every_pair(robot):
+def test_broad_phase_agrees_with_every_pair(iiwa):
     """The AABB-tree broad phase gives the exhaustive answer, with hulls, margins, attachments, allowed pairs."""
     rng = np.random.default_rng(11)
     hulls = [
@@ -116,12 +110,12 @@ def test_broad_phase_agrees_with_every_pair(robot):
     table = Obstacle.box((0.6, 0.6, 0.02), Obstacle.at((0.3, 0.0, -0.03)), name="table")
     stick = Attachment(Obstacle.box((0.01, 0.01, 0.12), Obstacle.at((0.0, 0.0, 0.1)), name="stick"))
     worlds = [
-        CollisionWorld(robot, [table, *hulls]),
-        CollisionWorld(robot, [table, *hulls], margin=0.03),
-        CollisionWorld(robot, [table, *hulls], margin=0.01, attached=[stick], allowed=[("stick", "h1")]),
-        CollisionWorld(robot, [table, *hulls], allowed=[("iiwa_link_[4-7]*", "h*"), ("gripper_*", "*")]),
+        CollisionWorld(iiwa, [table, *hulls]),
+        CollisionWorld(iiwa, [table, *hulls], margin=0.03),
+        CollisionWorld(iiwa, [table, *hulls], margin=0.01, attached=[stick], allowed=[("stick", "h1")]),
+        CollisionWorld(iiwa, [table, *hulls], allowed=[("iiwa_link_[4-7]*", "h*"), ("gripper_*", "*")]),
     ]
-    qs = rng.uniform(robot.q_min, robot.q_max, size=(1500, 7))
+    qs = rng.uniform(iiwa.q_min, iiwa.q_max, size=(1500, 7))
     for w in worlds:
         fast = np.array([w.in_collision(q) for q in qs])
         ref = np.array([w.in_collision_exhaustive(q) for q in qs])
@@ -129,12 +123,12 @@ def test_broad_phase_agrees_with_every_pair(robot):
         assert np.array_equal(fast, ref)
 
 
-def test_colliding_names_use_the_given_names(robot):
+def test_colliding_names_use_the_given_names(iiwa):
     q = np.zeros(7)
-    T_tcp = robot.frame_pose(q, "tcp")
+    T_tcp = iiwa.frame_pose(q, "tcp")
     ball = Obstacle("sphere", (0.05,), T_tcp, name="ball_7")
     stick = Attachment(Obstacle.box((0.01, 0.01, 0.15), Obstacle.at((0.0, 0.0, 0.1)), name="stick"))
-    world = CollisionWorld(robot, [ball], attached=[stick])
+    world = CollisionWorld(iiwa, [ball], attached=[stick])
     names = world.colliding_names(q)
     raw = world.colliding_pairs(q)
     assert len(names) == len(raw) > 0

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from catmanip.exceptions import IKError, InputError
-from catmanip.robot import load_iiwa14, load_panda
 from catmanip.robot.ik import IKResult, solve_ik
 
 POS_CHECK = 1e-3  # m
@@ -31,19 +30,6 @@ def _reachable_poses(robot, n: int, seed: int) -> list[np.ndarray]:
         if not robot.self_collision(q):
             poses.append(robot.fk(q))
     return poses
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_iiwa14()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    try:
-        return load_panda()
-    except Exception as exc:  # pragma: no cover - depends on the install
-        pytest.skip(f"the Panda of example-robot-data does not load: {exc}")
 
 
 def _check_solution(robot, res: IKResult, T_target: np.ndarray) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from catmanip.exceptions import DataFileError, InputError
-from catmanip.robot import ROBOTS_DIR, find_robots_dir, load_iiwa14, load_panda, new_collision_data
+from catmanip.robot import ROBOTS_DIR, find_robots_dir, load_iiwa14, new_collision_data
 from catmanip.sim.objects import DEFAULT_GRIPPER_PARAMS, make_gripper
 
 with warnings.catch_warnings():
@@ -26,16 +26,6 @@ TCP_OFFSET = DEFAULT_GRIPPER_PARAMS["palm_height"] + 0.75 * DEFAULT_GRIPPER_PARA
 AXES = np.array([[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, -1, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1]], float)
 # Joint positions at the zero pose (public distances; the roll joints' heights do not matter for FK).
 PITCH_Z = {1: 0.36, 3: 0.78, 5: 1.18}  # J2, J4, J6
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_iiwa14()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_panda()
 
 
 def _rot(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from catmanip.exceptions import InputError, PlanningError
-from catmanip.robot import load_iiwa14
 from catmanip.robot.collision import CollisionWorld, Obstacle
 from catmanip.robot.planning import PLANNERS, plan_motion, plan_path
 from catmanip.robot.retiming import retime
@@ -24,18 +23,13 @@ Q_B = np.array([0.9, 0.7, 0.0, -1.2, 0.0, 1.0, 0.0])
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_iiwa14()
-
-
-@pytest.fixture(scope="module")
-def wall_world(robot):
+def wall_world(iiwa):
     wall = Obstacle.box((0.3, 0.03, 0.25), Obstacle.at((0.65, 0.0, 0.25)), name="wall")
-    return CollisionWorld(robot, [wall])
+    return CollisionWorld(iiwa, [wall])
 
 
 @pytest.mark.parametrize("planner", ["RRTConnect", "builtin"])
-def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world, planner):
+def test_straight_line_collides_and_planned_motion_is_free(iiwa, wall_world, planner):
     assert not wall_world.in_collision(Q_A) and not wall_world.in_collision(Q_B)
     line = np.linspace(Q_A, Q_B, 200)
     assert wall_world.check_path(line) is not None
@@ -52,16 +46,16 @@ def test_straight_line_collides_and_planned_motion_is_free(robot, wall_world, pl
     )
     traj = plan_motion(wall_world, Q_A, Q_B, planner=planner, seed=1, dt=0.001)
     assert isinstance(traj, JointTrajectory)
-    assert traj.joint_names == robot.joint_names
+    assert traj.joint_names == iiwa.joint_names
     np.testing.assert_array_equal(traj.gripper, np.zeros(len(traj.t)))
     assert np.allclose(np.diff(traj.t)[:-1], 0.001)
     assert traj.q.shape == traj.qd.shape == traj.qdd.shape == (len(traj.t), 7)
     assert wall_world.check_path(traj.q) is None  # 1 ms density, exact model (no margin)
     assert np.abs(traj.q[0] - Q_A).max() <= 1e-6 and np.abs(traj.q[-1] - Q_B).max() <= 1e-6
     assert np.abs(traj.qd[0]).max() <= 1e-6 and np.abs(traj.qd[-1]).max() <= 1e-6
-    assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
-    assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
-    assert np.all((traj.q >= robot.q_min) & (traj.q <= robot.q_max))
+    assert np.all(np.abs(traj.qd) <= iiwa.v_max * (1 + 1e-3))
+    assert np.all(np.abs(traj.qdd) <= iiwa.a_max * 1.05)
+    assert np.all((traj.q >= iiwa.q_min) & (traj.q <= iiwa.q_max))
     # the detour is longer than the blocked straight line (1.8 rad on joint 0)
     assert np.sum(np.linalg.norm(np.diff(traj.q, axis=0), axis=1)) > np.linalg.norm(Q_B - Q_A)
 
@@ -109,74 +103,74 @@ def test_planner_groups_cover_ompl_planners():
     assert set(PLANNERS) == {"RRTConnect", "builtin", *_FAST_OMPL, *_SLOW_OMPL}
 
 
-def _assert_free_detour(robot, world, W):
+def _assert_free_detour(iiwa, world, W):
     assert W.shape[1] == 7 and len(W) >= 3
     np.testing.assert_array_equal(W[[0, -1]], np.stack([Q_A, Q_B]))
     dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(W)])
     assert world.check_path(dense) is None
-    assert np.all((W >= robot.q_min) & (W <= robot.q_max))
+    assert np.all((W >= iiwa.q_min) & (W <= iiwa.q_max))
 
 
 @pytest.mark.parametrize("planner", _FAST_OMPL)
-def test_other_ompl_planners_find_a_free_detour(robot, wall_world, planner):
+def test_other_ompl_planners_find_a_free_detour(iiwa, wall_world, planner):
     t0 = time.perf_counter()
     W = plan_path(wall_world.padded(0.02), Q_A, Q_B, planner=planner, timeout=0.5, seed=1)
     assert time.perf_counter() - t0 < 0.5 + 1.0  # budget plus shortcutting
-    _assert_free_detour(robot, wall_world, W)
+    _assert_free_detour(iiwa, wall_world, W)
 
 
 @pytest.mark.parametrize("planner", _SLOW_OMPL)
-def test_slow_ompl_planners_keep_the_budget(robot, wall_world, planner):
+def test_slow_ompl_planners_keep_the_budget(iiwa, wall_world, planner):
     t0 = time.perf_counter()
     try:
         W = plan_path(wall_world.padded(0.02), Q_A, Q_B, planner=planner, timeout=0.3, seed=1)
     except PlanningError as exc:
         assert f"by {planner} in 0.3 s" in str(exc) and "status: " in str(exc)
     else:
-        _assert_free_detour(robot, wall_world, W)
+        _assert_free_detour(iiwa, wall_world, W)
     assert time.perf_counter() - t0 < 0.3 + 1.0
 
 
-def test_plan_path_with_margin_is_free_between_checks(robot, wall_world):
+def test_plan_path_with_margin_is_free_between_checks(iiwa, wall_world):
     # edges are checked every resolution step only: plan with a margin, re-check densely without one
-    padded = CollisionWorld(robot, wall_world.obstacles, margin=0.02)
+    padded = CollisionWorld(iiwa, wall_world.obstacles, margin=0.02)
     W = plan_path(padded, Q_A, Q_B, seed=2)
     dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(W)])
     assert wall_world.check_path(dense) is None
 
 
-def test_free_straight_line_is_one_segment(robot):
-    world = CollisionWorld(robot, [])
+def test_free_straight_line_is_one_segment(iiwa):
+    world = CollisionWorld(iiwa, [])
     W = plan_path(world, Q_A, Q_B)
     assert W.shape == (2, 7)
 
 
-def test_start_in_collision_names_start(robot, wall_world):
-    blocker = Obstacle("sphere", (0.1,), robot.fk(Q_A), name="blocker")
-    world = CollisionWorld(robot, [blocker])
+def test_start_in_collision_names_start(iiwa, wall_world):
+    blocker = Obstacle("sphere", (0.1,), iiwa.fk(Q_A), name="blocker")
+    world = CollisionWorld(iiwa, [blocker])
     with pytest.raises(InputError, match="q_start"):
         plan_path(world, Q_A, Q_B)
     with pytest.raises(InputError, match="q_goal"):
         plan_motion(world, Q_B, Q_A)
 
 
-def test_goal_outside_limits(wall_world, robot):
+def test_goal_outside_limits(wall_world, iiwa):
     q = Q_B.copy()
-    q[1] = robot.q_max[1] + 0.1
+    q[1] = iiwa.q_max[1] + 0.1
     with pytest.raises(InputError, match=r"q_goal.*limits"):
         plan_path(wall_world, Q_A, q)
     with pytest.raises(InputError):
         plan_path(wall_world, Q_A, np.zeros(6))
 
 
-def _split_world(robot) -> CollisionWorld:
+def _split_world(iiwa) -> CollisionWorld:
     """The plane y = 0 walled off except a slot around the base below z = 0.6: the elbow cannot cross."""
     obstacles = [
         Obstacle.box((0.93, 0.01, 1.25), Obstacle.at((1.07, 0.0, 0.75)), name="wall_pos_x"),
         Obstacle.box((0.93, 0.01, 1.25), Obstacle.at((-1.07, 0.0, 0.75)), name="wall_neg_x"),
         Obstacle.box((0.14, 0.01, 0.7), Obstacle.at((0.0, 0.0, 1.3)), name="lintel"),
     ]
-    return CollisionWorld(robot, obstacles)
+    return CollisionWorld(iiwa, obstacles)
 
 
 #: Start and goal on either side of the split world's walls.
@@ -187,8 +181,8 @@ _SPLIT_ENDS = (
 
 
 @pytest.mark.parametrize("planner", ["RRTConnect", "KPIECE1", "builtin"])
-def test_impossible_problem_raises_planning_error_in_time(robot, planner):
-    world = _split_world(robot)
+def test_impossible_problem_raises_planning_error_in_time(iiwa, planner):
+    world = _split_world(iiwa)
     qs, qg = _SPLIT_ENDS
     assert not world.in_collision(qs) and not world.in_collision(qg)
     t0 = time.perf_counter()
@@ -206,12 +200,12 @@ def test_impossible_problem_raises_planning_error_in_time(robot, planner):
         plan_motion(world, qs, qg, planner=planner, timeout=0.05)
 
 
-def test_deep_overlap_is_reported_despite_cached_gjk_pitfall(robot):
+def test_deep_overlap_is_reported_despite_cached_gjk_pitfall(iiwa):
     # link 3 is a cylinder of radius 0.07 m on the z axis at q = 0, centre at z = 0.6445 m
     box = Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 - 0.03, 0.0, 0.6445)), name="bite")
-    world = CollisionWorld(robot, [box])
+    world = CollisionWorld(iiwa, [box])
     far = CollisionWorld(
-        robot, [Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0, 0.6445)))]
+        iiwa, [Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0, 0.6445)))]
     )
     hits = 0
     for q1 in np.linspace(-2.5, 2.5, 300):  # joint 1 spins link 3 about its own axis: the overlap stays 3 cm
@@ -223,10 +217,10 @@ def test_deep_overlap_is_reported_despite_cached_gjk_pitfall(robot):
     assert any("bite" in b for _, b in world.colliding_pairs(np.zeros(7)))
 
 
-def test_margin_inflates_obstacles(robot):
+def test_margin_inflates_obstacles(iiwa):
     box = Obstacle.box((0.05, 0.05, 0.05), Obstacle.at((0.07 + 0.05 + 0.01, 0.0, 0.6445)))
-    assert not CollisionWorld(robot, [box]).in_collision(np.zeros(7))
-    assert CollisionWorld(robot, [box], margin=0.02).in_collision(np.zeros(7))
+    assert not CollisionWorld(iiwa, [box]).in_collision(np.zeros(7))
+    assert CollisionWorld(iiwa, [box], margin=0.02).in_collision(np.zeros(7))
 
 
 def test_importing_the_planner_leaves_ompl_log_level_alone():
@@ -240,7 +234,7 @@ def test_importing_the_planner_leaves_ompl_log_level_alone():
     assert out.split() == ["LOG_DEBUG", "LOG_DEBUG"]  # the wheel's default, unchanged
 
 
-def test_a_plan_restores_the_callers_ompl_log_level(robot, wall_world):
+def test_a_plan_restores_the_callers_ompl_log_level(iiwa, wall_world):
     import ompl.util as ou
 
     caller = ou.getLogLevel()
@@ -250,28 +244,28 @@ def test_a_plan_restores_the_callers_ompl_log_level(robot, wall_world):
             plan_path(wall_world, Q_A, Q_B, seed=1)
             assert ou.getLogLevel() == level
             with pytest.raises(PlanningError):  # restored when the plan fails, too
-                plan_path(_split_world(robot), *_SPLIT_ENDS, timeout=0.05)
+                plan_path(_split_world(iiwa), *_SPLIT_ENDS, timeout=0.05)
             assert ou.getLogLevel() == level
     finally:
         ou.setLogLevel(caller)
 
 
-def test_retime_straight_segment_and_inputs(robot):
-    traj = retime(robot, np.stack([Q_A, Q_B]), dt=0.001)
+def test_retime_straight_segment_and_inputs(iiwa):
+    traj = retime(iiwa, np.stack([Q_A, Q_B]), dt=0.001)
     assert np.abs(traj.q[-1] - Q_B).max() <= 1e-6
-    assert np.all(np.abs(traj.qd) <= robot.v_max * (1 + 1e-3))
-    assert np.all(np.abs(traj.qdd) <= robot.a_max * 1.05)
+    assert np.all(np.abs(traj.qd) <= iiwa.v_max * (1 + 1e-3))
+    assert np.all(np.abs(traj.qdd) <= iiwa.a_max * 1.05)
     # joint 0 moves 1.8 rad at <= 0.9 v_max: at least 1.8 / (0.9 * 1.4835) s
-    assert traj.duration >= 1.8 / (0.9 * robot.v_max[0])
+    assert traj.duration >= 1.8 / (0.9 * iiwa.v_max[0])
     with pytest.raises(InputError):
-        retime(robot, Q_A[None, :])
+        retime(iiwa, Q_A[None, :])
     with pytest.raises(InputError):
-        retime(robot, np.stack([Q_A, Q_B]), vel_scale=1.5)
+        retime(iiwa, np.stack([Q_A, Q_B]), vel_scale=1.5)
 
 
-def test_retime_detects_collision_of_unchecked_path(robot, wall_world):
+def test_retime_detects_collision_of_unchecked_path(iiwa, wall_world):
     with pytest.raises(PlanningError, match="collides"):
-        retime(robot, np.stack([Q_A, Q_B]), world=wall_world)
+        retime(iiwa, np.stack([Q_A, Q_B]), world=wall_world)
 
 
 def test_obstacle_validation():

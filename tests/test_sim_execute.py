@@ -14,11 +14,12 @@ from catmanip.exceptions import InputError
 from catmanip.io.camera import CameraIntrinsics
 from catmanip.io.recording import RecordingWriter, open_recording
 from catmanip.robot.ik import solve_ik
-from catmanip.robot.model import RobotModel, load_iiwa14, load_panda
+from catmanip.robot.model import RobotModel, load_panda
 from catmanip.sim import objects as fam
 from catmanip.sim.execute import build_world, execute, execute_trajectory, judge, robot_bodies
 from catmanip.sim.types import KinematicBody, KinematicGeom
 from catmanip.sim.world import World
+from catmanip.testing import planar_pose
 
 BOX = {"sx": 0.05, "sy": 0.07, "sz": 0.06}
 BOX_XY = np.array([0.0, 0.1])
@@ -28,17 +29,11 @@ GRASP_Z = BOX["sz"] - 0.015
 Q_SEED = np.array([0.0, 0.5, 0.0, -1.5, 0.0, 1.2, 0.0])
 
 
-def _rot_z(a: float) -> np.ndarray:
-    T = np.eye(4)
-    T[:2, :2] = [[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]
-    return T
-
-
 def _base() -> np.ndarray:
     """The robot base at (0, 0.55, 0), turned -90 deg about z (facing -y, toward the table centre)."""
     T = np.eye(4)
     T[:3, 3] = [0.0, 0.55, 0.0]
-    return T @ _rot_z(-math.pi / 2)
+    return T @ planar_pose(yaw=-math.pi / 2)
 
 
 def _top_down(xy: np.ndarray, z: float) -> np.ndarray:
@@ -46,12 +41,6 @@ def _top_down(xy: np.ndarray, z: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
     T[:3, 3] = [xy[0], xy[1], z]
-    return T
-
-
-def _box_pose(xy: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:2, 3] = xy
     return T
 
 
@@ -97,11 +86,6 @@ def _pick_and_place(robot: RobotModel, grasp_xy: np.ndarray = BOX_XY, place_heig
 
 
 @pytest.fixture(scope="module")
-def iiwa() -> RobotModel:
-    return load_iiwa14()
-
-
-@pytest.fixture(scope="module")
 def pick_place(iiwa):
     return _pick_and_place(iiwa)
 
@@ -112,7 +96,7 @@ def _box():
 
 def test_iiwa_pick_and_place(iiwa, pick_place):
     t, q, g = pick_place
-    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], iiwa, _base(), q[0]) as world:
         res = execute_trajectory(world, iiwa, _base(), t, q, g)
     T = res.final_poses["box"]
     assert np.linalg.norm(T[:2, 3] - PLACE_XY) < 0.01
@@ -134,7 +118,7 @@ def test_iiwa_pick_and_place(iiwa, pick_place):
 def test_close_on_nothing(iiwa):
     t, q, g = _pick_and_place(iiwa)
     elsewhere = np.array([-0.2, 0.1])
-    with build_world([_box()], [_box_pose(elsewhere)], iiwa, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*elsewhere)], iiwa, _base(), q[0]) as world:
         res = execute_trajectory(world, iiwa, _base(), t, q, g, settle_time=0.2)
     assert res.grasped is None
     assert len(res.events) == 1 and res.events[0].obj is None
@@ -145,7 +129,7 @@ def test_sweep_pushes_object(iiwa):
     z = 0.03
     waypoints = [_top_down(np.array([-0.2, 0.1]), z), _top_down(np.array([0.15, 0.1]), z)]
     t, q, g = _trajectory(iiwa, waypoints, [1.5], [0, 0])
-    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], iiwa, _base(), q[0]) as world:
         res = execute_trajectory(world, iiwa, _base(), t, q, g, settle_time=0.5)
     moved = np.linalg.norm(res.final_poses["box"][:2, 3] - BOX_XY)
     assert moved > 0.02
@@ -164,7 +148,7 @@ def test_panda_picks_and_lifts():
         _top_down(BOX_XY, up),
     ]
     t, q, g = _trajectory(panda, waypoints, [0.5, 0.1, 0.5], [0, 0, 1, 1])
-    with build_world([_box()], [_box_pose(BOX_XY)], panda, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], panda, _base(), q[0]) as world:
         res = execute_trajectory(world, panda, _base(), t, q, g, settle_time=0.0)
         poses = world.kinematic_poses()
     # The fingers closed on the 5 cm box from their 8 cm opening (pad centres 3 cm closer).
@@ -185,7 +169,7 @@ def test_frames_written(iiwa, tmp_path):
     waypoints = [_top_down(BOX_XY, GRASP_Z + 0.1), _top_down(BOX_XY, GRASP_Z + 0.05)]
     t, q, g = _trajectory(iiwa, waypoints, [0.6], [0, 0])
     k = CameraIntrinsics(width=160, height=120, fx=150.0, fy=150.0, cx=79.5, cy=59.5)
-    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0], intrinsics=k) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], iiwa, _base(), q[0], intrinsics=k) as world:
         writer = RecordingWriter(tmp_path / "rec", k, world.T_world_camera)
         res = execute_trajectory(
             world, iiwa, _base(), t, q, g, settle_time=0.3, writer=writer, frame_period=0.1
@@ -214,7 +198,9 @@ def test_stacking_judged_on_physics(iiwa):
     target = fam.make_box("base_box", {"sx": 0.1, "sy": 0.1, "sz": 0.04}, (40, 40, 200))
     t, q, g = _pick_and_place(iiwa, place_height=0.04)
     box = _box()
-    with build_world([box, target], [_box_pose(BOX_XY), _box_pose(PLACE_XY)], iiwa, _base(), q[0]) as world:
+    with build_world(
+        [box, target], [planar_pose(*BOX_XY), planar_pose(*PLACE_XY)], iiwa, _base(), q[0]
+    ) as world:
         res = execute(world, iiwa, _base(), _Traj(t, q, g))
     assert res.grasped == "box" and res.held_at_end is None and res.settled
     outcome = judge("stack_small_on_large", res, box, target)
@@ -263,7 +249,7 @@ def test_pour_judged_while_held(iiwa):
         },
         (40, 40, 200),
     )
-    T_bottle, T_cup = _box_pose([-0.12, -0.1]), _box_pose([0.12, -0.1])
+    T_bottle, T_cup = planar_pose(-0.12, -0.1), planar_pose(0.12, -0.1)
     grasp = np.eye(4)
     grasp[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
     grasp[:3, 3] = T_bottle[:3, 3] + [0.0, 0.0, 0.06]
@@ -294,7 +280,7 @@ def test_pour_judged_while_held(iiwa):
 
 def test_bad_input(iiwa, pick_place):
     t, q, g = pick_place
-    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], iiwa, _base(), q[0]) as world:
         with pytest.raises(InputError, match="q: expected shape"):
             execute_trajectory(world, iiwa, _base(), t, q[:, :6], g)
         with pytest.raises(InputError, match="gripper: expected shape"):
@@ -316,7 +302,7 @@ def test_bad_input(iiwa, pick_place):
         with pytest.raises(InputError, match="frame_period"):
             execute_trajectory(world, iiwa, _base(), t, q, g, frame_period=0.0)
     with (
-        World([_box()], [_box_pose(BOX_XY)]) as bare,
+        World([_box()], [planar_pose(*BOX_XY)]) as bare,
         pytest.raises(InputError, match="kinematic bodies"),
     ):
         execute_trajectory(bare, iiwa, _base(), t, q, g)
@@ -324,14 +310,14 @@ def test_bad_input(iiwa, pick_place):
     assert len(bodies) == len(iiwa.collision_model.geometryObjects) + 1
     assert bodies[-1].weldable and bodies[-1].geoms == ()
     with pytest.raises(InputError, match="unique"):
-        World([_box()], [_box_pose(BOX_XY)], kinematic_bodies=[bodies[0], bodies[0]])
+        World([_box()], [planar_pose(*BOX_XY)], kinematic_bodies=[bodies[0], bodies[0]])
     with pytest.raises(InputError, match="positive sizes"):
         World(
             [_box()],
-            [_box_pose(BOX_XY)],
+            [planar_pose(*BOX_XY)],
             kinematic_bodies=[KinematicBody("k", (KinematicGeom("box", (1.0,)),))],
         )
-    with build_world([_box()], [_box_pose(BOX_XY)], iiwa, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], iiwa, _base(), q[0]) as world:
         with pytest.raises(InputError, match="joint_names"):
             execute(world, iiwa, _base(), _Named(t, q, g, tuple(reversed(iiwa.joint_names))))
         with pytest.raises(InputError, match="unknown kinematic body"):

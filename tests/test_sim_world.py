@@ -28,6 +28,7 @@ from catmanip.sim.noise import apply_depth_noise
 from catmanip.sim.render import RenderOutput
 from catmanip.sim.types import Mesh, ObjectModel
 from catmanip.sim.world import World
+from catmanip.testing import planar_pose
 
 TABLE = (1.2, 0.8)
 DEFAULT_K = CameraIntrinsics(640, 480, 615.0, 615.0, 319.5, 239.5)
@@ -63,14 +64,6 @@ def test_box_helper_faces_point_outward() -> None:
     normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     centre_to_face = v[f].mean(axis=1) - np.array([0, 0, 0.15])
     assert np.all(np.einsum("ij,ij->i", normals, centre_to_face) > 0)
-
-
-def pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> np.ndarray:
-    T = np.eye(4)
-    c, s = math.cos(yaw), math.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:3, 3] = [x, y, z]
-    return T
 
 
 def box_surface_distance(points_obj: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
@@ -179,13 +172,16 @@ def test_principal_point_sign() -> None:
     K = CameraIntrinsics(640, 480, 600.0, 600.0, 250.0, 300.0)
     marker = box_model("marker", (0.02, 0.02, 0.02), color=(255, 255, 0))
     T_cam = look_at((0.0, 0.0, 0.8), (0.0, 0.0, 0.01))
-    with World([marker], [pose()], intrinsics=K, T_world_camera=T_cam) as world:
+    with World([marker], [planar_pose()], intrinsics=K, T_world_camera=T_cam) as world:
         out = world.render()
     v, u = np.nonzero(out.instance == 1)
     assert abs(u.mean() - K.cx) < 1.0 and abs(v.mean() - K.cy) < 1.0
 
 
-BOXES = [((0.10, 0.06, 0.08), pose(0.08, 0.05, yaw=0.4)), ((0.05, 0.12, 0.15), pose(-0.15, -0.02, yaw=-1.1))]
+BOXES = [
+    ((0.10, 0.06, 0.08), planar_pose(0.08, 0.05, yaw=0.4)),
+    ((0.05, 0.12, 0.15), planar_pose(-0.15, -0.02, yaw=-1.1)),
+]
 
 
 @pytest.fixture(scope="module")
@@ -271,7 +267,9 @@ def test_odd_names_and_growing_the_image() -> None:
         box_model('mug "1" <&>', (0.05, 0.05, 0.05)),
         box_model("hand:left", (0.04, 0.04, 0.02), category="hand"),
     ]
-    with World(models, [pose(), pose(z=0.3)], intrinsics=SMALL_K, T_world_camera=CAMERA_POSES[0]) as world:
+    with World(
+        models, [planar_pose(), planar_pose(z=0.3)], intrinsics=SMALL_K, T_world_camera=CAMERA_POSES[0]
+    ) as world:
         assert world.render().depth.shape == (240, 320)
         world.set_camera(intrinsics=DEFAULT_K)
         out = world.render()
@@ -282,7 +280,7 @@ def test_odd_names_and_growing_the_image() -> None:
 
 
 def test_close_and_context_manager() -> None:
-    world = World([box_model("b", (0.05, 0.05, 0.05))], [pose()])
+    world = World([box_model("b", (0.05, 0.05, 0.05))], [planar_pose()])
     with world:
         world.render(segmentation=False)
     world.close()  # idempotent
@@ -296,12 +294,12 @@ def test_bad_arguments_raise_input_error() -> None:
     with pytest.raises(InputError):
         World([b], [])
     with pytest.raises(InputError):
-        World([b, b], [pose(), pose()])
+        World([b, b], [planar_pose(), planar_pose()])
     with pytest.raises(InputError):
         World([b], [np.eye(3)])
     with pytest.raises(InputError, match="fx must equal fy"):
-        World([b], [pose()], intrinsics=CameraIntrinsics(640, 480, 600.0, 610.0, 320.0, 240.0))
-    with World([b], [pose()]) as world:
+        World([b], [planar_pose()], intrinsics=CameraIntrinsics(640, 480, 600.0, 610.0, 320.0, 240.0))
+    with World([b], [planar_pose()]) as world:
         bad = np.eye(4)
         bad[0, 0] = 2.0
         with pytest.raises(InputError):
@@ -315,7 +313,7 @@ def test_bad_arguments_raise_input_error() -> None:
 
 def test_dropped_box_settles_on_the_table() -> None:
     b = box_model("b", (0.08, 0.06, 0.1), mass=0.3)
-    with World([b], [pose(0.1, -0.05, 0.05, yaw=0.3)]) as world:
+    with World([b], [planar_pose(0.1, -0.05, 0.05, yaw=0.3)]) as world:
         assert world.settle(max_time=2.0)
         T = world.object_poses()["b"]
     assert abs(T[2, 3] - 0.0) < 1e-3  # the box frame is at its base: resting height 0
@@ -324,7 +322,7 @@ def test_dropped_box_settles_on_the_table() -> None:
 
 
 def test_timestep_and_step() -> None:
-    with World([box_model("b", (0.05, 0.05, 0.05))], [pose(z=0.2)]) as world:
+    with World([box_model("b", (0.05, 0.05, 0.05))], [planar_pose(z=0.2)]) as world:
         assert world.model.opt.timestep == pytest.approx(0.002)
         world.step(50)
         assert world.time == pytest.approx(0.1)
@@ -334,11 +332,11 @@ def test_timestep_and_step() -> None:
 def test_weld_carries_object_with_mocap_hand_and_release_drops_it() -> None:
     b = box_model("b", (0.06, 0.06, 0.1), mass=0.2)
     hand = box_model("hand", (0.05, 0.05, 0.03), category="hand", mass=0.5, color=(220, 200, 180))
-    T_hand = pose(0.0, 0.0, 0.25)
-    with World([b, hand], [pose(), T_hand]) as world:
+    T_hand = planar_pose(0.0, 0.0, 0.25)
+    with World([b, hand], [planar_pose(), T_hand]) as world:
         assert world.settle()
         assert world.object_poses()["hand"][2, 3] == pytest.approx(0.25)  # mocap: no gravity
-        T_hand = pose(0.0, 0.0, 0.1)  # resting on the box's top face
+        T_hand = planar_pose(0.0, 0.0, 0.1)  # resting on the box's top face
         world.set_mocap_pose("hand", T_hand)
         world.step(5)
         before = world.object_poses()
@@ -348,7 +346,7 @@ def test_weld_carries_object_with_mocap_hand_and_release_drops_it() -> None:
         assert np.abs(world.object_poses()["b"] - before["b"]).max() < 1e-4  # no jump on activation
         T_rel = np.linalg.inv(before["hand"]) @ before["b"]
         for k in range(150):  # lift by 0.15 m and move 0.15 m along x, turning 0.3 rad
-            T_hand = pose(0.001 * (k + 1), 0.0, 0.1 + 0.001 * (k + 1), yaw=0.002 * (k + 1))
+            T_hand = planar_pose(0.001 * (k + 1), 0.0, 0.1 + 0.001 * (k + 1), yaw=0.002 * (k + 1))
             world.set_mocap_pose("hand", T_hand)
             world.step(2)
         world.step(50)

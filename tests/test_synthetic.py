@@ -10,16 +10,11 @@ import pytest
 
 import catmanip.testing.synthetic as syn
 from catmanip.exceptions import InputError
+from catmanip.io import DEFAULT_INTRINSICS
+from catmanip.testing import depth_points
 
 W, H = 640, 480
 FX, FY, CX, CY = 615.0, 615.0, 319.5, 239.5
-
-
-def _backproject(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Camera-frame points (N, 3) of the masked pixels."""
-    v, u = np.nonzero(mask)
-    z = depth[v, u].astype(np.float64)
-    return np.stack([(u - CX) / FX * z, (v - CY) / FY * z, z], axis=1)
 
 
 def _to_frame(T_camera_obj: np.ndarray, p_camera: np.ndarray) -> np.ndarray:
@@ -152,7 +147,7 @@ def test_box_pixels_on_box_surface(seed: int) -> None:
             continue
         mask = frame.labels == i + 1
         assert mask.sum() > 200
-        p = _to_frame(scene.object_pose(i), _backproject(frame.depth, mask))
+        p = _to_frame(scene.object_pose(i), depth_points(frame.depth, DEFAULT_INTRINSICS)[mask])
         half = 0.5 * np.array(obj.size)
         assert np.all(np.abs(p) <= half + 1e-5)
         on_face = np.min(np.abs(np.abs(p) - half), axis=1)
@@ -171,7 +166,7 @@ def test_cylinder_pixels_on_cylinder_surface(seed: int) -> None:
             continue
         mask = frame.labels == i + 1
         assert mask.sum() > 200
-        p = _to_frame(scene.object_pose(i), _backproject(frame.depth, mask))
+        p = _to_frame(scene.object_pose(i), depth_points(frame.depth, DEFAULT_INTRINSICS)[mask])
         rho = np.hypot(p[:, 0], p[:, 1])
         hz = 0.5 * obj.height
         assert np.all(rho <= obj.radius + 1e-5)
@@ -189,7 +184,7 @@ def test_tilted_box_grazing_view() -> None:
     frame = syn.render(scene)
     mask = frame.labels == 1
     assert mask.sum() > 100
-    p = _to_frame(scene.object_pose(0), _backproject(frame.depth, mask))
+    p = _to_frame(scene.object_pose(0), depth_points(frame.depth, DEFAULT_INTRINSICS)[mask])
     half = 0.5 * np.array(box.size)
     assert np.all(np.abs(p) <= half + 1e-5)
     assert np.max(np.min(np.abs(np.abs(p) - half), axis=1)) <= 1e-5
@@ -206,7 +201,7 @@ def test_table_pixels_on_plane(seed: int) -> None:
     frame = syn.render(scene)
     mask = frame.labels == 0
     assert mask.sum() > 100_000
-    p = _backproject(frame.depth, mask)
+    p = depth_points(frame.depth, DEFAULT_INTRINSICS)[mask]
     plane = scene.plane()
     assert plane[3] > 0.0
     assert np.max(np.abs(p @ plane[:3] + plane[3])) <= 1e-5
@@ -215,7 +210,7 @@ def test_table_pixels_on_plane(seed: int) -> None:
     assert np.all(np.abs(q[:, 0]) <= 0.6 + 1e-5) and np.all(np.abs(q[:, 1]) <= 0.4 + 1e-5)
     # Object pixels are above the plane (toward the camera).
     obj = frame.labels > 0
-    assert np.all(_backproject(frame.depth, obj) @ plane[:3] + plane[3] > -1e-5)
+    assert np.all(depth_points(frame.depth, DEFAULT_INTRINSICS)[obj] @ plane[:3] + plane[3] > -1e-5)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ from catmanip.exceptions import IKError, InputError, PlanningError
 from catmanip.io.camera import write_camera_json
 from catmanip.io.recording import RecordingWriter, open_recording
 from catmanip.pipeline import plan_recording
-from catmanip.robot import load_iiwa14, load_panda
+from catmanip.robot import load_panda
 from catmanip.robot.collision import CollisionWorld
 from catmanip.robot.task_plan import RobotPlacement
 from catmanip.robot.trajectory import JointTrajectory
@@ -22,11 +22,6 @@ from catmanip.sim.run_plan import execute_plan
 
 SEGMENTS_RELEASE = ["pre-grasp", "approach", "close", "lift", "carry", "place", "open", "retreat"]
 SEGMENTS_HOLD = ["pre-grasp", "approach", "close", "lift", "carry", "place", "hold"]
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_iiwa14()
 
 
 @pytest.fixture(scope="module")

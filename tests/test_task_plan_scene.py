@@ -17,6 +17,7 @@ from catmanip.io.truth import SceneTruth
 from catmanip.perception import observe_scene
 from catmanip.robot.scene_obstacles import scene_obstacles
 from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement
+from catmanip.testing import depth_points
 
 
 def _inside(obstacle, p: np.ndarray) -> bool:
@@ -37,20 +38,9 @@ def box_scene():
     T_camera_table = syn.look_at((0.0, -0.7, 0.6), (0.0, 0.0, 0.05))
     scene = syn.SyntheticScene(T_camera_table, boxes)
     frame = syn.render(scene)
-    points = np.ascontiguousarray(
-        syn.depth_to_points(frame.depth) if hasattr(syn, "depth_to_points") else _cloud(frame.depth)
-    )
+    points = np.ascontiguousarray(depth_points(frame.depth, DEFAULT_INTRINSICS).astype(np.float32))
     obs = observe_scene(points, frame.color)
     return boxes, np.linalg.inv(T_camera_table), obs, points
-
-
-def _cloud(depth: np.ndarray) -> np.ndarray:
-    k = DEFAULT_INTRINSICS
-    v, u = np.mgrid[0 : depth.shape[0], 0 : depth.shape[1]]
-    z = depth.astype(np.float32)
-    pts = np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], axis=-1).astype(np.float32)
-    pts[z <= 0] = np.nan
-    return pts
 
 
 def test_scene_obstacles_cover_the_boxes_and_the_table(box_scene):

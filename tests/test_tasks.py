@@ -10,15 +10,7 @@ import pytest
 
 from catmanip import InputError
 from catmanip import tasks as T
-from catmanip._geometry import rot_z
-
-
-def pose(x, y, z=0.0, yaw=0.0):
-    M = np.eye(4)
-    M[:3, :3] = rot_z(yaw)
-    M[:3, 3] = [x, y, z]
-    return M
-
+from catmanip.testing import planar_pose
 
 SMALL = {"sx": 0.05, "sy": 0.05, "sz": 0.05}
 LARGE = {"sx": 0.10, "sy": 0.12, "sz": 0.08}
@@ -48,8 +40,8 @@ def test_choose_pair():
 
 @pytest.mark.parametrize("yaw", [0.0, 0.7])
 def test_stacking_keypose(yaw):
-    target = pose(0.1, -0.05, yaw=yaw)
-    ideal = T.place_pose("stack_small_on_large", SMALL, {}, pose(-0.2, 0.1), LARGE, 0.08, target)
+    target = planar_pose(0.1, -0.05, yaw=yaw)
+    ideal = T.place_pose("stack_small_on_large", SMALL, {}, planar_pose(-0.2, 0.1), LARGE, 0.08, target)
     ok = T.evaluate("stack_small_on_large", SMALL, {}, 0.05, ideal, LARGE, 0.08, target)
     assert ok.success and ok.metrics["distance"] < 1e-9
     off = ideal.copy()
@@ -60,8 +52,8 @@ def test_stacking_keypose(yaw):
 @pytest.mark.parametrize("start", [(-0.3, 0.0), (0.3, 0.05), (0.0, 0.3)])
 def test_pouring_keypose_comes_from_the_starting_side(start):
     params, kp, height = BOTTLE
-    cup = pose(0.0, 0.0)
-    ideal = T.place_pose("pour", params, kp, pose(*start), CUP[0], CUP[1], cup)
+    cup = planar_pose(0.0, 0.0)
+    ideal = T.place_pose("pour", params, kp, planar_pose(*start), CUP[0], CUP[1], cup)
     out = T.evaluate("pour", params, kp, height, ideal, CUP[0], CUP[1], cup)
     assert out.success, out.metrics
     centre = ideal[:3, :3] @ np.array([0, 0, 0.11]) + ideal[:3, 3]
@@ -80,8 +72,8 @@ def test_pouring_keypose_comes_from_the_starting_side(start):
 
 def test_painting_keypose():
     params, kp, height = BRUSH
-    box = pose(0.05, 0.1, yaw=0.3)
-    ideal = T.place_pose("paint", params, kp, pose(-0.2, 0.0), LARGE, 0.08, box)
+    box = planar_pose(0.05, 0.1, yaw=0.3)
+    ideal = T.place_pose("paint", params, kp, planar_pose(-0.2, 0.0), LARGE, 0.08, box)
     out = T.evaluate("paint", params, kp, height, ideal, LARGE, 0.08, box)
     assert out.success and out.metrics["tip_height_error"] < 1e-9 and out.metrics["axis_tilt"] < 1e-5
     tip = ideal[:3, :3] @ kp["tip"] + ideal[:3, 3]

@@ -68,7 +68,7 @@ def scene_obstacles(
                 "intersect the table; check the plane fit and the camera pose"
             )
         P = np.asarray(o.points, dtype=np.float64)
-        h = P @ n_c + d_c
+        h = observation.plane.signed_distance(P)
         base = P - np.outer(h, n_c)
         pts = np.vstack([P, base]) @ R.T + t
         if len(pts) < 8:

@@ -6,10 +6,16 @@ module imports this package (only the ``catmanip demo`` command, which is glue);
 
 from __future__ import annotations
 
+import math
 import os
+import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from catmanip.io.camera import CameraIntrinsics
 
 #: Folder of data shared beside the checkout (``../shared/data``); ``CATMANIP_SHARED_DATA`` overrides it.
 SHARED_DATA = Path(
@@ -18,7 +24,62 @@ SHARED_DATA = Path(
 MILK_PCD = SHARED_DATA / "real" / "milk_cartoon_all_small_clorox.pcd"
 MUG_PCD = SHARED_DATA / "real" / "table_scene_mug_stereo_textured.pcd"
 
-__all__ = ["MILK_PCD", "MUG_PCD", "SHARED_DATA", "color_mask", "robot_link_color"]
+__all__ = [
+    "MILK_PCD",
+    "MUG_PCD",
+    "SHARED_DATA",
+    "color_mask",
+    "depth_points",
+    "planar_pose",
+    "positive",
+    "result_line",
+    "robot_link_color",
+]
+
+
+def planar_pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+    """(4, 4) float64 pose at ``(x, y, z)`` (metres) turned by ``yaw`` radians about z."""
+    T = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def depth_points(depth: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """Camera-frame points of a depth image by the pinhole formula in numpy (a reference independent of
+    :func:`catmanip.perception.depth_to_cloud`).
+
+    Args:
+        depth: (H, W) depth in metres (camera z), any float dtype; 0 or less where there is no surface.
+        intrinsics: The camera of the image.
+
+    Returns:
+        (H, W, 3) float64 points, metres, camera frame (x right, y down, z forward); NaN where depth <= 0.
+    """
+    k = intrinsics
+    v, u = np.mgrid[0 : depth.shape[0], 0 : depth.shape[1]]
+    z = np.asarray(depth, dtype=np.float64)
+    pts = np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], axis=-1)
+    pts[z <= 0] = np.nan
+    return pts
+
+
+def result_line(lines: list[str], pattern: str) -> re.Match[str]:
+    """The match of ``pattern`` in the one line of a benchmark's ``RESULT`` ``lines`` that has it (asserts
+    that exactly one has)."""
+    hits = [m for m in (re.search(pattern, ln) for ln in lines) if m]
+    assert len(hits) == 1, f"expected one RESULT line matching {pattern!r}, got {len(hits)}:\n" + "\n".join(
+        lines
+    )
+    return hits[0]
+
+
+def positive(text: str) -> float:
+    """``text`` as a float, asserting that it is finite and > 0 (a time or a rate a benchmark printed)."""
+    v = float(text)
+    assert math.isfinite(v) and v > 0, text
+    return v
 
 
 def robot_link_color(urdf_path: str | Path) -> np.ndarray:
