@@ -3,7 +3,7 @@
 """Simulation benchmark: MuJoCo rendering on one CPU core vs Open3D ray casting, and dataset generation.
 
 Part 1, render (one core, see ``_one_core.py``). A 640x480 frame of a table with 8 objects from
-:mod:`catmanip.sim.objects` (one of each task and distractor category, train split, seeded) and the hand,
+:mod:`catmanip.sim.families` (one of each task and distractor category, train split, seeded) and the hand,
 in a :class:`~catmanip.sim.world.World` with a camera from :func:`~catmanip.sim.layout.sample_camera`.
 
 - MuJoCo: ``World.render(segmentation=False)`` (RGB + depth) and ``render(segmentation=True)`` (RGB + depth
@@ -46,9 +46,9 @@ from typing import Any
 import numpy as np
 from _timing import timed_interleaved
 
-from catmanip.sim import objects as fam
 from catmanip.sim.gl import select_gl_backend
 from catmanip.sim.layout import look_at, sample_camera, sample_layout
+from catmanip.sim.sampling import sample_object
 from catmanip.sim.world import World
 
 HAVE_OPEN3D = importlib.util.find_spec("open3d") is not None
@@ -78,9 +78,9 @@ _THREAD_VARS = (
 def build_world(seed: int) -> World:
     """The hand and 8 objects (train split) on the table, settled, with a sampled camera that sees all."""
     rng = np.random.default_rng(seed)
-    objs = [fam.sample_object(c, "train", rng, name=f"{c}_{i}") for i, c in enumerate(CATEGORIES)]
+    objs = [sample_object(c, "train", rng, name=f"{c}_{i}") for i, c in enumerate(CATEGORIES)]
     poses = sample_layout(objs, rng, table_size=LAYOUT_AREA, min_gap=0.03)
-    hand = fam.sample_object("hand", "train", rng, name="hand")
+    hand = sample_object("hand", "train", rng, name="hand")
     centre = np.mean([T[:3, 3] for T in poses], axis=0)
     T_hand = look_at(centre + [0.0, 0.0, 0.22], centre)  # above the objects, fingers (+z) down
     world = World(

@@ -13,7 +13,7 @@ import pytest
 
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.robot import ROBOTS_DIR, find_robots_dir, load_iiwa14, new_collision_data
-from catmanip.sim.objects import DEFAULT_GRIPPER_PARAMS, make_gripper
+from catmanip.sim.families import DEFAULT_GRIPPER_PARAMS, make_gripper
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)

@@ -171,12 +171,12 @@ def test_masks_match_objects_and_perception(tmp_path):
 
 
 def test_more_objects_than_fit_is_a_clear_error():
-    from catmanip.sim import objects as fam
+    from catmanip.sim.sampling import sample_object
 
     rng = np.random.default_rng(0)
     from dataclasses import replace
 
-    big = [fam.sample_object("box", "train", rng, name=f"big_{i}", size_class="large") for i in range(40)]
+    big = [sample_object("box", "train", rng, name=f"big_{i}", size_class="large") for i in range(40)]
     extra = tuple(replace(m, category="block") for m in big)  # user objects that join as distractors
     with pytest.raises(InputError, match="fit"):
         demos.sample_scene("pour", "train", rng, extra=extra)

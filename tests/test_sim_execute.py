@@ -15,8 +15,8 @@ from catmanip.io.camera import CameraIntrinsics
 from catmanip.io.recording import RecordingWriter, open_recording
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel, load_panda
-from catmanip.sim import objects as fam
 from catmanip.sim.execute import build_world, execute, execute_trajectory, judge, robot_bodies
+from catmanip.sim.families import make_bottle, make_box, make_cup
 from catmanip.sim.types import KinematicBody, KinematicGeom
 from catmanip.sim.world import World
 from catmanip.testing import planar_pose
@@ -91,7 +91,7 @@ def pick_place(iiwa):
 
 
 def _box():
-    return fam.make_box("box", BOX, (200, 40, 40))
+    return make_box("box", BOX, (200, 40, 40))
 
 
 def test_iiwa_pick_and_place(iiwa, pick_place):
@@ -195,7 +195,7 @@ class _Traj:
 
 def test_stacking_judged_on_physics(iiwa):
     """The box is stacked on a larger box through a trajectory object; judged after it settled."""
-    target = fam.make_box("base_box", {"sx": 0.1, "sy": 0.1, "sz": 0.04}, (40, 40, 200))
+    target = make_box("base_box", {"sx": 0.1, "sy": 0.1, "sz": 0.04}, (40, 40, 200))
     t, q, g = _pick_and_place(iiwa, place_height=0.04)
     box = _box()
     with build_world(
@@ -225,7 +225,7 @@ def _between(A: np.ndarray, B: np.ndarray, n: int) -> list[np.ndarray]:
 
 def test_pour_judged_while_held(iiwa):
     """A side grasp of a bottle (approach -y, from the robot's side), carried to the pouring keypose."""
-    bottle = fam.make_bottle(
+    bottle = make_bottle(
         "bottle",
         {
             "body_radius": 0.03,
@@ -236,7 +236,7 @@ def test_pour_judged_while_held(iiwa):
         },
         (40, 160, 40),
     )
-    cup = fam.make_cup(
+    cup = make_cup(
         "cup",
         {
             "outer_radius": 0.045,

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Procedural object families (catmanip.sim.objects) and mesh files / user objects (catmanip.sim.meshio)."""
+"""Procedural object families (catmanip.sim.families, .primitives, .ranges, .sampling) and mesh files / user
+objects (catmanip.sim.meshio)."""
 
 from __future__ import annotations
 
@@ -15,8 +16,25 @@ import pytest
 from scipy.integrate import quad
 
 from catmanip.exceptions import DataFileError, InputError
-from catmanip.sim import objects as O
+from catmanip.sim.families import (
+    BOWL_BANDS,
+    BOWL_SECTORS,
+    CATEGORIES,
+    CUP_WALL_SEGMENTS,
+    DEFAULT_GRIPPER_PARAMS,
+    DEFAULT_HAND_PARAMS,
+    DENSITIES,
+    make_ball,
+    make_bottle,
+    make_box,
+    make_can,
+    make_gripper,
+    make_hand,
+    object_from_params,
+)
 from catmanip.sim.meshio import load_mesh, load_objects_json, mass_properties, user_object
+from catmanip.sim.ranges import BOX_SIZE_CLASS_RANGES, BOX_SIZE_CLASSES, COLOR_RANGES, PARAM_RANGES
+from catmanip.sim.sampling import sample_object
 from catmanip.sim.types import Mesh, ObjectModel
 
 # Every family with the options that change its shape.
@@ -38,11 +56,11 @@ VARIANTS: list[tuple[str, dict[str, object]]] = [
 ]
 CASES = [(c, s, kw) for c, kw in VARIANTS for s in ("train", "test")]
 IDS = [f"{c}-{s}-{'-'.join(f'{k}={v}' for k, v in kw.items())}" for c, s, kw in CASES]
-OBJECT_CATEGORIES = [c for c in O.CATEGORIES if c not in ("hand", "gripper")]
+OBJECT_CATEGORIES = [c for c in CATEGORIES if c not in ("hand", "gripper")]
 
 
 def _sample(category: str, split: str, seed: int = 0, **kw: object) -> ObjectModel:
-    return O.sample_object(category, split, np.random.default_rng(seed), **kw)
+    return sample_object(category, split, np.random.default_rng(seed), **kw)
 
 
 def _volume(mesh: Mesh) -> float:
@@ -168,12 +186,12 @@ def test_signed_volume_matches_analytic(category: str, split: str, kw: dict[str,
 
 
 def test_mass_properties() -> None:
-    m = O.make_box("b", {"sx": 0.1, "sy": 0.06, "sz": 0.04}, (1, 2, 3))
+    m = make_box("b", {"sx": 0.1, "sy": 0.06, "sz": 0.04}, (1, 2, 3))
     com, inertia = mass_properties(m.visual, 2.0)
     np.testing.assert_allclose(com, [0, 0, 0.02], atol=1e-12)
     expected = np.diag([0.06**2 + 0.04**2, 0.1**2 + 0.04**2, 0.1**2 + 0.06**2]) * 2.0 / 12.0
     np.testing.assert_allclose(inertia, expected, atol=1e-12)
-    ball = O.make_ball("s", {"radius": 0.03}, (1, 2, 3))
+    ball = make_ball("s", {"radius": 0.03}, (1, 2, 3))
     com, inertia = mass_properties(ball.visual, 1.0)
     np.testing.assert_allclose(com, [0, 0, 0.03], atol=1e-9)
     np.testing.assert_allclose(inertia, np.eye(3) * 0.4 * 0.03**2, rtol=0.04, atol=1e-12)
@@ -187,7 +205,7 @@ def test_masses_plausible() -> None:
         assert 0.1 <= m.mass <= 0.5
         assert m.mass == pytest.approx(min(max(700.0 * _volume(m.visual), 0.1), 0.5))
     bottle = _sample("bottle", "train")
-    assert bottle.mass == pytest.approx(O.DENSITIES["bottle"] * _volume(bottle.visual))
+    assert bottle.mass == pytest.approx(DENSITIES["bottle"] * _volume(bottle.visual))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -196,7 +214,7 @@ def test_masses_plausible() -> None:
 
 
 def test_box_dimensions_and_keypoints() -> None:
-    m = O.make_box("b", {"sx": 0.1, "sy": 0.06, "sz": 0.05}, (10, 20, 30))
+    m = make_box("b", {"sx": 0.1, "sy": 0.06, "sz": 0.05}, (10, 20, 30))
     np.testing.assert_allclose(m.visual.vertices.min(axis=0), [-0.05, -0.03, 0.0])
     np.testing.assert_allclose(m.visual.vertices.max(axis=0), [0.05, 0.03, 0.05])
     np.testing.assert_allclose(m.keypoints["top_center"], [0, 0, 0.05])
@@ -256,8 +274,8 @@ def test_cup_dimensions_and_hollow() -> None:
         assert m.height == pytest.approx(h)
         np.testing.assert_allclose(m.keypoints["rim_center"], [0, 0, h])
         np.testing.assert_allclose(m.keypoints["bottom_center"], [0, 0, 0])
-        assert len(m.collision) == 1 + O.CUP_WALL_SEGMENTS + (3 if handle else 0)
-        assert O.CUP_WALL_SEGMENTS >= 12
+        assert len(m.collision) == 1 + CUP_WALL_SEGMENTS + (3 if handle else 0)
+        assert CUP_WALL_SEGMENTS >= 12
         assert ("handle" in m.keypoints) is handle
         if handle:
             assert v[:, 0].max() == pytest.approx(m.keypoints["handle"][0] + p["handle_thickness"])
@@ -307,7 +325,7 @@ def test_bowl_dimensions_and_hollow() -> None:
         assert np.hypot(v[:, 0], v[:, 1]).max() == pytest.approx(1.08 * rad)
         foot = v[v[:, 2] < 1e-9]
         assert np.hypot(foot[:, 0], foot[:, 1]).max() == pytest.approx(f * rad)
-        assert len(m.collision) == 1 + O.BOWL_SECTORS * O.BOWL_BANDS
+        assert len(m.collision) == 1 + BOWL_SECTORS * BOWL_BANDS
         inner = [
             (0.0, 0.0, t + 2e-3),
             (0.0, 0.0, rim / 2),
@@ -353,8 +371,8 @@ def test_hand_and_gripper_frames() -> None:
         )
         assert not np.any(_inside_any(hand, gap))
         assert _inside_any(hand, palm[None] - [0, 0, 1e-3])[0]
-    g = O.make_gripper()
-    assert g.params == O.DEFAULT_GRIPPER_PARAMS and len(g.collision) == 3
+    g = make_gripper()
+    assert g.params == DEFAULT_GRIPPER_PARAMS and len(g.collision) == 3
     np.testing.assert_allclose(g.keypoints["tcp"], 0.0)
     w = g.params["opening"]
     np.testing.assert_allclose(g.keypoints["finger_pos"], [w / 2, 0, 0])
@@ -363,7 +381,7 @@ def test_hand_and_gripper_frames() -> None:
     assert g.collision[2].vertices[:, 0].max() == pytest.approx(-w / 2)
     assert not _inside_any(g, np.array([[0.0, 0.0, 0.0], [0.45 * w, 0, 0], [-0.45 * w, 0, 0]])).any()
     assert g.keypoints["palm"][2] < 0 and g.keypoints["flange"][2] < g.keypoints["palm"][2]
-    assert O.make_hand().params == O.DEFAULT_HAND_PARAMS
+    assert make_hand().params == DEFAULT_HAND_PARAMS
 
 
 # --------------------------------------------------------------------------------------------------
@@ -376,16 +394,16 @@ def _disjoint(a: tuple[float, float], b: tuple[float, float]) -> bool:
 
 
 def test_param_ranges_disjoint_between_splits() -> None:
-    assert set(O.PARAM_RANGES) == set(O.CATEGORIES)
-    for category, splits in O.PARAM_RANGES.items():
+    assert set(PARAM_RANGES) == set(CATEGORIES)
+    for category, splits in PARAM_RANGES.items():
         assert set(splits) == {"train", "test"}
         assert set(splits["train"]) == set(splits["test"]) and splits["train"], category
         for key in splits["train"]:
             tr, te = splits["train"][key], splits["test"][key]
             assert tr[0] < tr[1] and te[0] < te[1]
             assert _disjoint(tr, te), (category, key)
-    classes = O.BOX_SIZE_CLASS_RANGES
-    assert set(classes) == set(O.BOX_SIZE_CLASSES)
+    classes = BOX_SIZE_CLASS_RANGES
+    assert set(classes) == set(BOX_SIZE_CLASSES)
     pairs = [(c, s) for c in classes for s in ("train", "test")]
     for (c1, s1), (c2, s2) in itertools.combinations(pairs, 2):
         for key in ("sx", "sy", "sz"):
@@ -393,23 +411,23 @@ def test_param_ranges_disjoint_between_splits() -> None:
 
 
 def test_small_box_fits_on_large_box() -> None:
-    classes = O.BOX_SIZE_CLASS_RANGES
+    classes = BOX_SIZE_CLASS_RANGES
     for s_small, s_large in itertools.product(("train", "test"), repeat=2):
         for key in ("sx", "sy", "sz"):
             assert classes["small"][s_small][key][1] < classes["large"][s_large][key][0]
     for seed, split in itertools.product(range(10), ("train", "test")):
         rng = np.random.default_rng(seed)
-        small = O.sample_object("box", split, rng, "small", size_class="small")
-        large = O.sample_object("box", split, rng, "large", size_class="large")
+        small = sample_object("box", split, rng, "small", size_class="small")
+        large = sample_object("box", split, rng, "large", size_class="large")
         assert small.params["sx"] < large.params["sx"] and small.params["sy"] < large.params["sy"]
         ps, pl = small.params, large.params
         assert ps["sx"] * ps["sy"] * ps["sz"] < 0.5 * pl["sx"] * pl["sy"] * pl["sz"]
 
 
 def test_color_ranges_disjoint() -> None:
-    assert set(O.COLOR_RANGES) == set(O.CATEGORIES)
+    assert set(COLOR_RANGES) == set(CATEGORIES)
     boxes = []
-    for category, splits in O.COLOR_RANGES.items():
+    for category, splits in COLOR_RANGES.items():
         assert _disjoint(splits["train"]["hue"], splits["test"]["hue"]), category
         for split in ("train", "test"):
             c = splits[split]
@@ -422,18 +440,18 @@ def test_color_ranges_disjoint() -> None:
         assert any(_disjoint(c1[d], c2[d]) for d in ("hue", "saturation", "value")), (k1, k2)
 
 
-@pytest.mark.parametrize("category", O.CATEGORIES)
+@pytest.mark.parametrize("category", CATEGORIES)
 def test_samples_fall_in_their_split_ranges(category: str) -> None:
     for split, seed in itertools.product(("train", "test"), range(25)):
         rng = np.random.default_rng(seed)
         size_class = ("small", "large", None)[seed % 3] if category == "box" else None
         kw = {"size_class": size_class} if category == "box" else {}
-        m = O.sample_object(category, split, rng, **kw)
-        ranges = O.BOX_SIZE_CLASS_RANGES[size_class][split] if size_class else O.PARAM_RANGES[category][split]
+        m = sample_object(category, split, rng, **kw)
+        ranges = BOX_SIZE_CLASS_RANGES[size_class][split] if size_class else PARAM_RANGES[category][split]
         for key, (lo, hi) in ranges.items():
             assert lo <= m.params[key] <= hi, (category, split, key)
         hsv = colorsys.rgb_to_hsv(*(x / 255 for x in m.color))
-        c = O.COLOR_RANGES[category][split]
+        c = COLOR_RANGES[category][split]
         sat_lo, sat_hi = c["saturation"]
         assert sat_lo - 0.02 <= hsv[1] <= sat_hi + 0.02
         if hsv[1] > 0.2:  # the hue of a grey is not defined
@@ -447,7 +465,7 @@ def test_cup_handle_coin_and_options() -> None:
     assert _sample("hand", "train").params["n_fingers"] == 5.0
 
 
-@pytest.mark.parametrize("category", O.CATEGORIES)
+@pytest.mark.parametrize("category", CATEGORIES)
 def test_sampling_is_deterministic_and_rebuildable(category: str) -> None:
     a = _sample(category, "test", 42)
     b = _sample(category, "test", 42)
@@ -457,7 +475,7 @@ def test_sampling_is_deterministic_and_rebuildable(category: str) -> None:
     assert a.params != c.params
     # Rebuilt from truth.json-like data: the same object.
     data = json.loads(json.dumps({"category": a.category, "params": a.params, "color": list(a.color)}))
-    r = O.object_from_params(data["category"], data["params"], data["color"], "again")
+    r = object_from_params(data["category"], data["params"], data["color"], "again")
     assert r.name == "again" and r.params == a.params and r.color == a.color and r.mass == a.mass
     np.testing.assert_array_equal(r.visual.vertices, a.visual.vertices)
     np.testing.assert_array_equal(r.visual.faces, a.visual.faces)
@@ -471,40 +489,40 @@ def test_sampling_is_deterministic_and_rebuildable(category: str) -> None:
 
 def test_default_name_and_explicit_name() -> None:
     assert _sample("cone", "train").name == "cone"
-    assert O.sample_object("cone", "train", np.random.default_rng(0), "cone_3").name == "cone_3"
+    assert sample_object("cone", "train", np.random.default_rng(0), "cone_3").name == "cone_3"
 
 
 def test_bad_input() -> None:
     rng = np.random.default_rng(0)
     with pytest.raises(InputError, match="expected one of"):
-        O.sample_object("teapot", "train", rng)
+        sample_object("teapot", "train", rng)
     with pytest.raises(InputError, match="split"):
-        O.sample_object("box", "val", rng)
+        sample_object("box", "val", rng)
     with pytest.raises(InputError, match="Generator"):
-        O.sample_object("box", "train", 0)  # type: ignore[arg-type]
+        sample_object("box", "train", 0)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="size_class"):
-        O.sample_object("box", "train", rng, size_class="medium")
+        sample_object("box", "train", rng, size_class="medium")
     with pytest.raises(InputError, match="options"):
-        O.sample_object("bottle", "train", rng, size_class="small")
+        sample_object("bottle", "train", rng, size_class="small")
     with pytest.raises(InputError, match="n_fingers"):
-        O.sample_object("hand", "train", rng, n_fingers=7)
+        sample_object("hand", "train", rng, n_fingers=7)
     with pytest.raises(InputError, match="expected keys"):
-        O.make_box("b", {"sx": 0.1, "sy": 0.1}, (1, 2, 3))
+        make_box("b", {"sx": 0.1, "sy": 0.1}, (1, 2, 3))
     with pytest.raises(InputError, match="expected keys"):
-        O.make_box("b", {"sx": 0.1, "sy": 0.1, "sz": 0.1, "sw": 1.0}, (1, 2, 3))
+        make_box("b", {"sx": 0.1, "sy": 0.1, "sz": 0.1, "sw": 1.0}, (1, 2, 3))
     with pytest.raises(InputError, match="> 0"):
-        O.make_box("b", {"sx": 0.1, "sy": -0.1, "sz": 0.1}, (1, 2, 3))
+        make_box("b", {"sx": 0.1, "sy": -0.1, "sz": 0.1}, (1, 2, 3))
     with pytest.raises(InputError, match="finite"):
-        O.make_can("c", {"radius": float("nan"), "height": 0.1}, (1, 2, 3))
+        make_can("c", {"radius": float("nan"), "height": 0.1}, (1, 2, 3))
     with pytest.raises(InputError, match=r"0\.\.255"):
-        O.make_box("b", {"sx": 0.1, "sy": 0.1, "sz": 0.1}, (1, 2, 300))
+        make_box("b", {"sx": 0.1, "sy": 0.1, "sz": 0.1}, (1, 2, 300))
     with pytest.raises(InputError, match="name"):
-        O.make_box("", {"sx": 0.1, "sy": 0.1, "sz": 0.1}, (1, 2, 3))
+        make_box("", {"sx": 0.1, "sy": 0.1, "sz": 0.1}, (1, 2, 3))
     good = _sample("bottle", "train").params
     with pytest.raises(InputError, match="neck_radius < body_radius"):
-        O.make_bottle("b", {**good, "neck_radius": 1.0}, (1, 2, 3))
+        make_bottle("b", {**good, "neck_radius": 1.0}, (1, 2, 3))
     with pytest.raises(InputError, match="expected one of"):
-        O.object_from_params("teapot", {}, (1, 2, 3), "x")
+        object_from_params("teapot", {}, (1, 2, 3), "x")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -608,7 +626,7 @@ def test_user_object_inward_mesh_is_flipped(tmp_path: Path) -> None:
 
 def test_user_object_slabs_cover_mesh(tmp_path: Path) -> None:
     # An off-centre bottle as an OBJ: several slab hulls, resting on z = 0, centred on its footprint.
-    bottle = O.make_bottle(
+    bottle = make_bottle(
         "b",
         {
             "body_radius": 0.03,
@@ -743,8 +761,8 @@ def test_load_objects_json_missing(tmp_path: Path) -> None:
 def test_objects_rest_in_mujoco_and_cup_holds_a_ball() -> None:
     mujoco = pytest.importorskip("mujoco")
     rng = np.random.default_rng(5)
-    models = [O.sample_object(c, "train", rng, f"{c}_{i}") for i, c in enumerate(OBJECT_CATEGORIES)]
-    models.append(O.sample_object("cup", "test", rng, "cup_handle", handle=True))
+    models = [sample_object(c, "train", rng, f"{c}_{i}") for i, c in enumerate(OBJECT_CATEGORIES)]
+    models.append(sample_object("cup", "test", rng, "cup_handle", handle=True))
     spec = mujoco.MjSpec()
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1])
     starts = {}

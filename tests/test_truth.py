@@ -135,7 +135,7 @@ def test_optional_entries_and_lookups():
 def test_a_generated_test_scene(tmp_path):
     from catmanip import tasks
     from catmanip.sim.demos import write_item
-    from catmanip.sim.objects import object_from_params
+    from catmanip.sim.families import object_from_params
 
     write_item("pour", "test", 3, 0, tmp_path / "scene", num_distractors=2)
     rec = open_recording(tmp_path / "scene")

@@ -4,7 +4,7 @@
 Two arms load here: the Kuka LBR iiwa 14 R820 of ``robots/iiwa14/iiwa14.urdf`` (written from public
 kinematic facts, with a fixed parallel-jaw gripper; see ``robots/README.md``) and the Franka Panda of
 example-robot-data with its hand (fingers locked open). Both expose the same ``tcp`` frame convention, that
-of :func:`catmanip.sim.objects.make_gripper` and the hand frame of :mod:`catmanip.tasks`: origin at the point
+of :func:`catmanip.sim.families.make_gripper` and the hand frame of :mod:`catmanip.tasks`: origin at the point
 between the finger pads, +z the approach direction (away from the arm along the flange axis), +x the closing
 direction.
 

@@ -27,7 +27,8 @@ from catmanip._geometry import interpolate_pose, pose, rot_z, translated
 from catmanip.exceptions import InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
 from catmanip.io.recording import RecordingWriter
-from catmanip.sim import objects as fam
+from catmanip.sim.families import DEFAULT_GRIPPER_PARAMS, make_gripper
+from catmanip.sim.sampling import sample_object
 from catmanip.sim.types import DISTRACTOR_CATEGORIES, TASK_CATEGORIES, ObjectModel
 
 #: Frames of a demonstration.
@@ -117,8 +118,8 @@ def _procedural_task_models(
 ) -> tuple[list[ObjectModel], str, str]:
     tasks.spec(task)
     if task.startswith("stack"):
-        small = fam.sample_object("box", split, rng, name="box_small", size_class="small")
-        large = fam.sample_object("box", split, rng, name="box_large", size_class="large")
+        small = sample_object("box", split, rng, name="box_small", size_class="small")
+        large = sample_object("box", split, rng, name="box_large", size_class="large")
         tool, target = (
             ("box_small", "box_large") if task == "stack_small_on_large" else ("box_large", "box_small")
         )
@@ -126,14 +127,14 @@ def _procedural_task_models(
     if task == "pour":
         return (
             [
-                fam.sample_object("bottle", split, rng, name="bottle"),
-                fam.sample_object("cup", split, rng, name="cup"),
+                sample_object("bottle", split, rng, name="bottle"),
+                sample_object("cup", split, rng, name="cup"),
             ],
             "bottle",
             "cup",
         )
-    box = fam.sample_object("box", split, rng, name="box", size_class="large")
-    return [fam.sample_object("brush", split, rng, name="brush"), box], "brush", "box"
+    box = sample_object("box", split, rng, name="box", size_class="large")
+    return [sample_object("brush", split, rng, name="brush"), box], "brush", "box"
 
 
 def sample_scene(
@@ -156,11 +157,9 @@ def sample_scene(
         raise InputError(f"num_distractors: expected 0..8, got {n}")
     for i in range(n):
         category = DISTRACTOR_CATEGORIES[int(rng.integers(len(DISTRACTOR_CATEGORIES)))]
-        models.append(fam.sample_object(category, split, rng, name=f"{category}_{i}"))
+        models.append(sample_object(category, split, rng, name=f"{category}_{i}"))
     models.extend(m for m in others if rng.random() < 0.5)  # each joins with probability 1/2
-    agent_model = (
-        fam.sample_object("hand", split, rng, name=agent) if agent == "hand" else fam.make_gripper(agent)
-    )
+    agent_model = sample_object("hand", split, rng, name=agent) if agent == "hand" else make_gripper(agent)
     rest = pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
     # A layout and a camera that sees every object (and the agent's rest pose) with a margin: a few
     # layouts, each with many camera draws, moving the camera back a little after each layout.
@@ -199,7 +198,7 @@ def _all_visible(T_world_camera: np.ndarray, points: np.ndarray, margin: float =
 GRASP_PITCH = math.radians(35.0)
 #: How far the default gripper's fingertips reach past its grasp centre, and the clearance kept above the
 #: table when grasping a brush's handle (metres).
-FINGERTIP_REACH = 0.25 * fam.DEFAULT_GRIPPER_PARAMS["finger_length"]
+FINGERTIP_REACH = 0.25 * DEFAULT_GRIPPER_PARAMS["finger_length"]
 FINGERTIP_CLEARANCE = 0.004
 
 

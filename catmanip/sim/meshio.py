@@ -77,7 +77,7 @@ def signed_volume(mesh: Mesh) -> float:
 def mass_properties(mesh: Mesh, mass: float) -> tuple[np.ndarray, np.ndarray]:
     """Centre of mass and inertia of a closed mesh of uniform density and the given total mass.
 
-    For a mesh of several closed components (see :mod:`catmanip.sim.objects`) overlaps count twice.
+    For a mesh of several closed components (see :mod:`catmanip.sim.families`) overlaps count twice.
 
     Args:
         mesh: A closed mesh with outward normals (positive signed volume), metres.

@@ -51,7 +51,7 @@ def scene_models(
         InputError: A frame out of range, or an object of a user mesh (only procedural objects can be
             rebuilt from truth).
     """
-    from catmanip.sim.objects import object_from_params
+    from catmanip.sim.families import object_from_params
 
     t = _truth(truth)
     poses = t.poses(frame)

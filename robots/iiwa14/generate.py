@@ -50,7 +50,7 @@ SHAPES = {
 }
 ORANGE, GREY, DARK = "0.96 0.48 0.08 1", "0.62 0.62 0.64 1", "0.24 0.24 0.25 1"
 
-# Gripper: the default of catmanip.sim.objects.make_gripper (DEFAULT_GRIPPER_PARAMS, middle of the train
+# Gripper: the default of catmanip.sim.families.make_gripper (DEFAULT_GRIPPER_PARAMS, middle of the train
 # ranges), so the robot's gripper and the simulated one are the same boxes.
 OPENING, FINGER_LENGTH, FINGER_WIDTH, FINGER_THICKNESS = 0.081, 0.0475, 0.0195, 0.009
 PALM_HEIGHT, PALM_DEPTH = 0.05, 0.0485

@@ -2,16 +2,16 @@
 """Procedural object families of the table-top world: task objects, distractors, the hand and the gripper.
 
 Every family is a function ``make_<category>(name, params, color) -> ObjectModel`` whose parameters (metres)
-are sampled from :data:`PARAM_RANGES` (and :data:`BOX_SIZE_CLASS_RANGES` for the stacking boxes) by
-:func:`sample_object`. The train and test ranges of every parameter are disjoint, and so are the hue bands
-of :data:`COLOR_RANGES`, so that test objects are new in size, proportions and colour.
-:func:`object_from_params` rebuilds a model exactly from the ``category``, ``params`` and ``color`` written
-to truth.json.
+are sampled from :data:`~catmanip.sim.ranges.PARAM_RANGES` (and
+:data:`~catmanip.sim.ranges.BOX_SIZE_CLASS_RANGES` for the stacking boxes) by
+:func:`catmanip.sim.sampling.sample_object`. :func:`object_from_params` rebuilds a model exactly from the
+``category``, ``params`` and ``color`` written to truth.json.
 
 Frames (see :mod:`catmanip.sim.types`): objects are in their own frame, origin at the centre of the
 footprint on the support, resting on z = 0, z up, metres. Visual meshes are unions of closed components
 (each watertight, counter-clockwise seen from outside; components may touch or interpenetrate, e.g. a
-cup's handle enters its wall). Collision parts are convex hulls with outward normals.
+cup's handle enters its wall), built from :mod:`catmanip.sim.primitives`. Collision parts are convex hulls
+with outward normals.
 
 The hand and the gripper do not rest on the table: their frame is the grasp frame of
 :mod:`catmanip.tasks`, origin at the point between the fingertips where an object is held (keypoint
@@ -25,7 +25,6 @@ handle), brush 3 (handle, ferrule, bristles), can 1, ball 1, bowl 1 + :data:`BOW
 
 from __future__ import annotations
 
-import colorsys
 import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
@@ -34,28 +33,29 @@ import numpy as np
 
 from catmanip.exceptions import InputError
 from catmanip.sim.meshio import check_color, convex_hull_mesh, signed_volume
-from catmanip.sim.types import (
-    AGENT_CATEGORIES,
-    DISTRACTOR_CATEGORIES,
-    SPLITS,
-    TASK_CATEGORIES,
-    Mesh,
-    ObjectModel,
+from catmanip.sim.primitives import (
+    COLLISION_SEGMENTS,
+    RADIAL_SEGMENTS,
+    box_mesh,
+    frustum_hull,
+    hexahedron,
+    merge_meshes,
+    revolve,
+    ring_points,
+    sector_hull,
+    tube_mesh,
 )
+from catmanip.sim.ranges import PARAM_RANGES, Range
+from catmanip.sim.types import AGENT_CATEGORIES, DISTRACTOR_CATEGORIES, TASK_CATEGORIES, Mesh, ObjectModel
 
 __all__ = [
     "BOWL_BANDS",
     "BOWL_SECTORS",
-    "BOX_SIZE_CLASSES",
-    "BOX_SIZE_CLASS_RANGES",
     "CATEGORIES",
-    "COLOR_RANGES",
     "CUP_WALL_SEGMENTS",
     "DEFAULT_GRIPPER_PARAMS",
     "DEFAULT_HAND_PARAMS",
     "DENSITIES",
-    "PARAM_RANGES",
-    "RADIAL_SEGMENTS",
     "make_ball",
     "make_bottle",
     "make_bowl",
@@ -67,189 +67,19 @@ __all__ = [
     "make_gripper",
     "make_hand",
     "object_from_params",
-    "sample_color",
-    "sample_object",
-    "sample_params",
 ]
-
-Range = tuple[float, float]
 
 #: Every category made here: the task objects, the distractors, then the hand and the gripper.
 CATEGORIES: tuple[str, ...] = TASK_CATEGORIES + DISTRACTOR_CATEGORIES + AGENT_CATEGORIES
 
-#: Segments around the axis of surfaces of revolution (visual meshes).
-RADIAL_SEGMENTS = 32
 #: Thin wall segments in a cup's collision ring.
 CUP_WALL_SEGMENTS = 16
 #: Angular sectors and latitude bands of a bowl's collision shell.
 BOWL_SECTORS = 12
 BOWL_BANDS = 3
-_COLLISION_SEGMENTS = 24  # around the axis, solid collision hulls of revolution
 _TUBE_SEGMENTS = 16  # around a cup handle's tube
 _HANDLE_PATH_SEGMENTS = 12  # along a cup handle's arc (a half circle)
 _HANDLE_PARTS = 3
-
-#: Sampling ranges: category -> split -> parameter -> (lo, hi), metres. Train and test are disjoint for
-#: every parameter. For ``"box"`` these are the ranges of a box of no size class (e.g. painting's box);
-#: stacking's boxes use :data:`BOX_SIZE_CLASS_RANGES`.
-PARAM_RANGES: dict[str, dict[str, dict[str, Range]]] = {
-    "box": {
-        "train": {"sx": (0.060, 0.080), "sy": (0.050, 0.060), "sz": (0.040, 0.055)},
-        "test": {"sx": (0.082, 0.100), "sy": (0.062, 0.070), "sz": (0.058, 0.070)},
-    },
-    "bottle": {
-        "train": {
-            "body_radius": (0.026, 0.031),
-            "body_height": (0.090, 0.115),
-            "shoulder_height": (0.020, 0.028),
-            "neck_radius": (0.010, 0.012),
-            "neck_height": (0.020, 0.028),
-        },
-        "test": {
-            "body_radius": (0.0325, 0.037),
-            "body_height": (0.120, 0.145),
-            "shoulder_height": (0.030, 0.038),
-            "neck_radius": (0.013, 0.015),
-            "neck_height": (0.030, 0.038),
-        },
-    },
-    "cup": {
-        "train": {
-            "outer_radius": (0.035, 0.040),
-            "height": (0.070, 0.085),
-            "wall_thickness": (0.0030, 0.0040),
-            "bottom_thickness": (0.0040, 0.0055),
-            "handle_radius": (0.018, 0.022),
-            "handle_thickness": (0.0040, 0.0048),
-        },
-        "test": {
-            "outer_radius": (0.042, 0.047),
-            "height": (0.088, 0.100),
-            "wall_thickness": (0.0042, 0.0052),
-            "bottom_thickness": (0.0060, 0.0075),
-            "handle_radius": (0.024, 0.028),
-            "handle_thickness": (0.0050, 0.0060),
-        },
-    },
-    "brush": {
-        "train": {
-            "handle_length": (0.100, 0.125),
-            "handle_width": (0.020, 0.024),
-            "handle_thickness": (0.016, 0.019),
-            "ferrule_length": (0.018, 0.024),
-            "ferrule_thickness": (0.020, 0.023),
-            "bristle_length": (0.025, 0.034),
-            "bristle_width": (0.028, 0.036),
-        },
-        "test": {
-            "handle_length": (0.130, 0.160),
-            "handle_width": (0.025, 0.029),
-            "handle_thickness": (0.020, 0.024),
-            "ferrule_length": (0.026, 0.032),
-            "ferrule_thickness": (0.025, 0.028),
-            "bristle_length": (0.037, 0.046),
-            "bristle_width": (0.040, 0.050),
-        },
-    },
-    "can": {
-        "train": {"radius": (0.026, 0.031), "height": (0.070, 0.090)},
-        "test": {"radius": (0.033, 0.038), "height": (0.095, 0.120)},
-    },
-    "ball": {
-        "train": {"radius": (0.022, 0.028)},
-        "test": {"radius": (0.030, 0.036)},
-    },
-    "bowl": {
-        "train": {"radius": (0.050, 0.060), "wall_thickness": (0.0030, 0.0040), "foot_ratio": (0.35, 0.42)},
-        "test": {"radius": (0.063, 0.075), "wall_thickness": (0.0043, 0.0055), "foot_ratio": (0.45, 0.52)},
-    },
-    "cone": {
-        "train": {"radius": (0.028, 0.034), "height": (0.060, 0.075)},
-        "test": {"radius": (0.036, 0.044), "height": (0.080, 0.100)},
-    },
-    "hand": {
-        "train": {
-            "palm_length": (0.105, 0.115),
-            "palm_width": (0.075, 0.084),
-            "palm_thickness": (0.022, 0.027),
-            "finger_length": (0.060, 0.072),
-            "finger_width": (0.016, 0.019),
-        },
-        "test": {
-            "palm_length": (0.118, 0.130),
-            "palm_width": (0.087, 0.096),
-            "palm_thickness": (0.029, 0.034),
-            "finger_length": (0.075, 0.088),
-            "finger_width": (0.020, 0.023),
-        },
-    },
-    "gripper": {
-        "train": {
-            "opening": (0.078, 0.084),
-            "finger_length": (0.045, 0.050),
-            "finger_width": (0.018, 0.021),
-            "finger_thickness": (0.008, 0.010),
-            "palm_height": (0.045, 0.055),
-            "palm_depth": (0.045, 0.052),
-        },
-        "test": {
-            "opening": (0.086, 0.092),
-            "finger_length": (0.052, 0.058),
-            "finger_width": (0.022, 0.025),
-            "finger_thickness": (0.011, 0.013),
-            "palm_height": (0.058, 0.066),
-            "palm_depth": (0.055, 0.062),
-        },
-    },
-}
-
-#: Stacking's box size classes.
-BOX_SIZE_CLASSES = ("small", "large")
-#: size class -> split -> parameter -> (lo, hi), metres. Disjoint across classes and splits; every small box
-#: (either split) is smaller than every large box in sx, sy and sz, so its footprint fits on the large
-#: box's top. Large boxes stay graspable across y (sy <= 0.072 m).
-BOX_SIZE_CLASS_RANGES: dict[str, dict[str, dict[str, Range]]] = {
-    "small": {
-        "train": {"sx": (0.040, 0.048), "sy": (0.036, 0.042), "sz": (0.030, 0.038)},
-        "test": {"sx": (0.050, 0.058), "sy": (0.044, 0.050), "sz": (0.040, 0.046)},
-    },
-    "large": {
-        "train": {"sx": (0.090, 0.110), "sy": (0.056, 0.063), "sz": (0.050, 0.064)},
-        "test": {"sx": (0.115, 0.130), "sy": (0.065, 0.072), "sz": (0.066, 0.080)},
-    },
-}
-
-
-def _obj_colors(train_band: int, test_band: int) -> dict[str, dict[str, Range]]:
-    # 16 hue bands of 18 degrees, 22.5 degrees apart; saturated, mid-to-bright colours.
-    def band(k: int) -> dict[str, Range]:
-        return {"hue": (22.5 * k, 22.5 * k + 18.0), "saturation": (0.55, 0.95), "value": (0.45, 0.95)}
-
-    return {"train": band(train_band), "test": band(test_band)}
-
-
-#: Colour ranges: category -> split -> {"hue" (degrees, [0, 360)), "saturation", "value" ([0, 1])} ->
-#: (lo, hi), sampled uniformly in HSV. Train and test hue bands are disjoint for every category, and the
-#: (hue, saturation, value) boxes of all (category, split) pairs are pairwise disjoint: the objects use 16
-#: disjoint hue bands, the hand skin tones (lower saturation), the gripper greys (saturation <= 0.12).
-COLOR_RANGES: dict[str, dict[str, dict[str, Range]]] = {
-    "box": _obj_colors(1, 9),
-    "bottle": _obj_colors(5, 13),
-    "cup": _obj_colors(0, 8),
-    "brush": _obj_colors(2, 10),
-    "can": _obj_colors(4, 12),
-    "ball": _obj_colors(6, 14),
-    "bowl": _obj_colors(3, 11),
-    "cone": _obj_colors(7, 15),
-    "hand": {
-        "train": {"hue": (14.0, 24.0), "saturation": (0.25, 0.50), "value": (0.55, 0.95)},
-        "test": {"hue": (26.0, 36.0), "saturation": (0.25, 0.50), "value": (0.35, 0.90)},
-    },
-    "gripper": {
-        "train": {"hue": (200.0, 240.0), "saturation": (0.0, 0.12), "value": (0.15, 0.40)},
-        "test": {"hue": (20.0, 60.0), "saturation": (0.0, 0.12), "value": (0.55, 0.85)},
-    },
-}
 
 #: Densities, kg/m^3 (mass = density * volume of the visual mesh). Bottles are part-filled plastic, cups
 #: and bowls ceramic, cans full; brush parts are wood, metal and bristles.
@@ -321,149 +151,6 @@ def _require(ok: bool, category: str, what: str, got: str) -> None:
         raise InputError(f"{category} params: expected {what}, got {got}")
 
 
-# --------------------------------------------------------------------------------------------------
-# Mesh building blocks
-# --------------------------------------------------------------------------------------------------
-
-# Hexahedron corners indexed ix + 2 iy + 4 iz; triangles counter-clockwise seen from outside.
-_HEX_FACES = np.array(
-    [
-        [0, 2, 3], [0, 3, 1],  # -z
-        [4, 5, 7], [4, 7, 6],  # +z
-        [0, 1, 5], [0, 5, 4],  # -y
-        [2, 6, 7], [2, 7, 3],  # +y
-        [0, 4, 6], [0, 6, 2],  # -x
-        [1, 3, 7], [1, 7, 5],  # +x
-    ],
-    dtype=np.int32,
-)  # fmt: skip
-
-
-def _box_corners(lo: Sequence[float], hi: Sequence[float]) -> np.ndarray:
-    return np.array(
-        [
-            [(lo, hi)[ix][0], (lo, hi)[iy][1], (lo, hi)[iz][2]]
-            for iz in (0, 1)
-            for iy in (0, 1)
-            for ix in (0, 1)
-        ],
-        dtype=np.float64,
-    )
-
-
-def _hexahedron(corners: np.ndarray) -> Mesh:
-    """A closed mesh of 8 corners ordered ix + 2 iy + 4 iz (a box or a convex frustum of one)."""
-    return Mesh(vertices=np.asarray(corners, dtype=np.float64), faces=_HEX_FACES.copy())
-
-
-def _box_mesh(lo: Sequence[float], hi: Sequence[float]) -> Mesh:
-    return _hexahedron(_box_corners(lo, hi))
-
-
-def _merge(meshes: Sequence[Mesh]) -> Mesh:
-    """One mesh holding the given closed components."""
-    vertices, faces, offset = [], [], 0
-    for m in meshes:
-        vertices.append(m.vertices)
-        faces.append(m.faces.astype(np.int64) + offset)
-        offset += m.vertices.shape[0]
-    return Mesh(vertices=np.concatenate(vertices), faces=np.concatenate(faces).astype(np.int32))
-
-
-def _revolve(profile: Sequence[tuple[float, float]], n: int = RADIAL_SEGMENTS) -> Mesh:
-    """A closed surface of revolution about z.
-
-    Args:
-        profile: The closed polygon ``(r, z)`` in the half-plane r >= 0 (metres), without repeating the
-            first point; points with r = 0 lie on the axis (poles). Either orientation.
-        n: Segments around the axis.
-
-    Returns:
-        A watertight mesh with outward normals.
-    """
-    prof = np.asarray(profile, dtype=np.float64)
-    r, z = prof[:, 0], prof[:, 1]
-    if 0.5 * float(np.sum(r * np.roll(z, -1) - np.roll(r, -1) * z)) < 0.0:
-        prof = prof[::-1]  # counter-clockwise in the (r, z) plane gives outward faces below
-    angles = 2.0 * np.pi * np.arange(n) / n
-    cos, sin = np.cos(angles), np.sin(angles)
-    vertices: list[np.ndarray] = []
-    rings: list[np.ndarray | int] = []
-    count = 0
-    for rk, zk in prof:
-        if rk <= 1e-12:
-            vertices.append(np.array([[0.0, 0.0, zk]]))
-            rings.append(count)
-            count += 1
-        else:
-            vertices.append(np.column_stack([rk * cos, rk * sin, np.full(n, zk)]))
-            rings.append(np.arange(count, count + n))
-            count += n
-    faces: list[np.ndarray] = []
-    m = len(prof)
-    for k in range(m):
-        a, b = rings[k], rings[(k + 1) % m]
-        a_axis, b_axis = isinstance(a, int), isinstance(b, int)
-        if a_axis and b_axis:
-            continue
-        if not a_axis and not b_axis:
-            a1, b1 = np.roll(a, -1), np.roll(b, -1)
-            faces.append(np.column_stack([a, a1, b1]))
-            faces.append(np.column_stack([a, b1, b]))
-        elif b_axis:
-            faces.append(np.column_stack([a, np.roll(a, -1), np.full(n, b)]))
-        else:
-            faces.append(np.column_stack([np.full(n, a), np.roll(b, -1), b]))
-    return Mesh(vertices=np.concatenate(vertices), faces=np.concatenate(faces).astype(np.int32))
-
-
-def _ring(radius: float, z: float, n: int, phase: float = 0.0) -> np.ndarray:
-    a = phase + 2.0 * np.pi * np.arange(n) / n
-    return np.column_stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)])
-
-
-def _frustum_hull(r0: float, z0: float, r1: float, z1: float, n: int = _COLLISION_SEGMENTS) -> Mesh:
-    """Convex hull of two coaxial rings (a cylinder, a frustum or, with r1 = 0, a cone)."""
-    top = _ring(r1, z1, n) if r1 > 0 else np.array([[0.0, 0.0, z1]])
-    return convex_hull_mesh(np.concatenate([_ring(r0, z0, n), top]))
-
-
-def _sector_hull(profile: Sequence[tuple[float, float]], a0: float, a1: float) -> Mesh:
-    """Convex hull of a cross-section ``(r, z)`` polygon swept from angle a0 to a1 (radians)."""
-    pts = [(r * math.cos(a), r * math.sin(a), z) for r, z in profile for a in (a0, a1)]
-    return convex_hull_mesh(np.asarray(pts))
-
-
-def _tube(path: np.ndarray, normals: np.ndarray, binormals: np.ndarray, radius: float, n: int) -> Mesh:
-    """A closed tube of circular section along a path, with flat end caps.
-
-    Args:
-        path: (M, 3) centre line, metres.
-        normals: (M, 3) unit vectors perpendicular to the path.
-        binormals: (M, 3) unit vectors with normals x binormals = the path direction.
-        radius: Tube radius, metres.
-        n: Segments around the tube.
-    """
-    m = path.shape[0]
-    phi = 2.0 * np.pi * np.arange(n) / n
-    ring = (
-        np.cos(phi)[None, :, None] * normals[:, None, :] + np.sin(phi)[None, :, None] * binormals[:, None, :]
-    )
-    vertices = (path[:, None, :] + radius * ring).reshape(-1, 3)
-    idx = np.arange(m * n).reshape(m, n)
-    faces = []
-    for i in range(m - 1):
-        a, b = idx[i], idx[i + 1]
-        a1, b1 = np.roll(a, -1), np.roll(b, -1)
-        faces.append(np.column_stack([a, a1, b1]))
-        faces.append(np.column_stack([a, b1, b]))
-    c0, c1 = m * n, m * n + 1
-    faces.append(np.column_stack([np.full(n, c0), np.roll(idx[0], -1), idx[0]]))
-    faces.append(np.column_stack([np.full(n, c1), idx[-1], np.roll(idx[-1], -1)]))
-    vertices = np.concatenate([vertices, path[[0, -1]]])
-    return Mesh(vertices=vertices, faces=np.concatenate(faces).astype(np.int32))
-
-
 def _model(
     name: str,
     category: str,
@@ -477,7 +164,7 @@ def _model(
     return ObjectModel(
         name=name,
         category=category,
-        visual=_merge(parts) if len(parts) > 1 else parts[0],
+        visual=merge_meshes(parts) if len(parts) > 1 else parts[0],
         collision=tuple(collision),
         color=color,
         mass=float(mass),
@@ -511,14 +198,14 @@ def make_box(name: str, params: Mapping[str, float], color: Sequence[int]) -> Ob
     rgb = _check_color(color, "box")
     p = _check_params("box", params, ("sx", "sy", "sz"))
     sx, sy, sz = p["sx"], p["sy"], p["sz"]
-    mesh = _box_mesh((-sx / 2, -sy / 2, 0.0), (sx / 2, sy / 2, sz))
+    mesh = box_mesh((-sx / 2, -sy / 2, 0.0), (sx / 2, sy / 2, sz))
     mass = float(np.clip(DENSITIES["box"] * sx * sy * sz, *_BOX_MASS_RANGE))
     keypoints = {"top_center": (0.0, 0.0, sz), "bottom_center": (0.0, 0.0, 0.0)}
     return _model(
         name,
         "box",
         [mesh],
-        [_box_mesh((-sx / 2, -sy / 2, 0.0), (sx / 2, sy / 2, sz))],
+        [box_mesh((-sx / 2, -sy / 2, 0.0), (sx / 2, sy / 2, sz))],
         rgb,
         mass,
         p,
@@ -565,8 +252,8 @@ def make_bottle(name: str, params: Mapping[str, float], color: Sequence[int]) ->
         (rn - lip, z3 - depth),
         (0.0, z3 - depth),
     ]
-    visual = _revolve(profile)
-    collision = [_frustum_hull(rb, 0.0, rb, z1), _frustum_hull(rb, z1, rn, z2), _frustum_hull(rn, z2, rn, z3)]
+    visual = revolve(profile)
+    collision = [frustum_hull(rb, 0.0, rb, z1), frustum_hull(rb, z1, rn, z2), frustum_hull(rn, z2, rn, z3)]
     mass = DENSITIES["bottle"] * signed_volume(visual)
     keypoints = {"opening": (0.0, 0.0, z3), "bottom_center": (0.0, 0.0, 0.0)}
     return _model(name, "bottle", [visual], collision, rgb, mass, p, keypoints)
@@ -581,7 +268,7 @@ def _cup_handle(p: Mapping[str, float]) -> tuple[Mesh, list[Mesh], np.ndarray]:
     radial = np.column_stack([np.cos(theta), np.zeros_like(theta), np.sin(theta)])
     path = np.array([xc, 0.0, zc]) + a * radial
     binormal = np.tile([0.0, 1.0, 0.0], (theta.size, 1))
-    tube = _tube(path, radial, binormal, rt, _TUBE_SEGMENTS)
+    tube = tube_mesh(path, radial, binormal, rt, _TUBE_SEGMENTS)
     ring = tube.vertices[:-2].reshape(theta.size, _TUBE_SEGMENTS, 3)
     per = _HANDLE_PATH_SEGMENTS // _HANDLE_PARTS
     parts = [convex_hull_mesh(ring[k * per : (k + 1) * per + 1].reshape(-1, 3)) for k in range(_HANDLE_PARTS)]
@@ -625,11 +312,11 @@ def make_cup(name: str, params: Mapping[str, float], color: Sequence[int]) -> Ob
     _require(a <= 0.4 * h, "cup", "handle_radius <= 0.4 * height", f"{a} and {h}")
     _require(rt < 0.5 * a and rt < 0.5 * ro, "cup", "handle_thickness < handle_radius / 2", f"{rt} and {a}")
     ri = ro - t
-    visual = _revolve([(0.0, 0.0), (ro, 0.0), (ro, h), (ri, h), (ri, tb), (0.0, tb)])
-    collision = [_frustum_hull(ro, 0.0, ro, tb)]
+    visual = revolve([(0.0, 0.0), (ro, 0.0), (ro, h), (ri, h), (ri, tb), (0.0, tb)])
+    collision = [frustum_hull(ro, 0.0, ro, tb)]
     step = 2.0 * np.pi / CUP_WALL_SEGMENTS
     section = [(ri, tb), (ro, tb), (ro, h), (ri, h)]
-    collision += [_sector_hull(section, k * step, (k + 1) * step) for k in range(CUP_WALL_SEGMENTS)]
+    collision += [sector_hull(section, k * step, (k + 1) * step) for k in range(CUP_WALL_SEGMENTS)]
     parts = [visual]
     keypoints: dict[str, Sequence[float]] = {
         "rim_center": (0.0, 0.0, h),
@@ -686,8 +373,8 @@ def make_brush(name: str, params: Mapping[str, float], color: Sequence[int]) -> 
     _require(tf >= th, "brush", "ferrule_thickness >= handle_thickness", f"{tf} and {th}")
     x0, x2 = -0.5 * (lh + lf), 0.5 * (lh + lf)  # the footprint: handle and ferrule
     x1, x3 = x0 + lh, x2 + lb
-    handle = _box_mesh((x0, -wh / 2, 0.0), (x1, wh / 2, th))
-    ferrule = _box_mesh((x1, -wb / 2, 0.0), (x2, wb / 2, tf))
+    handle = box_mesh((x0, -wh / 2, 0.0), (x1, wh / 2, th))
+    ferrule = box_mesh((x1, -wb / 2, 0.0), (x2, wb / 2, tf))
     zc, tb0, tb1, wb1 = 0.5 * tf, 0.85 * tf, 0.4 * 0.85 * tf, 0.9 * wb
     corners = np.array(
         [
@@ -697,10 +384,10 @@ def make_brush(name: str, params: Mapping[str, float], color: Sequence[int]) -> 
             for x, w, t in ((x2, wb, tb0), (x3, wb1, tb1))
         ]
     )
-    bristles = _hexahedron(corners)
+    bristles = hexahedron(corners)
     collision = [
-        _box_mesh((x0, -wh / 2, 0.0), (x1, wh / 2, th)),
-        _box_mesh((x1, -wb / 2, 0.0), (x2, wb / 2, tf)),
+        box_mesh((x0, -wh / 2, 0.0), (x1, wh / 2, th)),
+        box_mesh((x1, -wb / 2, 0.0), (x2, wb / 2, tf)),
         convex_hull_mesh(corners),
     ]
     mass = (
@@ -740,10 +427,10 @@ def make_can(name: str, params: Mapping[str, float], color: Sequence[int]) -> Ob
     rgb = _check_color(color, "can")
     p = _check_params("can", params, ("radius", "height"))
     r, h = p["radius"], p["height"]
-    visual = _revolve([(0.0, 0.0), (r, 0.0), (r, h), (0.0, h)])
+    visual = revolve([(0.0, 0.0), (r, 0.0), (r, h), (0.0, h)])
     mass = DENSITIES["can"] * signed_volume(visual)
     keypoints = {"top_center": (0.0, 0.0, h), "bottom_center": (0.0, 0.0, 0.0)}
-    return _model(name, "can", [visual], [_frustum_hull(r, 0.0, r, h)], rgb, mass, p, keypoints)
+    return _model(name, "can", [visual], [frustum_hull(r, 0.0, r, h)], rgb, mass, p, keypoints)
 
 
 def make_ball(name: str, params: Mapping[str, float], color: Sequence[int]) -> ObjectModel:
@@ -768,7 +455,7 @@ def make_ball(name: str, params: Mapping[str, float], color: Sequence[int]) -> O
     lat = np.linspace(-0.5 * np.pi, 0.5 * np.pi, RADIAL_SEGMENTS // 2 + 1)
     profile = [(r * math.cos(a), r + r * math.sin(a)) for a in lat]
     profile[0], profile[-1] = (0.0, 0.0), (0.0, 2.0 * r)  # the poles, exactly on the axis
-    visual = _revolve(profile)
+    visual = revolve(profile)
     mass = DENSITIES["ball"] * signed_volume(visual)
     keypoints = {"center": (0.0, 0.0, r), "top": (0.0, 0.0, 2 * r), "bottom_center": (0.0, 0.0, 0.0)}
     return _model(name, "ball", [visual], [convex_hull_mesh(visual.vertices)], rgb, mass, p, keypoints)
@@ -837,13 +524,13 @@ def make_bowl(name: str, params: Mapping[str, float], color: Sequence[int]) -> O
         *inner,
         (0.0, tb),
     ]
-    visual = _revolve(profile)
+    visual = revolve(profile)
     collision = [
         convex_hull_mesh(
             np.concatenate(
                 [
-                    _ring(g["foot"], 0.0, _COLLISION_SEGMENTS),
-                    _ring(g["r_outer_bottom"], tb, _COLLISION_SEGMENTS),
+                    ring_points(g["foot"], 0.0, COLLISION_SEGMENTS),
+                    ring_points(g["r_outer_bottom"], tb, COLLISION_SEGMENTS),
                 ]
             )
         )
@@ -859,7 +546,7 @@ def make_bowl(name: str, params: Mapping[str, float], color: Sequence[int]) -> O
             ] + [(rad * math.cos(phi_ob * (1 - s)), zc + rad * math.sin(phi_ob * (1 - s))) for s in (s0, s1)]
             if j == BOWL_BANDS - 1:
                 section += [(rad + g["lip_w"], zc - g["lip_h"]), (rad + g["lip_w"], zc)]
-            collision.append(_sector_hull(section, k * step, (k + 1) * step))
+            collision.append(sector_hull(section, k * step, (k + 1) * step))
     mass = DENSITIES["bowl"] * signed_volume(visual)
     keypoints = {
         "rim_center": (0.0, 0.0, zc),
@@ -888,10 +575,10 @@ def make_cone(name: str, params: Mapping[str, float], color: Sequence[int]) -> O
     rgb = _check_color(color, "cone")
     p = _check_params("cone", params, ("radius", "height"))
     r, h = p["radius"], p["height"]
-    visual = _revolve([(0.0, 0.0), (r, 0.0), (0.0, h)])
+    visual = revolve([(0.0, 0.0), (r, 0.0), (0.0, h)])
     mass = DENSITIES["cone"] * signed_volume(visual)
     keypoints = {"apex": (0.0, 0.0, h), "bottom_center": (0.0, 0.0, 0.0)}
-    return _model(name, "cone", [visual], [_frustum_hull(r, 0.0, 0.0, h)], rgb, mass, p, keypoints)
+    return _model(name, "cone", [visual], [frustum_hull(r, 0.0, 0.0, h)], rgb, mass, p, keypoints)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -932,15 +619,15 @@ def make_hand(
     _require(nf in (2.0, 3.0, 4.0, 5.0), "hand", "n_fingers in 2..5", repr(nf))
     _require(2.0 * fw < 0.8 * pl, "hand", "2 * finger_width < 0.8 * palm_length", f"{fw} and {pl}")
     g = 0.6 * fl  # palm underside at z = -g
-    palm = _box_mesh((-pl / 2, -pw / 2, -g - pt), (pl / 2, pw / 2, -g))
+    palm = box_mesh((-pl / 2, -pw / 2, -g - pt), (pl / 2, pw / 2, -g))
     boxes = [palm]
     n_front = int(nf) - 1
     pitch = pw / n_front
     fy = min(fw, 0.85 * pitch)  # finger size across y: side by side without overlapping
     for k in range(n_front):
         yc = -pw / 2 + (k + 0.5) * pitch
-        boxes.append(_box_mesh((pl / 2 - fw, yc - fy / 2, -g), (pl / 2, yc + fy / 2, fl - g)))
-    boxes.append(_box_mesh((-pl / 2, -fw / 2, -g), (-pl / 2 + fw, fw / 2, fl - g)))  # thumb
+        boxes.append(box_mesh((pl / 2 - fw, yc - fy / 2, -g), (pl / 2, yc + fy / 2, fl - g)))
+    boxes.append(box_mesh((-pl / 2, -fw / 2, -g), (-pl / 2 + fw, fw / 2, fl - g)))  # thumb
     volume = sum(signed_volume(b) for b in boxes)
     keypoints = {
         "grasp_center": (0.0, 0.0, 0.0),
@@ -948,7 +635,7 @@ def make_hand(
         "thumb_tip": (-pl / 2 + fw / 2, 0.0, fl - g),
         "finger_tip": (pl / 2 - fw / 2, 0.0, fl - g),
     }
-    collision = [_box_mesh(b.vertices.min(axis=0), b.vertices.max(axis=0)) for b in boxes]
+    collision = [box_mesh(b.vertices.min(axis=0), b.vertices.max(axis=0)) for b in boxes]
     return _model(name, "hand", boxes, collision, rgb, DENSITIES["hand"] * volume, p, keypoints)
 
 
@@ -985,9 +672,9 @@ def make_gripper(
     w, fl, fwid, fth, ph, pd = (p[k] for k in keys)
     z0, z1 = -0.75 * fl, 0.25 * fl
     half = w / 2 + fth + 0.005
-    palm = _box_mesh((-half, -pd / 2, z0 - ph), (half, pd / 2, z0))
-    pos = _box_mesh((w / 2, -fwid / 2, z0), (w / 2 + fth, fwid / 2, z1))
-    neg = _box_mesh((-w / 2 - fth, -fwid / 2, z0), (-w / 2, fwid / 2, z1))
+    palm = box_mesh((-half, -pd / 2, z0 - ph), (half, pd / 2, z0))
+    pos = box_mesh((w / 2, -fwid / 2, z0), (w / 2 + fth, fwid / 2, z1))
+    neg = box_mesh((-w / 2 - fth, -fwid / 2, z0), (-w / 2, fwid / 2, z1))
     parts = [palm, pos, neg]
     volume = sum(signed_volume(b) for b in parts)
     keypoints = {
@@ -997,12 +684,12 @@ def make_gripper(
         "finger_neg": (-w / 2, 0.0, 0.0),
         "flange": (0.0, 0.0, z0 - ph),
     }
-    collision = [_box_mesh(b.vertices.min(axis=0), b.vertices.max(axis=0)) for b in parts]
+    collision = [box_mesh(b.vertices.min(axis=0), b.vertices.max(axis=0)) for b in parts]
     return _model(name, "gripper", parts, collision, rgb, DENSITIES["gripper"] * volume, p, keypoints)
 
 
 # --------------------------------------------------------------------------------------------------
-# Sampling
+# By category
 # --------------------------------------------------------------------------------------------------
 
 _MAKERS: dict[str, Callable[..., ObjectModel]] = {
@@ -1017,115 +704,6 @@ _MAKERS: dict[str, Callable[..., ObjectModel]] = {
     "hand": make_hand,
     "gripper": make_gripper,
 }
-_SAMPLE_OPTIONS: dict[str, tuple[str, ...]] = {
-    "box": ("size_class",),
-    "cup": ("handle",),
-    "hand": ("n_fingers",),
-}
-
-
-def _check_category_split(category: object, split: object, rng: object) -> None:
-    if category not in _MAKERS:
-        raise InputError(f"category: expected one of {list(CATEGORIES)}, got {category!r}")
-    if split not in SPLITS:
-        raise InputError(f"split: expected one of {list(SPLITS)}, got {split!r}")
-    if not isinstance(rng, np.random.Generator):
-        raise InputError(f"rng: expected a numpy.random.Generator (np.random.default_rng(seed)), got {rng!r}")
-
-
-def sample_params(category: str, split: str, rng: np.random.Generator, **options: object) -> dict[str, float]:
-    """Samples a family's parameters uniformly from its split's ranges.
-
-    Args:
-        category: One of :data:`CATEGORIES`.
-        split: ``"train"`` or ``"test"``.
-        rng: The random generator (consumed in a fixed order: one uniform draw per range, in the ranges'
-            order, then the options' draws).
-        **options: ``size_class`` for boxes (``"small"``, ``"large"`` or None: :data:`BOX_SIZE_CLASS_RANGES`
-            or :data:`PARAM_RANGES`); ``handle`` for cups (True, False or None: a fair coin); ``n_fingers``
-            for hands (2..5, default 5).
-
-    Returns:
-        The parameters, as accepted by ``make_<category>``.
-
-    Raises:
-        InputError: An unknown category, split, option or option value, or a bad rng.
-    """
-    _check_category_split(category, split, rng)
-    allowed = _SAMPLE_OPTIONS.get(category, ())
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise InputError(f"{category}: expected options among {list(allowed)}, got {unknown}")
-    ranges = PARAM_RANGES[category][split]
-    if category == "box":
-        size_class = options.get("size_class")
-        if size_class is not None:
-            if size_class not in BOX_SIZE_CLASSES:
-                raise InputError(
-                    f"size_class: expected one of {list(BOX_SIZE_CLASSES)} or None, got {size_class!r}"
-                )
-            ranges = BOX_SIZE_CLASS_RANGES[str(size_class)][split]
-    params = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in ranges.items()}
-    if category == "cup":
-        handle = options.get("handle")
-        if handle is not None and not isinstance(handle, bool | np.bool_):
-            raise InputError(f"handle: expected True, False or None, got {handle!r}")
-        coin = bool(rng.random() < 0.5)
-        params["handle"] = float(coin if handle is None else bool(handle))
-    elif category == "hand":
-        nf = options.get("n_fingers", 5)
-        if isinstance(nf, bool) or not isinstance(nf, numbers.Integral) or not 2 <= int(nf) <= 5:
-            raise InputError(f"n_fingers: expected an integer in 2..5, got {nf!r}")
-        params["n_fingers"] = float(nf)
-    return params
-
-
-def sample_color(category: str, split: str, rng: np.random.Generator) -> tuple[int, int, int]:
-    """Samples a colour uniformly in the family's HSV box of :data:`COLOR_RANGES`.
-
-    Args:
-        category: One of :data:`CATEGORIES`.
-        split: ``"train"`` or ``"test"``.
-        rng: The random generator (three uniform draws: hue, saturation, value).
-
-    Returns:
-        RGB, 0-255.
-
-    Raises:
-        InputError: An unknown category or split, or a bad rng.
-    """
-    _check_category_split(category, split, rng)
-    c = COLOR_RANGES[category][split]
-    hue = float(rng.uniform(*c["hue"])) / 360.0
-    sat = float(rng.uniform(*c["saturation"]))
-    val = float(rng.uniform(*c["value"]))
-    r, g, b = colorsys.hsv_to_rgb(hue % 1.0, sat, val)
-    return (round(255 * r), round(255 * g), round(255 * b))
-
-
-def sample_object(
-    category: str, split: str, rng: np.random.Generator, name: str | None = None, **options: object
-) -> ObjectModel:
-    """Samples one object of a family for a split: parameters, then colour, from ``rng``.
-
-    The same generator state gives the same object.
-
-    Args:
-        category: One of :data:`CATEGORIES`.
-        split: ``"train"`` or ``"test"``.
-        rng: The random generator.
-        name: Object name; default the category.
-        **options: See :func:`sample_params` (``size_class``, ``handle``, ``n_fingers``).
-
-    Returns:
-        The object model (``params`` hold everything :func:`object_from_params` needs).
-
-    Raises:
-        InputError: An unknown category, split or option, or a bad rng or name.
-    """
-    params = sample_params(category, split, rng, **options)
-    color = sample_color(category, split, rng)
-    return _MAKERS[category](category if name is None else name, params, color)
 
 
 def object_from_params(
