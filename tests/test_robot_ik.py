@@ -1,15 +1,19 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.ik: placo IK of the tcp on the iiwa14 and the Panda; restarts, determinism, failures, input."""
+"""catmanip.robot.ik: placo IK of the tcp on the iiwa14 and the Panda; restarts, determinism, failures, input;
+a solver per model, and the process environment left alone."""
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 import pytest
 
 from catmanip.exceptions import IKError, InputError
-from catmanip.robot.ik import IKResult, solve_ik
+from catmanip.robot import ik as ik_module
+from catmanip.robot import load_iiwa14, load_panda
+from catmanip.robot.ik import IKResult, IKSolver, solve_ik
 
 POS_CHECK = 1e-3  # m
 ROT_CHECK = np.radians(0.5)
@@ -46,7 +50,7 @@ def _check_solution(robot, res: IKResult, T_target: np.ndarray) -> None:
 
 def test_iiwa_random_reachable_poses(iiwa):
     poses = _reachable_poses(iiwa, 30, seed=7)
-    solve_ik(iiwa, poses[0])  # builds the cached placo solver outside the timing
+    solve_ik(iiwa, poses[0])  # builds the model's placo solver outside the timing
     t0 = time.perf_counter()
     results = [solve_ik(iiwa, T) for T in poses]
     ms = 1e3 * (time.perf_counter() - t0) / len(poses)
@@ -155,3 +159,34 @@ def test_panda_unreachable_pose_raises_ik_error(panda):
     T[:3, 3] = [2.0, 0.0, 0.5]
     with pytest.raises(IKError, match="best residuals"):
         solve_ik(panda, T, restarts=1)
+
+
+def test_ik_leaves_the_process_environment_alone(panda, monkeypatch):
+    # placo finds package:// meshes through ROS_PACKAGE_PATH only; the Panda's URDF has them, and its IK must
+    # work without that variable and without setting it
+    assert "package://" in panda.urdf_path.read_text(encoding="utf-8")
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    before = dict(os.environ)
+    for robot in (load_panda(), load_iiwa14()):  # fresh models: their solvers are built here
+        T = _reachable_poses(robot, 1, seed=5)[0]
+        _check_solution(robot, solve_ik(robot, T, restarts=8), T)
+        assert dict(os.environ) == before, robot.name
+
+
+def test_each_model_owns_its_solver():
+    a, b = load_iiwa14(), load_iiwa14()
+    assert a.ik_solver is a.ik_solver and a.ik_solver.robot is a
+    assert b.ik_solver is not a.ik_solver and b.ik_solver.robot is b
+    # nothing kept at module level that two models could share
+    shared = [
+        k for k, v in vars(ik_module).items() if not k.startswith("__") and isinstance(v, dict | list | set)
+    ]
+    assert shared == []
+    T = _reachable_poses(a, 1, seed=13)[0]
+    far_seed = np.clip(-np.asarray(a.q_home) + 2.5, a.q_min, a.q_max)
+    ra = solve_ik(a, T, far_seed, seed=3)
+    rb = solve_ik(b, T, far_seed, seed=3)
+    own = IKSolver(a).solve(T, far_seed, seed=3)  # a solver the caller owns gives the same answer
+    for r in (rb, own):
+        np.testing.assert_array_equal(r.q, ra.q)
+        assert r.iterations == ra.iterations

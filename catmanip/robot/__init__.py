@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
-    from catmanip.robot.ik import IKResult, solve_ik
+    from catmanip.robot.ik import IKResult, IKSolver, solve_ik
     from catmanip.robot.model import (
         PANDA_FINGER_OPENING,
         ROBOTS_DIR,
@@ -49,6 +49,7 @@ _EXPORTS: dict[str, str] = {
     "CollisionWorld": "collision",
     "Obstacle": "collision",
     "IKResult": "ik",
+    "IKSolver": "ik",
     "solve_ik": "ik",
     "PANDA_FINGER_OPENING": "model",
     "ROBOTS_DIR": "model",
@@ -85,6 +86,7 @@ __all__ = [
     "Attachment",
     "CollisionWorld",
     "IKResult",
+    "IKSolver",
     "JointTrajectory",
     "Obstacle",
     "RobotModel",

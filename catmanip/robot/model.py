@@ -16,11 +16,13 @@ which silently misses real collisions. Every :class:`pinocchio.GeometryData` mad
 :func:`new_collision_data`, which turns it off and turns contacts on (the cached guess off alone still
 misses rare deep overlaps) on every request; make yours with it too.
 
-A :class:`RobotModel` holds one mutable :class:`pinocchio.Data`: it is not thread-safe.
+A :class:`RobotModel` holds one mutable :class:`pinocchio.Data` and, once IK has been solved with it, its own
+placo IK solver (:attr:`RobotModel.ik_solver`): it is not thread-safe.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import sys
@@ -28,6 +30,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,6 +40,9 @@ with warnings.catch_warnings():  # pinocchio imports hppfcl, which warns "update
     warnings.simplefilter("ignore", DeprecationWarning)
     import pinocchio as pin
 import coal
+
+if TYPE_CHECKING:
+    from catmanip.robot.ik import IKSolver
 
 __all__ = [
     "PANDA_FINGER_OPENING",
@@ -142,6 +148,14 @@ class RobotModel:
     flange_frame: str = "flange"
     q_home: np.ndarray = field(default_factory=lambda: _readonly(np.zeros(7)), repr=False)
     package_dirs: tuple[str, ...] = ()
+
+    @functools.cached_property
+    def ik_solver(self) -> IKSolver:
+        """This model's placo IK solver (:class:`~catmanip.robot.ik.IKSolver`), built on first use and kept by
+        the model: every model has its own, and :func:`~catmanip.robot.ik.solve_ik` uses it."""
+        from catmanip.robot.ik import IKSolver  # placo is imported only when IK is solved
+
+        return IKSolver(self)
 
     @property
     def nq(self) -> int:
