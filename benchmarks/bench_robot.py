@@ -6,7 +6,7 @@ collision and limit audit of every timed trajectory; task execution in simulatio
 Part 1, motions (one core, see ``_one_core.py``). ``--problems`` random reachable pick-and-place problems
 (100; 6 with ``--quick``), seeded. Each is an observed-like scene: the table as a box, 3 to 6 obstacles
 (convex hulls of random boxes and cylinders standing on it, as
-:func:`~catmanip.robot.scene_obstacles.scene_obstacles` makes them), the box to pick and the box to place it
+:func:`~catmanip.robot.obstacles.scene_obstacles` makes them), the box to pick and the box to place it
 on, with the iiwa14 at :data:`~catmanip.robot.task_plan.DEFAULT_T_WORLD_BASE`. Two motions per problem:
 
 - pick: from ``q_home`` to the pre-grasp 8 cm above a top-down grasp of the box (the box is an obstacle);

@@ -29,7 +29,7 @@ from catmanip.io.truth import SceneTruth
 from catmanip.perception import SceneObservation, SceneParams, depth_to_cloud, observe_scene
 from catmanip.robot.collision import Obstacle
 from catmanip.robot.model import RobotModel
-from catmanip.robot.scene_obstacles import scene_obstacles
+from catmanip.robot.obstacles import scene_obstacles
 from catmanip.robot.task_plan import RobotPlacement, TaskPlan, plan_task, task_symmetry
 
 __all__ = ["PlannedScene", "match_truth_objects", "plan_recording"]

@@ -15,6 +15,8 @@ import catmanip.robot as robot_pkg
 
 def test_every_exported_name_is_its_modules_object():
     assert sorted(robot_pkg.__all__) == sorted(robot_pkg._EXPORTS)
+    # a submodule named like an exported name would hide it once imported (`retime` is in `retiming`)
+    assert not set(robot_pkg._EXPORTS) & robot_pkg._SUBMODULES
     for name, module in robot_pkg._EXPORTS.items():
         mod = importlib.import_module(f"catmanip.robot.{module}")
         assert name in mod.__all__, (name, module)

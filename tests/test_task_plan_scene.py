@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.robot.scene_obstacles: obstacles from an observed frame; robot placement; catmanip.decision."""
+"""catmanip.robot.obstacles: obstacles from an observed frame; robot placement; catmanip.decision."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
 from catmanip.io.truth import SceneTruth
 from catmanip.perception import observe_scene
-from catmanip.robot.scene_obstacles import scene_obstacles
+from catmanip.robot.obstacles import scene_obstacles
 from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE, RobotPlacement
 from catmanip.testing import depth_points
 

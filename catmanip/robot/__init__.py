@@ -3,7 +3,7 @@
 inverse kinematics with placo (:mod:`catmanip.robot.ik`), the collision world with coal
 (:mod:`catmanip.robot.collision`), planning with OMPL (:mod:`catmanip.robot.planning`), retiming with toppra
 (:mod:`catmanip.robot.retiming`), the timed trajectory they produce (:mod:`catmanip.robot.trajectory`), the
-collision world of an observed scene (:mod:`catmanip.robot.scene_obstacles`), and decisions turned into one
+collision world of an observed scene (:mod:`catmanip.robot.obstacles`), and decisions turned into one
 task trajectory (:mod:`catmanip.robot.task_plan`). Planning a recording end to end,
 from its frames to the plan, is :mod:`catmanip.pipeline`.
 
@@ -29,9 +29,9 @@ if TYPE_CHECKING:
         load_panda,
         new_collision_data,
     )
+    from catmanip.robot.obstacles import scene_obstacles
     from catmanip.robot.planning import PLANNERS, plan_motion, plan_path
     from catmanip.robot.retiming import retime
-    from catmanip.robot.scene_obstacles import scene_obstacles
     from catmanip.robot.task_plan import (
         DEFAULT_T_WORLD_BASE,
         RobotPlacement,
@@ -43,7 +43,8 @@ if TYPE_CHECKING:
     )
     from catmanip.robot.trajectory import MAX_FILE_DT, JointTrajectory, sample_times
 
-#: Each public name of the package and the module of the package that defines it.
+#: Each public name of the package and the module of the package that defines it. A module must not be named
+#: like a name it exports: importing the module binds its name in the package, which would hide that name.
 _EXPORTS: dict[str, str] = {
     "Attachment": "collision",
     "CollisionWorld": "collision",
@@ -69,7 +70,7 @@ _EXPORTS: dict[str, str] = {
     "TaskPlan": "task_plan",
     "ToolSymmetry": "task_plan",
     "plan_task": "task_plan",
-    "scene_obstacles": "scene_obstacles",
+    "scene_obstacles": "obstacles",
     "task_symmetry": "task_plan",
     "MAX_FILE_DT": "trajectory",
     "JointTrajectory": "trajectory",

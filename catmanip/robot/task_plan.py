@@ -2,7 +2,7 @@
 """From two decisions to one robot trajectory: grasp, lift, carry, place, release, retreat.
 
 The low-level policy of the paper (MoveIt there). Inputs are world-frame: obstacles built from what the
-camera saw (:func:`~catmanip.robot.scene_obstacles.scene_obstacles`), the frames the decisions are expressed
+camera saw (:func:`~catmanip.robot.obstacles.scene_obstacles`), the frames the decisions are expressed
 in (PCA frames of observed objects, or a simulator's object frames) and the robot's calibrated placement
 (:class:`RobotPlacement`).
 
@@ -397,7 +397,7 @@ def plan_task(
     Args:
         robot: The arm (:func:`~catmanip.robot.load_iiwa14`, :func:`~catmanip.robot.load_panda`).
         obstacles: World-frame obstacles; the grasped and the target objects must be among them by name
-            (see :func:`~catmanip.robot.scene_obstacles.scene_obstacles`), so that the tool can be attached
+            (see :func:`~catmanip.robot.obstacles.scene_obstacles`), so that the tool can be attached
             and its contacts allowed.
         grasp: The step-1 decision (tool :data:`~catmanip.decision.HAND`, target = the object to grasp).
         place: The step-2 decision (tool = the grasped object).
