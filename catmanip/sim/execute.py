@@ -437,6 +437,287 @@ def _check_inputs(
 # Execution
 # --------------------------------------------------------------------------------------------------
 
+#: Free objects are at rest when no point moves faster than this, m/s.
+_REST_SPEED = 2e-3
+#: Physics steps between two rest checks while settling.
+_SETTLE_CHUNK = 10
+
+
+def _check_seconds(settle_time: Any, frame_period: Any) -> None:
+    """Raises InputError unless ``settle_time`` >= 0 and ``frame_period`` > 0 are finite seconds."""
+    for name, value, lo_ok in (("settle_time", settle_time, 0.0), ("frame_period", frame_period, None)):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise InputError(f"{name}: expected a finite number of seconds, got {value!r}")
+        if (lo_ok is None and value <= 0) or (lo_ok is not None and value < lo_ok):
+            raise InputError(
+                f"{name}: expected {'>= 0' if lo_ok is not None else '> 0'} seconds, got {value}"
+            )
+
+
+def _joint_angles_at(ta: np.ndarray, qa: np.ndarray, s: float) -> np.ndarray:
+    """Joint angles at trajectory time ``s`` (after ``ta[0]``).
+
+    Args:
+        ta: (M,) non-decreasing sample times, seconds.
+        qa: (M, 7) joint angles, radians.
+        s: The time, seconds.
+
+    Returns:
+        (7,) joint angles, radians: linear between the samples around ``s``, the last sample after the end.
+    """
+    j = int(np.searchsorted(ta, s, side="right")) - 1
+    if j >= len(ta) - 1:
+        return qa[-1]
+    span = ta[j + 1] - ta[j]
+    w = 0.0 if span <= 0 else (s - ta[j]) / span
+    return (1.0 - w) * qa[j] + w * qa[j + 1]
+
+
+class _Replay:
+    """One execution in progress: the robot's pose and gripper, what it holds and touched, what was recorded.
+
+    The steps of :func:`execute_trajectory` are its methods: :meth:`follow` replays the trajectory (at a
+    change of the gripper command :meth:`close_gripper` or :meth:`open_gripper`; for each 2 ms physics step
+    :meth:`pose_robot` before and :meth:`note_contacts` after it; :meth:`record` every ``frame_period``),
+    :meth:`settle` runs the physics on with the robot still, and :meth:`finish` sums it all up.
+
+    Args:
+        world: A world with the robot's kinematic bodies (the caller has checked them).
+        robot: The arm.
+        kin: The robot's kinematics in the world, with the world's body names.
+        writer: Where frames go, or None (see :func:`execute_trajectory`).
+        frame_period: Seconds between frames and between trace samples, > 0.
+        close_fingers: Move the fingers in on a grasp (see :func:`execute_trajectory`).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        robot: RobotModel,
+        kin: _Kinematics,
+        *,
+        writer: RecordingWriter | None,
+        frame_period: float,
+        close_fingers: bool,
+    ) -> None:
+        self.world = world
+        self.kin = kin
+        self.names = kin.names
+        self.writer = writer
+        self.frame_period = frame_period
+        self.close_fingers = close_fingers
+        self.dt = float(world.model.opt.timestep)
+        # The gripper: the box between the finger pads (tcp frame), grid points in it, the fingers' sides.
+        box_lo, box_hi, self.finger_sides = _finger_box(robot)
+        self.finger_shift = {1: 0.0, -1: 0.0}  # inward travel of the +x / -x fingers, metres
+        axes = [np.linspace(box_lo[i], box_hi[i], _GRID) for i in range(3)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        self.finger_box = (box_lo, box_hi, grid)
+        # The free objects: their convex collision parts (object frame) and geom ids.
+        self.free = [m.name for m in world.models if m.category not in AGENT_CATEGORIES]
+        free_models = {m.name: m for m in world.models if m.name in self.free}
+        self.hulls: dict[str, list[tuple[np.ndarray, np.ndarray | None]]] = {
+            n: [
+                (
+                    np.asarray(p.vertices, dtype=np.float64),
+                    _hull_halfspaces(np.asarray(p.vertices, dtype=np.float64)),
+                )
+                for p in free_models[n].collision
+            ]
+            for n in self.free
+        }
+        self.robot_geoms = world.kinematic_geom_ids()
+        self.geom_owner = {g: n for n in self.free for g in world.collision_geom_ids(n)}
+        # What happened so far.
+        self.held: str | None = None
+        self.events: list[GraspEvent] = []
+        self.open_event: tuple[str | None, float] | None = None  # (object, close time) until the release
+        self.max_penetration = 0.0
+        self.touched: set[str] = set()
+        self.trace_t: list[float] = []
+        self.trace_p: dict[str, list[np.ndarray]] = {n: [] for n in world.names}
+        self.frames = 0
+        self.next_frame = 0.0
+
+    def pose_robot(self, q: np.ndarray) -> None:
+        """Sets the robot's bodies to the configuration ``q`` (7,), the fingers moved in by their travel."""
+        poses = self.kin.poses(q)
+        for i, side in self.finger_sides.items():
+            poses[i, :3, 3] -= side * self.finger_shift[side] * poses[-1, :3, 0]
+        self.world.set_kinematic_poses(self.names, poses)
+
+    def record(self, elapsed: float) -> None:
+        """Adds a trace sample (and a frame with a writer) if ``elapsed`` seconds reached the next period."""
+        if elapsed + 1e-9 < self.next_frame:
+            return
+        self.next_frame += self.frame_period
+        poses = self.world.object_poses()
+        self.trace_t.append(elapsed)
+        for n in self.world.names:
+            self.trace_p[n].append(poses[n][:3, 3].copy())
+        if self.writer is not None:
+            out = self.world.render()
+            mask = (out.instance + 1).astype(np.uint16)
+            self.writer.add_frame(out.color, out.depth, mask)
+            self.frames += 1
+
+    def note_contacts(self) -> None:
+        """Notes the free objects the robot touches (not the held one) and the deepest penetration."""
+        d = self.world.data
+        if d.ncon == 0:
+            return
+        geom = np.asarray(d.contact.geom)[: d.ncon]
+        dist = np.asarray(d.contact.dist)[: d.ncon]
+        is_robot = np.isin(geom, self.robot_geoms)
+        hit = is_robot[:, 0] ^ is_robot[:, 1]
+        for k in np.flatnonzero(hit):
+            other = int(geom[k, 1] if is_robot[k, 0] else geom[k, 0])
+            obj = self.geom_owner.get(other)
+            if obj is None or obj == self.held:
+                continue
+            self.touched.add(obj)
+            self.max_penetration = max(self.max_penetration, float(-dist[k]))
+
+    def close_gripper(self, now: float) -> None:
+        """Grasps the object most between the finger pads, if any (a weld to the tcp body); opens an event."""
+        world, kin = self.world, self.kin
+        import_mujoco().mj_kinematics(world.model, world.data)
+        T_world_tcp = world.kinematic_poses()[kin.tcp_name]
+        T_tcp_world = np.linalg.inv(T_world_tcp)
+        poses = world.object_poses()
+        best, best_score = None, 0
+        for n in self.free:
+            score = _overlap_score(T_tcp_world @ poses[n], self.hulls[n], self.finger_box)
+            if score > best_score:
+                best, best_score = n, score
+        if best is not None:
+            world.weld(kin.tcp_name, best)
+            self.held = best
+            if self.close_fingers:
+                self._fingers_onto(T_tcp_world @ poses[best], self.hulls[best])
+        self.open_event = (best, now)
+
+    def _fingers_onto(
+        self, T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray | None]]
+    ) -> None:
+        """Sets the fingers' travel so that they touch the object (its extent along x between the pads)."""
+        box_lo, box_hi, _ = self.finger_box
+        xs = np.linspace(box_lo[0], box_hi[0], 161)
+        ys = np.linspace(box_lo[1], box_hi[1], _GRID)
+        zs = np.linspace(box_lo[2], box_hi[2], _GRID)
+        pts = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
+        T_obj_tcp = np.linalg.inv(T_tcp_object)
+        inside = _inside(pts @ T_obj_tcp[:3, :3].T + T_obj_tcp[:3, 3], parts)
+        if inside.any():
+            self.finger_shift[1] = max(0.0, float(box_hi[0] - pts[inside, 0].max()))
+            self.finger_shift[-1] = max(0.0, float(pts[inside, 0].min() - box_lo[0]))
+
+    def open_gripper(self, now: float) -> None:
+        """Releases the held object, opens the fingers and closes the open grasp event at ``now``."""
+        if self.held is not None:
+            self.world.release(self.kin.tcp_name, self.held)
+            self.held = None
+        self.finger_shift[1] = self.finger_shift[-1] = 0.0
+        if self.open_event is not None:
+            self.events.append(GraspEvent(self.open_event[0], self.open_event[1], now))
+            self.open_event = None
+
+    def follow(self, ta: np.ndarray, qa: np.ndarray, ga: np.ndarray) -> float:
+        """Replays the trajectory from ``ta[0]`` to ``ta[-1]``, one physics step at a time.
+
+        The robot starts at ``qa[0]``. Before each step the gripper follows the command of the last sample
+        at or before the step's start (closed when >= 0.5) and the robot is posed at the step's end.
+
+        Args:
+            ta: (M,) sample times, seconds; qa: (M, 7) joint angles, radians; ga: (M,) gripper commands.
+
+        Returns:
+            The simulated seconds, a whole number of steps.
+        """
+        world, dt = self.world, self.dt
+        self.pose_robot(qa[0])
+        import_mujoco().mj_forward(world.model, world.data)
+        t0, t_end = float(ta[0]), float(ta[-1])
+        n_steps = math.floor((t_end - t0) / dt + 1e-9)
+        seg = 0
+        closed = False
+        for k in range(n_steps + 1):
+            s = t0 + k * dt
+            while seg + 1 < len(ta) and ta[seg + 1] <= s + 1e-12:
+                seg += 1
+            want_closed = bool(ga[seg] >= 0.5)
+            if want_closed and not closed:
+                self.close_gripper(s)
+            elif closed and not want_closed:
+                self.open_gripper(s)
+            closed = want_closed
+            self.record(s - t0)
+            if k == n_steps:
+                break
+            self.pose_robot(_joint_angles_at(ta, qa, s + dt))
+            world.step(1)
+            self.note_contacts()
+        return n_steps * dt
+
+    def settle(self, q_end: np.ndarray, settle_time: float, elapsed: float) -> tuple[bool, float]:
+        """Runs the physics with the robot still at ``q_end`` for up to ``settle_time`` seconds.
+
+        The objects are at rest after 0.1 s without a point faster than 2 mm/s (checked every 10 steps); the
+        run stops then, unless frames are being written (they cover the whole ``settle_time``).
+
+        Args:
+            q_end: (7,) the trajectory's last joint angles, radians.
+            settle_time: Most seconds, >= 0.
+            elapsed: Simulated seconds so far (the trace's clock).
+
+        Returns:
+            Whether the objects came to rest, and the simulated seconds at the end.
+        """
+        world, dt = self.world, self.dt
+        self.pose_robot(q_end)
+        calm, need = 0, max(1, round(0.1 / (_SETTLE_CHUNK * dt)))
+        settled = settle_time == 0 and world.max_object_speed() < _REST_SPEED
+        steps_left = round(settle_time / dt)
+        while steps_left > 0:
+            n = min(_SETTLE_CHUNK, steps_left)
+            for _ in range(n):
+                world.step(1)
+                self.note_contacts()
+                elapsed += dt
+                self.record(elapsed)
+            steps_left -= n
+            calm = calm + 1 if world.max_object_speed() < _REST_SPEED else 0
+            if calm >= need:
+                settled = True
+                if self.writer is None:
+                    break
+        return bool(settled), elapsed
+
+    def finish(self, elapsed: float, settled: bool) -> ExecutionResult:
+        """Closes a grasp event still open (held at the end) and sums the execution up."""
+        if self.open_event is not None:
+            self.events.append(GraspEvent(self.open_event[0], self.open_event[1], None))
+            self.open_event = None
+        first = next((e for e in self.events if e.obj is not None), None)
+        world = self.world
+        poses = world.object_poses()
+        return ExecutionResult(
+            final_poses={n: poses[n] for n in world.names},
+            grasped=None if first is None else first.obj,
+            grasp_time=None if first is None else first.close_time,
+            release_time=None if first is None else first.open_time,
+            held_at_end=self.held,
+            events=tuple(self.events),
+            max_penetration=self.max_penetration,
+            touched=tuple(n for n in self.free if n in self.touched),
+            num_frames=self.frames,
+            duration=elapsed,
+            settled=settled,
+            trace_t=np.asarray(self.trace_t),
+            trace_positions={n: np.asarray(v).reshape(-1, 3) for n, v in self.trace_p.items()},
+            robot_mask_value=world.kinematic_instance_id + 1,
+        )
+
 
 def execute_trajectory(
     world: World,
@@ -490,13 +771,7 @@ def execute_trajectory(
         raise InputError(f"world: expected a catmanip.sim.world.World, got {type(world).__name__}")
     T_base = check_transform(T_world_base, "T_world_base")
     ta, qa, ga = _check_inputs(robot, t, q, gripper)
-    for name, value, lo_ok in (("settle_time", settle_time, 0.0), ("frame_period", frame_period, None)):
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise InputError(f"{name}: expected a finite number of seconds, got {value!r}")
-        if (lo_ok is None and value <= 0) or (lo_ok is not None and value < lo_ok):
-            raise InputError(
-                f"{name}: expected {'>= 0' if lo_ok is not None else '> 0'} seconds, got {value}"
-            )
+    _check_seconds(settle_time, frame_period)
     kin = _Kinematics(robot, T_base, prefix)
     missing = [n for n in kin.names if n not in world.kinematic_names]
     if missing:
@@ -505,189 +780,10 @@ def execute_trajectory(
             "build it with "
             f"catmanip.sim.execute.build_world (or kinematic_bodies=robot_bodies(robot, T_world_base, prefix={prefix!r}))"
         )
-    names = kin.names
-    dt = float(world.model.opt.timestep)
-    box_lo, box_hi, finger_sides = _finger_box(robot)
-    finger_shift = {1: 0.0, -1: 0.0}  # inward travel of the +x / -x fingers, metres
-    axes = [np.linspace(box_lo[i], box_hi[i], _GRID) for i in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    finger_box = (box_lo, box_hi, grid)
-    free = [m.name for m in world.models if m.category not in AGENT_CATEGORIES]
-    free_models = {m.name: m for m in world.models if m.name in free}
-    hulls: dict[str, list[tuple[np.ndarray, np.ndarray | None]]] = {
-        n: [
-            (
-                np.asarray(p.vertices, dtype=np.float64),
-                _hull_halfspaces(np.asarray(p.vertices, dtype=np.float64)),
-            )
-            for p in free_models[n].collision
-        ]
-        for n in free
-    }
-    robot_geoms = world.kinematic_geom_ids()
-    geom_owner = {g: n for n in free for g in world.collision_geom_ids(n)}
-
-    held: str | None = None
-    events: list[GraspEvent] = []
-    open_event: dict[str, Any] | None = None
-    max_pen = 0.0
-    touched: set[str] = set()
-    trace_t: list[float] = []
-    trace_p: dict[str, list[np.ndarray]] = {n: [] for n in world.names}
-    frames = 0
-    next_frame = 0.0
-    closed = False
-
-    def record(elapsed: float) -> None:
-        nonlocal frames, next_frame
-        if elapsed + 1e-9 < next_frame:
-            return
-        next_frame += frame_period
-        poses = world.object_poses()
-        trace_t.append(elapsed)
-        for n in world.names:
-            trace_p[n].append(poses[n][:3, 3].copy())
-        if writer is not None:
-            out = world.render()
-            mask = (out.instance + 1).astype(np.uint16)
-            writer.add_frame(out.color, out.depth, mask)
-            frames += 1
-
-    def contacts() -> None:
-        nonlocal max_pen
-        d = world.data
-        if d.ncon == 0:
-            return
-        geom = np.asarray(d.contact.geom)[: d.ncon]
-        dist = np.asarray(d.contact.dist)[: d.ncon]
-        is_robot = np.isin(geom, robot_geoms)
-        hit = is_robot[:, 0] ^ is_robot[:, 1]
-        for k in np.flatnonzero(hit):
-            other = int(geom[k, 1] if is_robot[k, 0] else geom[k, 0])
-            obj = geom_owner.get(other)
-            if obj is None or obj == held:
-                continue
-            touched.add(obj)
-            max_pen = max(max_pen, float(-dist[k]))
-
-    def set_q(qs: np.ndarray) -> None:
-        poses = kin.poses(qs)
-        for i, side in finger_sides.items():
-            poses[i, :3, 3] -= side * finger_shift[side] * poses[-1, :3, 0]
-        world.set_kinematic_poses(names, poses)
-
-    def finger_travel(T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray | None]]) -> None:
-        """Moves the fingers in until they touch the object (its extent along x between the pads)."""
-        xs = np.linspace(box_lo[0], box_hi[0], 161)
-        ys = np.linspace(box_lo[1], box_hi[1], _GRID)
-        zs = np.linspace(box_lo[2], box_hi[2], _GRID)
-        pts = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
-        T_obj_tcp = np.linalg.inv(T_tcp_object)
-        inside = _inside(pts @ T_obj_tcp[:3, :3].T + T_obj_tcp[:3, 3], parts)
-        if inside.any():
-            finger_shift[1] = max(0.0, float(box_hi[0] - pts[inside, 0].max()))
-            finger_shift[-1] = max(0.0, float(pts[inside, 0].min() - box_lo[0]))
-
-    def close_gripper(now: float) -> None:
-        nonlocal held, open_event
-        import_mujoco().mj_kinematics(world.model, world.data)
-        T_world_tcp = world.kinematic_poses()[kin.tcp_name]
-        T_tcp_world = np.linalg.inv(T_world_tcp)
-        poses = world.object_poses()
-        best, best_score = None, 0
-        for n in free:
-            score = _overlap_score(T_tcp_world @ poses[n], hulls[n], finger_box)
-            if score > best_score:
-                best, best_score = n, score
-        if best is not None:
-            world.weld(kin.tcp_name, best)
-            held = best
-            if close_fingers:
-                finger_travel(T_tcp_world @ poses[best], hulls[best])
-        open_event = {"obj": best, "close_time": now}
-
-    def open_gripper(now: float) -> None:
-        nonlocal held, open_event
-        if held is not None:
-            world.release(kin.tcp_name, held)
-            held = None
-        finger_shift[1] = finger_shift[-1] = 0.0
-        if open_event is not None:
-            events.append(GraspEvent(open_event["obj"], open_event["close_time"], now))
-            open_event = None
-
-    # Start: the robot at q[0], welds released, contacts computed.
-    set_q(qa[0])
-    import_mujoco().mj_forward(world.model, world.data)
-    t0, t_end = float(ta[0]), float(ta[-1])
-    n_steps = math.floor((t_end - t0) / dt + 1e-9)
-    elapsed = 0.0
-    seg = 0
-    for k in range(n_steps + 1):
-        s = t0 + k * dt
-        while seg + 1 < len(ta) and ta[seg + 1] <= s + 1e-12:
-            seg += 1
-        want_closed = bool(ga[seg] >= 0.5)
-        if want_closed and not closed:
-            close_gripper(s)
-        elif closed and not want_closed:
-            open_gripper(s)
-        closed = want_closed
-        record(s - t0)
-        if k == n_steps:
-            break
-        # Pose at the end of this step.
-        s1 = s + dt
-        j = int(np.searchsorted(ta, s1, side="right")) - 1
-        if j >= len(ta) - 1:
-            q1 = qa[-1]
-        else:
-            span = ta[j + 1] - ta[j]
-            w = 0.0 if span <= 0 else (s1 - ta[j]) / span
-            q1 = (1.0 - w) * qa[j] + w * qa[j + 1]
-        set_q(q1)
-        world.step(1)
-        contacts()
-        elapsed = s1 - t0
-    elapsed = n_steps * dt
-    # Settle with the robot still.
-    set_q(qa[-1])
-    calm, need = 0, max(1, round(0.1 / (10 * dt)))
-    settled = settle_time == 0 and world.max_object_speed() < 2e-3
-    steps_left = round(settle_time / dt)
-    while steps_left > 0:
-        n = min(10, steps_left)
-        for _ in range(n):
-            world.step(1)
-            contacts()
-            elapsed += dt
-            record(elapsed)
-        steps_left -= n
-        calm = calm + 1 if world.max_object_speed() < 2e-3 else 0
-        if calm >= need:
-            settled = True
-            if writer is None:
-                break
-    if open_event is not None:
-        events.append(GraspEvent(open_event["obj"], open_event["close_time"], None))
-    first = next((e for e in events if e.obj is not None), None)
-    poses = world.object_poses()
-    return ExecutionResult(
-        final_poses={n: poses[n] for n in world.names},
-        grasped=None if first is None else first.obj,
-        grasp_time=None if first is None else first.close_time,
-        release_time=None if first is None else first.open_time,
-        held_at_end=held,
-        events=tuple(events),
-        max_penetration=max_pen,
-        touched=tuple(n for n in free if n in touched),
-        num_frames=frames,
-        duration=elapsed,
-        settled=bool(settled),
-        trace_t=np.asarray(trace_t),
-        trace_positions={n: np.asarray(v).reshape(-1, 3) for n, v in trace_p.items()},
-        robot_mask_value=world.kinematic_instance_id + 1,
-    )
+    replay = _Replay(world, robot, kin, writer=writer, frame_period=frame_period, close_fingers=close_fingers)
+    elapsed = replay.follow(ta, qa, ga)
+    settled, elapsed = replay.settle(qa[-1], settle_time, elapsed)
+    return replay.finish(elapsed, settled)
 
 
 def execute(
