@@ -12,6 +12,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Warnings only: the optimisation level is the build type's (-O3 in Release, -O0 in Debug).
+set(CATMANIP_WARNINGS "$<$<CXX_COMPILER_ID:GNU,Clang>:-Wall;-Wextra>")
+
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -38,7 +41,7 @@ set_target_properties(catmanip_perception PROPERTIES
   SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME perception)
 target_compile_features(catmanip_perception PUBLIC cxx_std_17)
-target_compile_options(catmanip_perception PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -O3>)
+target_compile_options(catmanip_perception PRIVATE ${CATMANIP_WARNINGS})
 target_include_directories(catmanip_perception PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
@@ -51,7 +54,7 @@ target_compile_definitions(catmanip_perception PRIVATE ${PCL_DEFINITIONS})
 add_library(catmanip_stock_pipeline STATIC EXCLUDE_FROM_ALL reference/stock_pipeline.cpp)
 add_library(catmanip::stock_pipeline ALIAS catmanip_stock_pipeline)
 set_target_properties(catmanip_stock_pipeline PROPERTIES POSITION_INDEPENDENT_CODE ON CXX_EXTENSIONS OFF)
-target_compile_options(catmanip_stock_pipeline PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -O3>)
+target_compile_options(catmanip_stock_pipeline PRIVATE ${CATMANIP_WARNINGS})
 target_include_directories(catmanip_stock_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/reference)
 target_link_libraries(catmanip_stock_pipeline PUBLIC catmanip::perception PRIVATE ${PCL_LIBRARIES})
 target_include_directories(catmanip_stock_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
