@@ -92,13 +92,127 @@ def test_python_dash_m_and_catmanip_segment_tool(milk_pcd, tmp_path):
     assert "3 objects" in out.stdout
 
 
-@pytest.mark.parametrize("script", sorted((ROOT / "examples").glob("*.py")), ids=lambda p: p.name)
-def test_examples_run(script, tmp_path):
+EXAMPLES = ROOT / "examples"
+
+
+def _run_example(name: str, *args: Path, cwd: Path) -> list[str]:
+    """Runs ``examples/<name>`` as a user would and returns its printed lines."""
     out = subprocess.run(
-        [sys.executable, str(script)], capture_output=True, text=True, check=False, cwd=tmp_path, timeout=120
+        [sys.executable, str(EXAMPLES / name), *map(str, args)],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=cwd,
+        timeout=120,
     )
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "object" in out.stdout
+    return out.stdout.splitlines()
+
+
+def _printed_array(text: str) -> np.ndarray:
+    """The numbers of a printed numpy vector such as ``[ 0.006 -0.822 -0.57   0.464]``."""
+    return np.array(text.strip("[]").split(), float)
+
+
+def test_every_example_is_checked():
+    checked = {
+        "plan_and_execute.py",
+        "segment_real_pcd.py",
+        "simulated_demonstration.py",
+        "synthetic_frame_to_objects.py",
+    }
+    assert {p.name for p in EXAMPLES.glob("*.py")} == checked  # a new example needs its own test below
+
+
+def test_example_synthetic_frame_to_objects(tmp_path):
+    from catmanip.io import DEFAULT_INTRINSICS, read_camera_json, read_depth_png, read_rgbd
+    from catmanip.perception import observe_scene
+    from catmanip.testing import synthetic
+
+    out = tmp_path / "out"
+    lines = _run_example("synthetic_frame_to_objects.py", out, cwd=tmp_path)
+    # The written frame is the example's scene (seed 3, four objects) rendered with its noise, in mm.
+    scene = synthetic.default_scene(seed=3, num_objects=4)
+    frame = synthetic.render(scene, noise_std=0.002, seed=3)
+    depth = read_depth_png(out / "depth" / "000000.png")
+    np.testing.assert_array_equal(depth, np.round(frame.depth * 1000).astype(np.uint16))
+    intrinsics, T_world_camera = read_camera_json(out / "camera.json")
+    assert intrinsics == DEFAULT_INTRINSICS
+    np.testing.assert_allclose(T_world_camera, np.linalg.inv(scene.T_camera_table), atol=1e-12)
+    # What it prints is what the frame read back gives.
+    obs = observe_scene(
+        read_rgbd(out / "depth" / "000000.png", out / "camera.json", out / "color" / "000000.png")
+    )
+    assert len(obs.objects) == 4
+    assert lines[0].startswith("4 of 4 objects found in ")
+    assert len(lines) == 1 + len(obs.objects)
+    for line, o in zip(lines[1:], obs.objects, strict=True):
+        head, extents, rest = line.replace("extents [", "|").replace("] m, ", "|").split("|")
+        assert head.strip() == f"object {o.id}:"
+        np.testing.assert_allclose(_printed_array(extents), o.extents, atol=5e-4)
+        assert rest == f"crop {o.crop.shape}, resampled to (512, 3)"
+
+
+def test_example_segment_real_pcd(milk_pcd, tmp_path):
+    from catmanip.io import read_pcd
+    from catmanip.perception import SceneParams, observe_scene
+
+    lines = _run_example("segment_real_pcd.py", milk_pcd, cwd=tmp_path)
+    obs = observe_scene(read_pcd(milk_pcd), params=SceneParams(max_depth=1.4))
+    assert len(obs.objects) == 3  # the milk carton and the two bottles
+    name, plane, rest = lines[0].replace(": plane [", "|").replace("], ", "|").split("|")
+    assert name == milk_pcd.name and rest.startswith("3 objects, ")
+    np.testing.assert_allclose(_printed_array(plane), obs.plane.coefficients, atol=5e-4)
+    assert len(lines) == 4
+    for line, o in zip(lines[1:], obs.objects, strict=True):
+        fields = line.replace("centroid [", "|").replace("], height ", "|").replace(" m, main axis [", "|")
+        head, centroid, height, axis = fields.rstrip("]").split("|")
+        assert head.strip() == f"object {o.id}: {o.num_points} points,"
+        np.testing.assert_allclose(_printed_array(centroid), o.centroid, atol=5e-4)
+        assert abs(float(height) - o.max_height) <= 5e-4
+        np.testing.assert_allclose(_printed_array(axis), o.T_camera_object[:3, 0], atol=5e-3)
+
+
+def test_example_simulated_demonstration(tmp_path):
+    from catmanip.io import open_recording
+    from catmanip.perception import observe_scene
+
+    out = tmp_path / "out"
+    lines = _run_example("simulated_demonstration.py", out, cwd=tmp_path)
+    rec = open_recording(out / "demo_0000")
+    truth = rec.truth()
+    assert rec.num_frames > 1
+    assert len(list((out / "demo_0000" / "depth").glob("*.png"))) == rec.num_frames
+    assert len(list((out / "demo_0000" / "color").glob("*.png"))) == rec.num_frames
+    found = len(observe_scene(rec.frame(0)).objects)
+    assert found == len(truth.objects)
+    assert lines[0] == f"pour demonstration: {rec.num_frames} frames, task criterion met: True"
+    assert lines[1] == f"frame 0: {found} objects segmented, {len(truth.objects)} in the scene"
+    # The pour: the hand takes the bottle, then the bottle is brought over the cup.
+    assert [(s.tool, s.target) for s in truth.steps] == [("hand", "bottle"), ("bottle", "cup")]
+    assert lines[2:] == [
+        f"  step {s.step}: tool {s.tool} -> target {s.target} at frame {s.key_frame}" for s in truth.steps
+    ]
+
+
+def test_example_plan_and_execute(tmp_path):
+    from catmanip.io import open_recording
+    from catmanip.robot import JointTrajectory
+
+    out = tmp_path / "out"
+    lines = _run_example("plan_and_execute.py", out, cwd=tmp_path)
+    truth = open_recording(out / "scene").truth()
+    step = truth.steps[-1]  # the smallest box onto the largest
+    assert lines[0].endswith(f" objects observed; moving {step.tool} onto {step.target}")
+    assert int(lines[0].split()[0]) == len(truth.objects)
+    segments = [line.split(":")[0].strip() for line in lines[1:9]]
+    assert segments == ["pre-grasp", "approach", "close", "lift", "carry", "place", "open", "retreat"]
+    printed_duration = sum(float(line.split(":")[1].split()[0]) for line in lines[1:9])
+    trajectory = JointTrajectory.from_json(out / "trajectory.json")
+    assert abs(trajectory.duration - printed_duration) <= 8 * 0.005  # each printed to 10 ms
+    assert lines[9].startswith(f"executed: grasped object {step.tool}, success True ")
+    assert lines[10] == f"wrote {out / 'trajectory.json'} and {out / 'plan.html'}"
+    assert "<html" in (out / "plan.html").read_text()[:2000].lower()
 
 
 def test_cpp_tool_writes_the_same_json(milk_pcd, tmp_path):

@@ -29,6 +29,9 @@ def random_array(rng: np.random.Generator, trailing3: bool) -> object:
     kind = rng.integers(0, 10)
     if kind == 0:
         return [1.0, 2.0, 3.0] if rng.integers(2) else None
+    if kind == 1 and trailing3:  # a valid cloud: finite float32, (N, 3) or organized (H, W, 3)
+        shape = [int(rng.integers(0, 40)) for _ in range(int(rng.integers(1, 3)))] + [3]
+        return np.ascontiguousarray(rng.normal(0, 1, shape), dtype=np.float32)
     ndim = int(rng.integers(0, 5))
     shape = [int(rng.integers(0, 40)) for _ in range(ndim)]
     if trailing3 and ndim >= 2 and rng.random() < 0.8:
@@ -52,11 +55,15 @@ def random_array(rng: np.random.Generator, trailing3: bool) -> object:
     return a
 
 
-def call(fn, *args):
+def call(outcomes: dict[str, dict[str, int]], fn, *args) -> None:
+    """Calls ``fn``; counts under its name whether it returned ("ok") or raised a catmanip error."""
+    counts = outcomes.setdefault(fn.__name__, {"ok": 0, "error": 0})
     try:
         fn(*args)
     except CatmanipError:
-        pass
+        counts["error"] += 1
+    else:
+        counts["ok"] += 1
 
 
 def fuzz_cases(seed: int, n: int):
@@ -75,15 +82,16 @@ def test_fuzz_every_binding(seed, tmp_path):
     scene_params.plane.max_iterations = 20
     pca_params = native.PcaParams()
     plane = np.array([0.0, 0.0, -1.0, 1.0])
-    count = 0
+    outcomes: dict[str, dict[str, int]] = {}
     for rng, a in fuzz_cases(seed, 400):
         b = random_array(rng, trailing3=True)
         k = int(rng.integers(-2, 30))
+        shaped = isinstance(a, np.ndarray) and a.ndim == 2  # width, height of a depth image
         call(
+            outcomes,
             native.depth_to_cloud,
             a,
-            int(rng.integers(-1, 40)),
-            int(rng.integers(-1, 40)),
+            *(a.shape[::-1] if shaped and rng.random() < 0.5 else rng.integers(-1, 40, 2).tolist()),
             100.0,
             100.0,
             10.0,
@@ -91,25 +99,30 @@ def test_fuzz_every_binding(seed, tmp_path):
             float(rng.choice([1000.0, 1.0, 0.0, -1.0])),
         )
         call(
+            outcomes,
             native.voxel_grid,
             a,
             b if rng.random() < 0.3 else None,
             float(rng.choice([0.01, 0.0, -1, 1e-9, 0.5])),
         )
-        call(native.fit_plane, a, plane_params)
-        call(native.segment_organized, a, plane if rng.random() < 0.8 else b, seg_params)
-        call(native.euclidean_clusters, a, plane if rng.random() < 0.5 else None, seg_params)
-        call(native.knn, a, b, k)
-        call(native.knn_self, a, k, bool(rng.integers(2)))
-        call(native.pca_frame, a, pca_params)
-        call(native.farthest_point_sampling, a, k)
-        call(native.random_sampling, int(rng.integers(-3, 50)), k, int(rng.integers(0, 2**63)))
-        call(native.segment_scene, a, scene_params)
-        call(native.stock_pcl_pipeline, a, float(rng.choice([0.005, 0.0, -1.0])), 0.01, 0.01, 0.02, 1)
+        call(outcomes, native.fit_plane, a, plane_params)
+        call(outcomes, native.segment_organized, a, plane if rng.random() < 0.8 else b, seg_params)
+        call(outcomes, native.euclidean_clusters, a, plane if rng.random() < 0.5 else None, seg_params)
+        call(outcomes, native.knn, a, b if rng.random() < 0.5 else a, k)
+        call(outcomes, native.knn_self, a, k, bool(rng.integers(2)))
+        call(outcomes, native.pca_frame, a, pca_params)
+        call(outcomes, native.farthest_point_sampling, a, k)
+        call(outcomes, native.random_sampling, int(rng.integers(-3, 50)), k, int(rng.integers(0, 2**63)))
+        call(outcomes, native.segment_scene, a, scene_params)
+        leaf = float(rng.choice([0.005, 0.0, -1.0]))
+        min_points = int(rng.choice([1, 3]))  # PCL's PCA refuses clusters of fewer than 3 points
+        call(outcomes, native.stock_pcl_pipeline, a, leaf, 0.01, 0.01, 0.02, min_points)
         path = str(tmp_path / "f.pcd")
-        call(native.write_pcd, path, a, b if rng.random() < 0.3 else None, "binary_compressed")
-        count += 1
-    assert count == 400
+        call(outcomes, native.write_pcd, path, a, b if rng.random() < 0.3 else None, "binary_compressed")
+    # Every binding was reached with inputs it accepts and with inputs it rejects, so the cases exercise
+    # both the computation and the checks (a binding that rejected everything would test nothing else).
+    one_sided = {name: counts for name, counts in outcomes.items() if not (counts["ok"] and counts["error"])}
+    assert not one_sided, f"bindings only returning or only raising: {one_sided}"
 
 
 def test_fuzz_pcd_reader(tmp_path):

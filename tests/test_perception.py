@@ -85,16 +85,19 @@ def test_all_invalid_depth_gives_no_plane_error():
 
 
 # ----------------------------------------------------------------------------------------- plane
+@pytest.mark.parametrize("d", [0.9, -0.9])
 @pytest.mark.parametrize("normal", [(0, 0, -1), (0, -0.6, -0.8), (0.3, -0.5, -0.81), (1, 0, 0)])
-def test_fit_plane_known_normal(normal):
-    pts = plane_cloud(normal, 0.9, n=20000, noise=0.002, outliers=0.3)
+def test_fit_plane_known_normal(normal, d):
+    pts = plane_cloud(normal, d, n=20000, noise=0.002, outliers=0.3)
     fit = P.fit_plane(pts, distance_threshold=0.01)
     n_true = np.asarray(normal, float) / np.linalg.norm(normal)
-    sign = 1.0 if n_true @ np.array([0, 0, 0]) + 0.9 > 0 else -1.0
-    angle = math.degrees(math.acos(min(1.0, abs(fit.normal @ n_true))))
+    # The fit orients the normal toward the camera at the origin: the origin lies on the side of n_true
+    # when d > 0, so the fit is (n_true, d) there and (-n_true, -d) otherwise.
+    sign = 1.0 if n_true @ np.zeros(3) + d > 0 else -1.0
+    angle = math.degrees(math.acos(np.clip(fit.normal @ (sign * n_true), -1.0, 1.0)))
     assert angle < 0.5
     assert fit.coefficients[3] > 0  # normal toward the camera at the origin
-    assert abs(fit.coefficients[3] - 0.9 * sign) < 0.002
+    assert abs(fit.coefficients[3] - d * sign) < 0.002
     assert 0.68 * 20000 < fit.num_inliers < 0.75 * 20000
     assert fit.inliers.shape == (20000,) and fit.inliers.sum() == fit.num_inliers
     assert fit.rms < 0.004
