@@ -146,10 +146,6 @@ class Problem:
         return T_tool @ np.linalg.inv(T_tcp_tool)
 
 
-def _to_base(obstacles: list[Obstacle], T_base_world: np.ndarray) -> list[Obstacle]:
-    return [o.moved(T_base_world @ o.T_base_obstacle) for o in obstacles]
-
-
 def _ik(world: CollisionWorld, T_base: np.ndarray, seed_q: np.ndarray) -> np.ndarray | None:
     r = world.robot
     for k in range(4):
@@ -261,7 +257,7 @@ def part_motions(n: int, seed: int) -> bool:
         except RuntimeError:
             continue
         scene = [pb.table, *pb.others, pb.target]
-        pick_world = CollisionWorld(robot, _to_base([*scene, pb.tool], T_bw))
+        pick_world = CollisionWorld(robot, [*scene, pb.tool], T_world_base=DEFAULT_T_WORLD_BASE)
         T_grasp = pb.grasp()
         T_pre = T_grasp.copy()
         T_pre[2, 3] += APPROACH
@@ -276,8 +272,8 @@ def part_motions(n: int, seed: int) -> bool:
         T_place = pb.place(T_tcp_tool)
         T_pre_place = T_place.copy()
         T_pre_place[2, 3] += APPROACH
-        held = pb.tool.moved(np.linalg.inv(T_grasp) @ pb.tool.T_base_obstacle)
-        carry_world = CollisionWorld(robot, _to_base(scene, T_bw), attached=[Attachment(held)])
+        held = Attachment(pb.tool, np.linalg.inv(T_grasp) @ pb.tool.T_world_obstacle)  # T_grasp: world tcp
+        carry_world = CollisionWorld(robot, scene, attached=[held], T_world_base=DEFAULT_T_WORLD_BASE)
         q_pre_place = _ik(carry_world, T_bw @ T_pre_place, q_pre)
         ik_ms.append(1e3 * (time.perf_counter() - t0) / 3)
         if q_pre_place is None:

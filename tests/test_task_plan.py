@@ -94,9 +94,7 @@ def test_stacking_plan_meets_the_keyposes_and_succeeds_in_simulation(iiwa, scene
     assert ok.success
     # dense re-check of the whole trajectory against the obstacles the tool and target are not part of
     others = [o for o in ps.obstacles if o.name not in (plan.tool, plan.target)]
-    world = CollisionWorld(
-        iiwa, [o.moved(np.linalg.inv(plan.T_world_base) @ o.T_base_obstacle) for o in others]
-    )
+    world = CollisionWorld(iiwa, others, T_world_base=plan.T_world_base)
     assert world.check_path(traj.resample(0.002).q) is None
     # written in the JSON layout, and back
     back = JointTrajectory.from_json(traj.to_json(tmp_path / "traj.json"))

@@ -22,7 +22,7 @@ from catmanip.testing import depth_points
 
 def _inside(obstacle, p: np.ndarray) -> bool:
     probe = coal.Sphere(1e-4)
-    T1 = coal.Transform3s(obstacle.T_base_obstacle[:3, :3].copy(), obstacle.T_base_obstacle[:3, 3].copy())
+    T1 = coal.Transform3s(obstacle.T_world_obstacle[:3, :3].copy(), obstacle.T_world_obstacle[:3, 3].copy())
     T2 = coal.Transform3s(np.eye(3), np.asarray(p, dtype=np.float64))
     return bool(
         coal.collide(obstacle.geometry(), T1, probe, T2, coal.CollisionRequest(), coal.CollisionResult())
@@ -50,8 +50,8 @@ def test_scene_obstacles_cover_the_boxes_and_the_table(box_scene):
     assert [o.name for o in obstacles] == ["table", "object_0", "object_1"]
     table = obstacles[0]
     # the table's top face lies on z = 0 (within the plane fit), and it spans the visible table
-    top = table.T_base_obstacle[:3, 3] + table.T_base_obstacle[:3, 2] * table.size[2]
-    assert abs(top[2]) < 2e-3 and abs(table.T_base_obstacle[2, 2] - 1) < 1e-4
+    top = table.T_world_obstacle[:3, 3] + table.T_world_obstacle[:3, 2] * table.size[2]
+    assert abs(top[2]) < 2e-3 and abs(table.T_world_obstacle[2, 2] - 1) < 1e-4
     assert table.size[0] > 0.3 and table.size[1] > 0.2
     for o in obstacles[1:]:
         V = o.vertices

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from catmanip._checks import check_transform
 from catmanip.exceptions import InputError
 from catmanip.robot.model import RobotModel, new_collision_data
 
@@ -31,22 +32,38 @@ __all__ = ["Attachment", "CollisionWorld", "Obstacle"]
 _KINDS = ("box", "cylinder", "sphere", "convex")
 
 
+def _check_pose(T: object, what: str) -> np.ndarray:
+    """A read-only float64 copy of a finite (4, 4) transform (shapes may be placed by any rigid pose)."""
+    try:
+        out = np.array(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected a finite 4x4 transform, got {type(T).__name__}") from None
+    if out.shape != (4, 4) or not np.all(np.isfinite(out)):
+        raise InputError(f"{what}: expected a finite 4x4 transform, got shape {out.shape}")
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True)
 class Obstacle:
-    """An obstacle shape at a pose in the robot base frame (or, attached, in a robot frame).
+    """An obstacle shape at a pose in the world frame.
+
+    A :class:`CollisionWorld` places the robot in the world by its ``T_world_base`` (identity by default:
+    the world is the robot's base frame). An obstacle carried by the robot is placed in a robot frame by
+    its :class:`Attachment` instead.
 
     Attributes:
         kind: ``"box"``, ``"cylinder"`` (axis along its local z), ``"sphere"`` or ``"convex"`` (the convex
             hull of ``vertices``).
         size: Box: half extents (3,); cylinder: (radius, length); sphere: (radius,); convex: (). Metres.
-        T_base_obstacle: 4x4 pose of the shape's frame in the base frame (in the parent frame when attached).
+        T_world_obstacle: (4, 4) float64 read-only pose of the shape's frame in the world frame.
         name: Label for messages and for :class:`CollisionWorld`'s ``allowed`` patterns.
         vertices: Convex only: (N, 3) float64 points in the shape's frame, N >= 4, not all in one plane.
     """
 
     kind: str
     size: tuple[float, ...]
-    T_base_obstacle: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)
+    T_world_obstacle: np.ndarray = field(default_factory=lambda: np.eye(4), repr=False)
     name: str = "obstacle"
     vertices: np.ndarray | None = field(default=None, repr=False)
 
@@ -59,14 +76,10 @@ class Obstacle:
             raise InputError(
                 f"Obstacle.size: a {self.kind} needs {n} positive sizes (metres), got {self.size!r}"
             )
-        T = np.array(self.T_base_obstacle, dtype=np.float64)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise InputError(
-                f"Obstacle.T_base_obstacle: expected a finite 4x4 transform, got shape {T.shape}"
-            )
-        T.setflags(write=False)
         object.__setattr__(self, "size", size)
-        object.__setattr__(self, "T_base_obstacle", T)
+        object.__setattr__(
+            self, "T_world_obstacle", _check_pose(self.T_world_obstacle, "Obstacle.T_world_obstacle")
+        )
         if self.kind == "convex":
             V = np.array(self.vertices if self.vertices is not None else np.zeros((0, 3)), dtype=np.float64)
             if V.ndim != 2 or V.shape[1] != 3 or len(V) < 4 or not np.all(np.isfinite(V)):
@@ -89,12 +102,13 @@ class Obstacle:
 
     @staticmethod
     def box(half_extents: Sequence[float], T: np.ndarray | None = None, name: str = "box") -> Obstacle:
-        """A box with the given half extents (metres) at pose ``T`` (default identity)."""
+        """A box with the given half extents (metres) at the world pose ``T`` (default identity)."""
         return Obstacle("box", tuple(half_extents), np.eye(4) if T is None else T, name)
 
     @staticmethod
     def hull(points: object, T: np.ndarray | None = None, name: str = "hull") -> Obstacle:
-        """The convex hull of (N, 3) ``points`` (metres, in the frame ``T`` places; default the base frame).
+        """The convex hull of (N, 3) ``points`` (metres, in the frame that the world pose ``T`` places; default
+        the world frame).
 
         Only the hull's vertices are kept (a few dozen for an observed object of thousands of points)."""
         first = Obstacle(
@@ -102,7 +116,7 @@ class Obstacle:
         )
         hull = first.geometry()
         V = np.array([hull.point(i) for i in range(hull.num_points)], dtype=np.float64)
-        out = Obstacle("convex", (), first.T_base_obstacle, name, V)
+        out = Obstacle("convex", (), first.T_world_obstacle, name, V)
         object.__setattr__(out, "_hull", hull)
         return out
 
@@ -128,7 +142,7 @@ class Obstacle:
         return cached
 
     def moved(self, T: np.ndarray, name: str | None = None) -> Obstacle:
-        """The same shape at pose ``T`` (and optionally another name)."""
+        """The same shape at the world pose ``T`` (and optionally another name)."""
         out = Obstacle(self.kind, self.size, T, self.name if name is None else name, self.vertices)
         if "_hull" in self.__dict__:
             object.__setattr__(out, "_hull", self.__dict__["_hull"])
@@ -148,15 +162,26 @@ class Attachment:
     robot's links except those it may touch.
 
     Attributes:
-        obstacle: Its shape; ``obstacle.T_base_obstacle`` is read as ``T_frame_object`` (pose in ``frame``).
+        obstacle: Its shape (and name); its world pose ``T_world_obstacle`` is not used while it is carried.
+        T_frame_obstacle: (4, 4) float64 read-only pose of the shape's frame in ``frame``.
         frame: A robot frame (default the tool centre point ``"tcp"``).
         touch: fnmatch patterns of robot geometry names allowed to touch it; empty: the geometries on the
             same joint as ``frame`` (the hand, its fingers and the last link).
     """
 
     obstacle: Obstacle
+    T_frame_obstacle: np.ndarray = field(repr=False)
     frame: str = "tcp"
     touch: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "T_frame_obstacle", _check_pose(self.T_frame_obstacle, "Attachment.T_frame_obstacle")
+        )
+
+    def released(self, T_world_frame: np.ndarray) -> Obstacle:
+        """The obstacle left where it is when ``frame`` is at the world pose ``T_world_frame``."""
+        return self.obstacle.moved(T_world_frame @ self.T_frame_obstacle)
 
 
 def _matches(name: str, patterns: Sequence[str]) -> bool:
@@ -168,7 +193,7 @@ class CollisionWorld:
 
     Args:
         robot: The arm.
-        obstacles: Shapes in the base frame.
+        obstacles: Shapes in the world frame (:attr:`Obstacle.T_world_obstacle`).
         margin: Extra clearance kept between the robot (and what it carries) and the obstacles (coal's
             ``security_margin``), metres. Self-collision uses the robot's own model, without margin.
         attached: Objects carried by the robot (see :class:`Attachment`).
@@ -176,9 +201,11 @@ class CollisionWorld:
             (either order) is not checked. Names: robot geometries as in the robot's collision model,
             obstacles and attachments by their ``name``. E.g. ``("gripper_*", "box_0")`` lets the hand touch
             the box it is about to grasp, ``("box_0", "table")`` lets a grasped box leave the table.
+        T_world_base: (4, 4) pose of the robot's base in the world frame; None: identity (the world is the
+            base frame). The robot's configurations and frames are in its base frame as always.
 
     Raises:
-        InputError: A bad margin, an unknown attachment frame, or a malformed ``allowed`` entry.
+        InputError: A bad margin or base pose, an unknown attachment frame, or a malformed ``allowed`` entry.
     """
 
     def __init__(
@@ -189,6 +216,7 @@ class CollisionWorld:
         *,
         attached: Sequence[Attachment] = (),
         allowed: Sequence[tuple[str, str]] = (),
+        T_world_base: np.ndarray | None = None,
     ) -> None:
         if not np.isfinite(margin) or margin < 0:
             raise InputError(f"margin: expected a finite value >= 0 (metres), got {margin!r}")
@@ -204,6 +232,12 @@ class CollisionWorld:
         if not all(len(p) == 2 and all(isinstance(x, str) for x in p) for p in allowed):
             raise InputError(f"allowed: expected (pattern, pattern) string pairs, got {allowed!r}")
         self.robot = robot
+        self.T_world_base = (
+            None
+            if T_world_base is None
+            else check_transform(T_world_base, "T_world_base", tol=1e-5, readonly=True)
+        )
+        T_base_world = None if self.T_world_base is None else np.linalg.inv(self.T_world_base)
         self.obstacles = tuple(obstacles)
         self.attached = tuple(attached)
         self.allowed: tuple[tuple[str, str], ...] = allowed  # type: ignore[assignment]
@@ -226,7 +260,8 @@ class CollisionWorld:
         env_pairs: list[tuple[int, int]] = []
         self._obstacle_ids = []
         for k, o in enumerate(self.obstacles):
-            placement = pin.SE3(o.T_base_obstacle[:3, :3].copy(), o.T_base_obstacle[:3, 3].copy())
+            T = o.T_world_obstacle if T_base_world is None else T_base_world @ o.T_world_obstacle
+            placement = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
             gid = gm.addGeometryObject(
                 pin.GeometryObject(f"obstacle_{k}_{o.name}", 0, placement, o.geometry())
             )
@@ -238,7 +273,7 @@ class CollisionWorld:
         for k, a in enumerate(self.attached):
             fid = robot.model.getFrameId(a.frame)
             frame = robot.model.frames[fid]
-            T = a.obstacle.T_base_obstacle
+            T = a.T_frame_obstacle
             placement = frame.placement * pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
             gid = gm.addGeometryObject(
                 pin.GeometryObject(
@@ -288,6 +323,7 @@ class CollisionWorld:
             "margin": self.margin,
             "attached": self.attached,
             "allowed": self.allowed,
+            "T_world_base": self.T_world_base,
         }
         kw.update(changes)
         return CollisionWorld(self.robot, **kw)  # type: ignore[arg-type]

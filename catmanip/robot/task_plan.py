@@ -137,10 +137,6 @@ class RobotPlacement:
             ) from None
 
 
-def _to_base(obstacles: Sequence[Obstacle], T_base_world: np.ndarray) -> list[Obstacle]:
-    return [o.moved(T_base_world @ o.T_base_obstacle) for o in obstacles]
-
-
 # ------------------------------------------------------------------------------------------------- plan
 
 
@@ -468,10 +464,10 @@ def _check_decisions(
 class _Task:
     """What stays the same over the candidate keyposes of one :func:`plan_task` call."""
 
-    base_world: CollisionWorld  # the scene, base frame
+    base_world: CollisionWorld  # the scene (world-frame obstacles, the robot at T_world_base)
     near_tool: CollisionWorld  # the scene, the hand allowed to touch the tool
     free_tool: CollisionWorld  # the scene without the tool (it is carried)
-    tool_obstacle: Obstacle  # the tool as the caller gave it (world frame)
+    tool_obstacle: Obstacle  # the tool as the caller gave it
     hand_pairs: tuple[tuple[str, str], ...]
     tool: str
     target: str
@@ -484,8 +480,8 @@ class _Task:
     def carrying(self, T_world_tcp: np.ndarray, tcp_frame: str) -> CollisionWorld:
         """The scene with the tool held by the tcp at ``T_world_tcp`` (its grasp), the hand allowed to touch
         it."""
-        T_tcp_obst = np.linalg.inv(T_world_tcp) @ self.tool_obstacle.T_base_obstacle  # the tool in the world
-        held = Attachment(self.tool_obstacle.moved(T_tcp_obst), frame=tcp_frame)
+        T_tcp_obstacle = np.linalg.inv(T_world_tcp) @ self.tool_obstacle.T_world_obstacle
+        held = Attachment(self.tool_obstacle, T_tcp_obstacle, frame=tcp_frame)
         return self.free_tool.attach(held).allow(*self.hand_pairs)
 
 
@@ -500,9 +496,9 @@ def _task(
     lift: float,
     gripper_time: float,
 ) -> _Task:
-    """The scene's collision worlds (base frame) and the checked start configuration."""
+    """The scene's collision worlds and the checked start configuration."""
     robot = P.robot
-    base_world = CollisionWorld(robot, _to_base(obstacles, P.T_base_world))
+    base_world = CollisionWorld(robot, obstacles, T_world_base=P.T_world_base)
     q0 = robot.q_home if q_start is None else robot.check_q(q_start, "q_start")
     if not robot.in_limits(q0, tol=1e-9):
         raise InputError(f"q_start: {np.round(q0, 4).tolist()} is outside the joint limits of {robot.name}")
@@ -514,7 +510,7 @@ def _task(
     hand_pairs = tuple((h, tool) for h in P.hand)
     free_tool = base_world.without(tool)
     near_tool = base_world.allow(*hand_pairs)
-    tool_obstacle = {o.name: o for o in obstacles}[tool]  # the caller's obstacles are in the world frame
+    tool_obstacle = {o.name: o for o in obstacles}[tool]
     return _Task(
         base_world, near_tool, free_tool, tool_obstacle, hand_pairs, tool, target, q0, release, approach,
         lift, gripper_time,
@@ -678,8 +674,7 @@ def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
         segs.append(P.hold("open", q_placed, 0.0, task.gripper_time))
         T_ret = translated(c.T_place, -task.approach * c.T_place[:3, 2])
         keyposes["retreat"] = T_ret
-        held = c.carry_world.attached[0].obstacle  # pose in the tcp frame
-        placed_obstacle = held.moved(P.T_base_world @ c.T_place @ held.T_base_obstacle)
+        placed_obstacle = c.carry_world.attached[0].released(c.T_place)  # where the tcp lets go of it
         placed = (
             task.base_world.without(tool)
             .with_obstacles(placed_obstacle)
