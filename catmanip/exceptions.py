@@ -21,6 +21,11 @@ class DataFileError(InputError):
     """A file is missing, unreadable, truncated or not of the expected format."""
 
 
+class OutputError(InputError):
+    """An output cannot be written where asked: the place takes no files, holds files catmanip did not write,
+    holds data that may not be replaced, or another catmanip run is writing it (see :mod:`catmanip.io.outputs`)."""
+
+
 class PerceptionError(CatmanipError):
     """The perception core could not produce a result (for example: no support plane in view)."""
 
@@ -52,6 +57,7 @@ __all__ = [
     "IKError",
     "InputError",
     "LabellingError",
+    "OutputError",
     "PerceptionError",
     "PlanningError",
     "RendererError",

@@ -10,6 +10,8 @@
 - Simulator ground truth (``truth.json`` of simulated recordings, for evaluation only):
   :mod:`catmanip.io.truth`.
 - Point clouds: PCD (ascii, binary, binary_compressed; XYZ or XYZRGBA) through PCL's pcl_io.
+- Writing outputs (every command's): checks before the work, staged files renamed together, folder locks,
+  markers of folders catmanip wrote: :mod:`catmanip.io.outputs`.
 """
 
 from catmanip.io.camera import DEFAULT_INTRINSICS, CameraIntrinsics, read_camera_json, write_camera_json
