@@ -4,8 +4,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+
+from catmanip.exceptions import InputError
 
 
 def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -54,3 +57,41 @@ def interpolate_pose(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
             axis = v[:, -1]
         R = A[:3, :3] @ rotation_about(axis, s * angle)
     return pose(R, (1 - s) * A[:3, 3] + s * B[:3, 3])
+
+
+def look_at(eye: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The pose of a camera at ``eye`` looking at ``target``, with no roll.
+
+    The camera frame is OpenCV's: x right, y down, z forward. Camera +z points from the eye to the target;
+    camera +y (image "down") is as close as possible to -z of the frame the points are given in, so that
+    frame's "up" is at the top of the image. Looking straight up or down, camera +y is instead as close as
+    possible to -y (looking straight down, image right is then +x).
+
+    Args:
+        eye: (3,) camera position, metres, in a frame ``world`` with z up (the world, or a table frame).
+        target: (3,) point looked at, same frame; must differ from ``eye``.
+
+    Returns:
+        (4, 4) float64 ``T_world_camera`` (the camera in the frame of ``eye``); invert it for
+        ``T_camera_world``.
+
+    Raises:
+        InputError: the points are not finite 3-vectors, or they coincide.
+    """
+    e = np.asarray(eye, dtype=np.float64).reshape(-1)
+    t = np.asarray(target, dtype=np.float64).reshape(-1)
+    if e.shape != (3,) or t.shape != (3,) or not (np.all(np.isfinite(e)) and np.all(np.isfinite(t))):
+        raise InputError(f"eye and target: expected finite 3-vectors, got {e.tolist()} and {t.tolist()}")
+    f = t - e
+    if not np.linalg.norm(f) > 1e-12:
+        raise InputError(f"eye and target: expected two different points, got both {e.tolist()}")
+    z = f / np.linalg.norm(f)
+    down = np.array([0.0, 0.0, -1.0])
+    y = down - (down @ z) * z
+    if np.linalg.norm(y) < 1e-9:  # looking straight up or down: -y instead of -z
+        y = np.array([0.0, -1.0, 0.0]) + z[1] * z
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, e
+    return T

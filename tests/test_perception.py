@@ -10,6 +10,7 @@ import pytest
 
 import catmanip.perception as P
 from catmanip import InputError, PerceptionError
+from catmanip._geometry import look_at
 from catmanip.io import DEFAULT_INTRINSICS, CameraIntrinsics, RGBDFrame
 from catmanip.testing import synthetic
 
@@ -184,8 +185,8 @@ def test_observe_scene_from_rgbd_frame_equals_cloud_path():
 def test_pca_axes_match_box_axes():
     # A long box, seen by the camera: its visible points' PCA axes follow the box's own axes.
     box = synthetic.Box(center_xy=(0.0, 0.0), size=(0.20, 0.08, 0.05), yaw=0.4)
-    cam = synthetic.look_at((0.0, -0.6, 0.7), (0.0, 0.0, 0.0))
-    scene = synthetic.SyntheticScene(T_camera_table=cam, objects=(box,))
+    T_camera_table = np.linalg.inv(look_at((0.0, -0.6, 0.7), (0.0, 0.0, 0.0)))
+    scene = synthetic.SyntheticScene(T_camera_table=T_camera_table, objects=(box,))
     frame = synthetic.render(scene)
     obs = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS))
     assert len(obs.objects) == 1
@@ -198,7 +199,9 @@ def test_pca_axes_match_box_axes():
 
 
 def test_no_objects_is_an_empty_list():
-    scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at((0, -0.7, 0.7), (0, 0, 0)), objects=())
+    scene = synthetic.SyntheticScene(
+        T_camera_table=np.linalg.inv(look_at((0, -0.7, 0.7), (0, 0, 0))), objects=()
+    )
     frame = synthetic.render(scene, noise_std=0.002, seed=0)
     obs = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS))
     assert obs.objects == ()
@@ -221,7 +224,7 @@ def test_unorganized_scene_uses_euclidean_clusters():
 
 def test_segment_objects_bridges_missing_depth():
     scene = synthetic.SyntheticScene(
-        T_camera_table=synthetic.look_at((0, -0.6, 0.6), (0, 0, 0)),
+        T_camera_table=np.linalg.inv(look_at((0, -0.6, 0.6), (0, 0, 0))),
         objects=(synthetic.Box(center_xy=(0, 0), size=(0.12, 0.12, 0.12)),),
     )
     frame = synthetic.render(scene)
@@ -517,7 +520,9 @@ def test_pca_vertical_axis_points_up_from_every_view(yaw):
     # points changes sign and size; the up rule keeps the axis pointing up for every view.
     box = synthetic.Box(center_xy=(0.0, 0.0), size=(0.06, 0.05, 0.20), yaw=yaw)
     for eye in [(0, -0.8, 0.35), (0.2, -0.5, 0.8), (-0.3, -0.6, 0.5), (0.05, -0.25, 0.9)]:
-        scene = synthetic.SyntheticScene(T_camera_table=synthetic.look_at(eye, (0, 0, 0.05)), objects=(box,))
+        scene = synthetic.SyntheticScene(
+            T_camera_table=np.linalg.inv(look_at(eye, (0, 0, 0.05))), objects=(box,)
+        )
         frame = synthetic.render(scene, noise_std=0.002, seed=1)
         (obj,) = P.observe_scene(P.depth_to_cloud(frame.depth, DEFAULT_INTRINSICS)).objects
         assert obj.T_camera_object[:3, 0] @ scene.plane()[:3] > 0.97, f"view from {eye}"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import catmanip.testing.synthetic as syn
+from catmanip._geometry import look_at
 from catmanip.exceptions import InputError
 from catmanip.io import DEFAULT_INTRINSICS
 from catmanip.testing import depth_points
@@ -23,42 +24,18 @@ def _to_frame(T_camera_obj: np.ndarray, p_camera: np.ndarray) -> np.ndarray:
 
 
 def _top_down_scene(objects: tuple = (), height: float = 1.0) -> syn.SyntheticScene:
-    return syn.SyntheticScene(syn.look_at((0.0, 0.0, height), (0.0, 0.0, 0.0)), objects)
+    return syn.SyntheticScene(np.linalg.inv(look_at((0.0, 0.0, height), (0.0, 0.0, 0.0))), objects)
 
 
 # ------------------------------------------------------------------------------------------------
-# look_at / scene geometry
+# scene geometry (look_at itself: tests/test_geometry.py)
 # ------------------------------------------------------------------------------------------------
-
-
-def test_look_at_is_rigid_and_points_at_target() -> None:
-    eye = np.array([0.1, -0.7, 0.6])
-    target = np.array([0.05, 0.02, 0.0])
-    T = syn.look_at(eye, target)
-    R = T[:3, :3]
-    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
-    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
-    # The eye maps to the camera origin, the target onto the optical axis.
-    np.testing.assert_allclose(T[:3, :3] @ eye + T[:3, 3], 0.0, atol=1e-12)
-    p = T[:3, :3] @ target + T[:3, 3]
-    np.testing.assert_allclose(p[:2], 0.0, atol=1e-12)
-    assert p[2] == pytest.approx(np.linalg.norm(target - eye), abs=1e-12)
-    # Camera x is horizontal (no roll) and camera +y has a component along table -z.
-    R_table_camera = R.T
-    assert R_table_camera[2, 0] == pytest.approx(0.0, abs=1e-12)
-    assert R_table_camera[2, 1] < 0.0
-
-
-def test_look_at_straight_down() -> None:
-    T = syn.look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
-    expected = np.array([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 1.0], [0, 0, 0, 1.0]])
-    np.testing.assert_allclose(T, expected, atol=1e-12)
 
 
 def test_plane_and_object_pose() -> None:
     box = syn.Box((0.1, -0.05), (0.08, 0.06, 0.1), yaw=0.3)
     cyl = syn.Cylinder((-0.1, 0.05), 0.04, 0.12)
-    scene = syn.SyntheticScene(syn.look_at((0.0, -0.6, 0.7), (0.0, 0.0, 0.0)), (box, cyl))
+    scene = syn.SyntheticScene(np.linalg.inv(look_at((0.0, -0.6, 0.7), (0.0, 0.0, 0.0))), (box, cyl))
     plane = scene.plane()
     assert plane.shape == (4,) and plane.dtype == np.float64
     assert np.linalg.norm(plane[:3]) == pytest.approx(1.0, abs=1e-12)
@@ -180,7 +157,7 @@ def test_cylinder_pixels_on_cylinder_surface(seed: int) -> None:
 def test_tilted_box_grazing_view() -> None:
     # Camera level with the table plane: only sides are visible, rays nearly parallel to faces.
     box = syn.Box((0.0, 0.0), (0.1, 0.1, 0.1), yaw=math.pi / 4)
-    scene = syn.SyntheticScene(syn.look_at((0.0, -0.8, 0.05), (0.0, 0.0, 0.05)), (box,))
+    scene = syn.SyntheticScene(np.linalg.inv(look_at((0.0, -0.8, 0.05), (0.0, 0.0, 0.05))), (box,))
     frame = syn.render(scene)
     mask = frame.labels == 1
     assert mask.sum() > 100
@@ -399,14 +376,12 @@ def test_bad_objects_raise() -> None:
     with pytest.raises(InputError, match="expected"):
         _scene().object_pose(1)
     with pytest.raises(InputError, match="expected"):
-        syn.look_at((0.0, 0.0, 1.0), (0.0, 0.0, 1.0))
-    with pytest.raises(InputError, match="expected"):
         syn.default_scene(0, num_objects=-1)
     assert issubclass(InputError, ValueError)
 
 
 def test_scene_stores_readonly_copy() -> None:
-    T = syn.look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    T = np.linalg.inv(look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0)))
     scene = syn.SyntheticScene(T, [syn.Cylinder((0.0, 0.0), 0.05, 0.1)])  # type: ignore[arg-type]
     T[0, 3] = 5.0
     assert scene.T_camera_table[0, 3] == 0.0

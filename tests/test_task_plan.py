@@ -155,12 +155,13 @@ def test_unreachable_start_in_collision_and_timeouts(iiwa, scenes):
 
 def test_empty_scene_and_missing_camera(iiwa, tmp_path):
     import catmanip.testing.synthetic as syn
+    from catmanip._geometry import look_at
     from catmanip.io.camera import DEFAULT_INTRINSICS
 
-    T_camera_table = syn.look_at((0.0, -0.7, 0.7), (0.0, 0.0, 0.0))
-    frame = syn.render(syn.SyntheticScene(T_camera_table, ()))
+    T_world_camera = look_at((0.0, -0.7, 0.7), (0.0, 0.0, 0.0))
+    frame = syn.render(syn.SyntheticScene(np.linalg.inv(T_world_camera), ()))
     k = DEFAULT_INTRINSICS
-    for name, pose in (("empty", np.linalg.inv(T_camera_table)), ("nopose", None)):
+    for name, pose in (("empty", T_world_camera), ("nopose", None)):
         w = RecordingWriter(tmp_path / name, k)
         w.add_frame(frame.color, frame.depth)
         write_camera_json(w.partial / "camera.json", k, pose)

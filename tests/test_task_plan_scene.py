@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import catmanip.testing.synthetic as syn
+from catmanip._geometry import look_at
 from catmanip.decision import HAND, Decision, decisions_from_truth
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
@@ -35,12 +36,12 @@ def box_scene():
         syn.Box((0.1, 0.05), (0.08, 0.12, 0.1), yaw=0.3),
         syn.Box((-0.15, -0.05), (0.06, 0.06, 0.15), yaw=-0.2),
     )
-    T_camera_table = syn.look_at((0.0, -0.7, 0.6), (0.0, 0.0, 0.05))
-    scene = syn.SyntheticScene(T_camera_table, boxes)
+    T_world_camera = look_at((0.0, -0.7, 0.6), (0.0, 0.0, 0.05))  # the table frame is the world
+    scene = syn.SyntheticScene(np.linalg.inv(T_world_camera), boxes)
     frame = syn.render(scene)
     points = np.ascontiguousarray(depth_points(frame.depth, DEFAULT_INTRINSICS).astype(np.float32))
     obs = observe_scene(points, frame.color)
-    return boxes, np.linalg.inv(T_camera_table), obs, points
+    return boxes, T_world_camera, obs, points
 
 
 def test_scene_obstacles_cover_the_boxes_and_the_table(box_scene):
@@ -87,7 +88,7 @@ def test_scene_obstacles_names_and_errors(box_scene):
 
 
 def test_placement_round_trip(tmp_path):
-    p = RobotPlacement(T_world_camera=syn.look_at((0, -1, 1), (0, 0, 0)), robot="panda")
+    p = RobotPlacement(T_world_camera=look_at((0, -1, 1), (0, 0, 0)), robot="panda")
     q = RobotPlacement.from_json(p.to_json(tmp_path / "placement.json"))
     assert q.robot == "panda" and np.allclose(q.T_world_camera, p.T_world_camera)
     assert np.allclose(q.T_world_base, DEFAULT_T_WORLD_BASE)

@@ -4,7 +4,7 @@
 Frames and units: the world frame has z up and the table top is the rectangle ``|x| <= L/2, |y| <= W/2``
 at z = 0 (as in :class:`catmanip.sim.world.World`); poses are 4x4 float64 ``T_world_object`` /
 ``T_world_camera`` (OpenCV camera frame: x right, y down, z forward); metres, radians (angles given in
-degrees say so).
+degrees say so). :func:`look_at` is the project's one camera-pose helper (from :mod:`catmanip._geometry`).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from catmanip._geometry import look_at
 from catmanip.exceptions import InputError
 from catmanip.sim.types import ObjectModel
 
@@ -102,39 +103,6 @@ def sample_layout(
         f"{np.round(radii, 3).tolist()} m) {min_gap} m apart on a {length} x {width} m table with a {margin} m "
         "margin; use fewer or smaller objects, a larger table or a smaller gap"
     )
-
-
-def look_at(eye: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray) -> np.ndarray:
-    """OpenCV camera pose at ``eye`` looking at ``target``, image "down" as close as possible to world -z.
-
-    Args:
-        eye: (3,) camera position, world frame, metres.
-        target: (3,) point looked at, world frame, metres.
-
-    Returns:
-        (4, 4) float64 ``T_world_camera`` (camera +z toward the target). Looking straight down, image right
-        is world +x.
-
-    Raises:
-        InputError: the points coincide or are not finite 3-vectors.
-    """
-    e = np.asarray(eye, dtype=np.float64).reshape(-1)
-    t = np.asarray(target, dtype=np.float64).reshape(-1)
-    if e.shape != (3,) or t.shape != (3,) or not (np.all(np.isfinite(e)) and np.all(np.isfinite(t))):
-        raise InputError(f"eye/target: expected finite 3-vectors, got {e.tolist()} and {t.tolist()}")
-    f = t - e
-    if not np.linalg.norm(f) > 1e-12:
-        raise InputError(f"eye and target must differ, got both {e.tolist()}")
-    z = f / np.linalg.norm(f)
-    down = np.array([0.0, 0.0, -1.0])
-    y = down - (down @ z) * z
-    if np.linalg.norm(y) < 1e-9:
-        y = np.array([0.0, -1.0, 0.0]) - z[1] * z
-    y /= np.linalg.norm(y)
-    x = np.cross(y, z)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, e
-    return T
 
 
 def sample_camera(

@@ -14,7 +14,9 @@ Conventions:
     * Pixel ``(u, v)`` (``u`` the column, ``v`` the row, pixel centres at integer coordinates) has
       the ray direction ``((u - cx) / fx, (v - cy) / fy, 1)`` in the camera frame.
     * Depth is the camera-frame z coordinate of the hit point (not the ray length).
-    * The table frame has z up and the table surface at z = 0, centred at the table origin.
+    * The table frame has z up and the table surface at z = 0, centred at the table origin. A camera
+      placed with ``catmanip._geometry.look_at(eye_table, target_table)`` (which gives
+      ``T_table_camera``) has ``T_camera_table = np.linalg.inv(look_at(...))``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from catmanip._geometry import look_at
 from catmanip.exceptions import InputError
 from catmanip.io.camera import DEFAULT_INTRINSICS
 
@@ -35,7 +38,6 @@ __all__ = [
     "RenderedFrame",
     "SyntheticScene",
     "default_scene",
-    "look_at",
     "render",
 ]
 
@@ -424,53 +426,8 @@ class RenderedFrame:
 
 
 # --------------------------------------------------------------------------------------------------
-# Camera placement
+# Projection
 # --------------------------------------------------------------------------------------------------
-
-
-def look_at(
-    eye_table: Sequence[float] | np.ndarray, target_table: Sequence[float] | np.ndarray
-) -> np.ndarray:
-    """Camera pose for a camera at ``eye_table`` looking at ``target_table``.
-
-    The camera +z axis points from the eye to the target. Among the remaining rotations about it,
-    the one is chosen whose image "down" (camera +y) is as close as possible to table -z, so the
-    table appears at the bottom of the image and table "up" at the top. When looking exactly
-    straight up or down (the view direction parallel to table z) this is undefined and camera +y
-    is instead chosen as close as possible to table -y (for a camera looking straight down, image
-    right is then table +x).
-
-    Args:
-        eye_table: (3,) camera position, table frame, metres.
-        target_table: (3,) point looked at, table frame, metres; must differ from ``eye_table``.
-
-    Returns:
-        (4, 4) float64 ``T_camera_table``.
-
-    Raises:
-        InputError: If the points are not finite 3-vectors or coincide.
-    """
-    eye = np.array(_float_tuple(eye_table, 3, "eye_table"))
-    target = np.array(_float_tuple(target_table, 3, "target_table"))
-    forward = target - eye
-    dist = float(np.linalg.norm(forward))
-    if not dist > 1e-12:
-        raise InputError(f"expected eye_table and target_table to differ, got both {eye.tolist()}")
-    z_c = forward / dist
-    down = np.array([0.0, 0.0, -1.0])
-    y_c = down - (down @ z_c) * z_c
-    if np.linalg.norm(y_c) < 1e-9:
-        fallback = np.array([0.0, -1.0, 0.0])
-        y_c = fallback - (fallback @ z_c) * z_c
-    y_c /= np.linalg.norm(y_c)
-    x_c = np.cross(y_c, z_c)
-    x_c /= np.linalg.norm(x_c)
-    T_table_camera = np.eye(4)
-    T_table_camera[:3, 0] = x_c
-    T_table_camera[:3, 1] = y_c
-    T_table_camera[:3, 2] = z_c
-    T_table_camera[:3, 3] = eye
-    return _rigid_inverse(T_table_camera)
 
 
 def _project_points(
@@ -682,7 +639,7 @@ def default_scene(seed: int | None = 0, num_objects: int = 4) -> SyntheticScene:
             eye = dist * np.array(
                 [math.cos(elev) * math.sin(azim), -math.cos(elev) * math.cos(azim), math.sin(elev)]
             )
-            T_camera_table = look_at(eye, (0.0, 0.0, 0.0))
+            T_camera_table = _rigid_inverse(look_at(eye, (0.0, 0.0, 0.0)))
             if _objects_visible(
                 T_camera_table,
                 objects,
