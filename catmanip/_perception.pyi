@@ -193,7 +193,7 @@ def pca_frame(
     typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"],
 ]:
     """
-    PCA frame: ((4, 4) T_sensor_object, (3,) eigenvalues, (3,) extents, (3,) box centre).
+    PCA frame: ((4, 4) T_camera_object, (3,) eigenvalues, (3,) extents, (3,) box centre).
     """
 
 def random_sampling(

@@ -25,11 +25,11 @@ def observed_scene():
 
 
 def test_static_html_is_self_contained(observed_scene, tmp_path):
-    obs, cloud, T_wc = observed_scene
+    obs, cloud, T_world_camera = observed_scene
     with Preview() as preview:
-        preview.add_observation(obs, T_wc)
-        preview.add_points("table", cloud.reshape(-1, 3)[::50], T_world_frame=T_wc)
-        preview.add_keypose("keypose", T_wc @ obs.objects[0].T_camera_object)
+        preview.add_observation(obs, T_world_camera)
+        preview.add_points("table", cloud.reshape(-1, 3)[::50], T_world_frame=T_world_camera)
+        preview.add_keypose("keypose", T_world_camera @ obs.objects[0].T_camera_object)
         preview.add_path("path", np.array([[0, 0, 0.3], [0.1, 0.0, 0.35], [0.2, 0.1, 0.3]]))
         preview.set_camera(eye=(0.0, -0.9, 0.8), target=(0.0, 0.0, 0.0))
         assert preview.url().startswith("http://127.0.0.1:")
@@ -46,9 +46,9 @@ def test_static_html_is_self_contained(observed_scene, tmp_path):
     shutil.which("chromium") is None, reason="Chromium (Debian package chromium) is not installed"
 )
 def test_chromium_draws_the_objects(observed_scene, tmp_path):
-    obs, _, T_wc = observed_scene
+    obs, _, T_world_camera = observed_scene
     with Preview() as preview:
-        preview.add_observation(obs, T_wc, point_size=0.012)
+        preview.add_observation(obs, T_world_camera, point_size=0.012)
         preview.set_camera(eye=(0.0, -0.6, 0.6), target=(0.0, 0.0, 0.0))
         preview.save_html(tmp_path / "scene.html")
     image = read_color_png(screenshot(tmp_path / "scene.html", tmp_path / "scene.png", width=640, height=480))

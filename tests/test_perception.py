@@ -353,7 +353,7 @@ def test_pca_frame_known_box(seed):
     assert np.all(np.diff(f.eigenvalues) < 0)
     # Order-free: a shuffled copy gives the same frame; small noise keeps every sign.
     g = P.pca_frame(np.ascontiguousarray(np.random.default_rng(9).permutation(pts)))
-    np.testing.assert_allclose(g.T_sensor_object, f.T_sensor_object, atol=1e-9)
+    np.testing.assert_allclose(g.T_camera_object, f.T_camera_object, atol=1e-9)
     noisy = (pts + np.random.default_rng(3).normal(0, 0.001, pts.shape)).astype(np.float32)
     h = P.pca_frame(noisy)
     assert all(h.axes[:, i] @ A[:, i] > 0.99 for i in range(3))
@@ -540,9 +540,9 @@ def test_pca_reference_axes_keep_a_tracked_object_from_flipping():
         R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
         pts = (bar @ R.T + [0, 0, 1.0]).astype(np.float32)
         free = P.pca_frame(pts)
-        tracked = P.pca_frame(pts, reference_axes=previous if previous is not None else free.T_sensor_object)
+        tracked = P.pca_frame(pts, reference_axes=previous if previous is not None else free.T_camera_object)
         assert tracked.axes[:, 0] @ R[:, 0] > 0.99  # keeps the sense it started with through 180 degrees
-        previous = tracked.T_sensor_object
+        previous = tracked.T_camera_object
     assert free.axes[:, 0] @ R[:, 0] < -0.99  # without the reference the last frame would have flipped
     with pytest.raises(InputError, match="reference_axes"):
         P.pca_frame(pts, reference_axes=np.eye(2))

@@ -318,27 +318,28 @@ class PcaFrame:
     """A PCA frame of a point set.
 
     Attributes:
-        T_sensor_object: (4, 4) float64; origin at the centroid, columns 0..2 the axes by decreasing
-            variance, right-handed, signs by the rule of :func:`pca_frame`.
+        T_camera_object: (4, 4) float64 object frame in the camera (sensor) frame of the points; origin at
+            the centroid, columns 0..2 the axes by decreasing variance, right-handed, signs by the rule of
+            :func:`pca_frame`.
         eigenvalues: (3,) variances along the axes (m^2), decreasing.
         extents: (3,) size of the points along each axis (max - min), metres.
         box_center: (3,) centre of that box in the object frame, metres.
     """
 
-    T_sensor_object: np.ndarray
+    T_camera_object: np.ndarray
     eigenvalues: np.ndarray
     extents: np.ndarray
     box_center: np.ndarray
 
     @property
     def centroid(self) -> np.ndarray:
-        """(3,) centroid in the sensor frame."""
-        return self.T_sensor_object[:3, 3]
+        """(3,) centroid in the camera frame."""
+        return self.T_camera_object[:3, 3]
 
     @property
     def axes(self) -> np.ndarray:
         """(3, 3) axes as columns."""
-        return self.T_sensor_object[:3, :3]
+        return self.T_camera_object[:3, :3]
 
 
 def _pca_params(

@@ -920,26 +920,26 @@ def render(
     dx_all = ((np.arange(width, dtype=np.float64) - cx) / fx)[None, :]
     dy_all = ((np.arange(height, dtype=np.float64) - cy) / fy)[:, None]
 
-    T_ct = scene.T_camera_table
-    T_tc = _rigid_inverse(T_ct)
+    T_camera_table = scene.T_camera_table
+    T_table_camera = _rigid_inverse(T_camera_table)
     half_table = (0.5 * scene.table_size[0], 0.5 * scene.table_size[1])
-    depth, cos_light = _hit_table(T_tc, half_table, dx_all, dy_all)
+    depth, cos_light = _hit_table(T_table_camera, half_table, dx_all, dy_all)
     labels = np.where(np.isfinite(depth), 0, -1).astype(np.int32)
 
     for i, obj in enumerate(scene.objects):
-        T_co = T_ct @ obj.T_table_object()
+        T_camera_object = T_camera_table @ obj.T_table_object()
         half = obj.half_extents()
-        roi = _roi(T_co, half, width, height, fx, fy, cx, cy)
+        roi = _roi(T_camera_object, half, width, height, fx, fy, cx, cy)
         if roi is None:
             continue
         u0, u1, v0, v1 = roi
         dx = dx_all[:, u0:u1]
         dy = dy_all[v0:v1, :]
-        T_oc = _rigid_inverse(T_co)
+        T_object_camera = _rigid_inverse(T_camera_object)
         if isinstance(obj, Box):
-            t, cl = _hit_box(T_oc, half, dx, dy)
+            t, cl = _hit_box(T_object_camera, half, dx, dy)
         else:
-            t, cl = _hit_cylinder(T_oc, obj.radius, 0.5 * obj.height, dx, dy)
+            t, cl = _hit_cylinder(T_object_camera, obj.radius, 0.5 * obj.height, dx, dy)
         win = t < depth[v0:v1, u0:u1]
         depth[v0:v1, u0:u1][win] = t[win]
         cos_light[v0:v1, u0:u1][win] = cl[win]

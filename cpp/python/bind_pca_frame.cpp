@@ -23,10 +23,10 @@ void bind_pca_frame(py::module_& m) {
           py::gil_scoped_release release;
           f = perception::pca_frame(p.view(), params);
         }
-        return py::make_tuple(f.T_sensor_object, f.eigenvalues, f.extents, f.box_center);
+        return py::make_tuple(f.T_camera_object, f.eigenvalues, f.extents, f.box_center);
       },
       py::arg("points"), py::arg("params"),
-      "PCA frame: ((4, 4) T_sensor_object, (3,) eigenvalues, (3,) extents, (3,) box centre).");
+      "PCA frame: ((4, 4) T_camera_object, (3,) eigenvalues, (3,) extents, (3,) box centre).");
 }
 
 }  // namespace catmanip::bindings

@@ -26,7 +26,7 @@ void bind_scene(py::module_& m) {
         for (auto& o : s.objects) {
           const auto n = static_cast<py::ssize_t>(o.indices.size());
           objects.append(py::dict(py::arg("indices") = vector_to_numpy(std::move(o.indices), {n}),
-                                  py::arg("T_camera_object") = o.frame.T_sensor_object,
+                                  py::arg("T_camera_object") = o.frame.T_camera_object,
                                   py::arg("eigenvalues") = o.frame.eigenvalues, py::arg("extents") = o.frame.extents,
                                   py::arg("box_center") = o.frame.box_center, py::arg("bbox") = o.bbox,
                                   py::arg("min_height") = o.min_height, py::arg("max_height") = o.max_height));

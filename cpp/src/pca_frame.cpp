@@ -103,11 +103,11 @@ PcaFrame pca_frame(const PointsView& points, const PcaParams& params) {
   const double sy = orient(y0, 1, m2y * inv_n, m3y * inv_n, centroid, params);
   const Eigen::Vector3d signs(sx, sy, sx * sy);  // z = x cross y flips with either
   PcaFrame f;
-  f.T_sensor_object.setIdentity();
-  f.T_sensor_object.block<3, 1>(0, 0) = sx * x0;
-  f.T_sensor_object.block<3, 1>(0, 1) = sy * y0;
-  f.T_sensor_object.block<3, 1>(0, 2) = signs[2] * z0;
-  f.T_sensor_object.block<3, 1>(0, 3) = centroid;
+  f.T_camera_object.setIdentity();
+  f.T_camera_object.block<3, 1>(0, 0) = sx * x0;
+  f.T_camera_object.block<3, 1>(0, 1) = sy * y0;
+  f.T_camera_object.block<3, 1>(0, 2) = signs[2] * z0;
+  f.T_camera_object.block<3, 1>(0, 3) = centroid;
   f.eigenvalues << ev[2], ev[1], ev[0];
   for (int a = 0; a < 3; ++a) {
     if (signs[a] < 0) {

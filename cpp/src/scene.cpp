@@ -122,7 +122,7 @@ std::string to_json(const SceneSegmentation& scene, int indent) {
   os << nl << pad1 << "\"objects\": [";
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
-    const Eigen::Matrix4d& T = o.frame.T_sensor_object;
+    const Eigen::Matrix4d& T = o.frame.T_camera_object;
     os << (k ? "," : "") << nl << pad2 << "{" << nl;
     os << pad3 << "\"id\": " << k << "," << nl;
     os << pad3 << "\"num_points\": " << o.indices.size() << "," << nl;

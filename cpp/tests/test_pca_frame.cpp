@@ -22,14 +22,14 @@ using catmanip::perception::PcaParams;
 using catmanip::test::Points;
 using catmanip::test::view;
 
-Eigen::Matrix3d axes(const PcaFrame& f) { return f.T_sensor_object.block<3, 3>(0, 0); }
-Eigen::Vector3d origin(const PcaFrame& f) { return f.T_sensor_object.block<3, 1>(0, 3); }
+Eigen::Matrix3d axes(const PcaFrame& f) { return f.T_camera_object.block<3, 3>(0, 0); }
+Eigen::Vector3d origin(const PcaFrame& f) { return f.T_camera_object.block<3, 1>(0, 3); }
 
 void expect_proper_frame(const PcaFrame& f) {
   const Eigen::Matrix3d R = axes(f);
   EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_NEAR(R.determinant(), 1.0, 1e-9);
-  EXPECT_EQ(f.T_sensor_object.row(3), Eigen::RowVector4d(0, 0, 0, 1));
+  EXPECT_EQ(f.T_camera_object.row(3), Eigen::RowVector4d(0, 0, 0, 1));
   EXPECT_GE(f.eigenvalues[0], f.eigenvalues[1]);
   EXPECT_GE(f.eigenvalues[1], f.eigenvalues[2]);
   EXPECT_GE(f.eigenvalues[2], 0.0);
@@ -138,7 +138,7 @@ Points shuffled(const Points& p, unsigned seed) {
 }
 
 void expect_identical_frames(const PcaFrame& a, const PcaFrame& b, double tol = 1e-9) {
-  EXPECT_LT((a.T_sensor_object - b.T_sensor_object).cwiseAbs().maxCoeff(), tol);
+  EXPECT_LT((a.T_camera_object - b.T_camera_object).cwiseAbs().maxCoeff(), tol);
   EXPECT_LT((a.extents - b.extents).cwiseAbs().maxCoeff(), tol);
   EXPECT_LT((a.eigenvalues - b.eigenvalues).cwiseAbs().maxCoeff(), tol);
   EXPECT_EQ(a.num_points, b.num_points);
@@ -335,10 +335,10 @@ TEST(Pca, ReferenceAxesKeepATrackedBarFromFlipping) {
       pts.row(i) = (R * bar.row(i).transpose().cast<double>() + Eigen::Vector3d(0, 0, 1)).cast<float>().transpose();
     }
     const PcaFrame tracked = pca_frame(view(pts), params);
-    const Eigen::Vector3d x = tracked.T_sensor_object.block<3, 1>(0, 0);
+    const Eigen::Vector3d x = tracked.T_camera_object.block<3, 1>(0, 0);
     EXPECT_GT(x.dot(R.col(0)), 0.99) << "step " << step;
-    params.reference_axes = tracked.T_sensor_object.block<3, 3>(0, 0);
-    last_free_x = pca_frame(view(pts)).T_sensor_object.block<3, 1>(0, 0);
+    params.reference_axes = tracked.T_camera_object.block<3, 3>(0, 0);
+    last_free_x = pca_frame(view(pts)).T_camera_object.block<3, 1>(0, 0);
     last_dir = R.col(0);
   }
   EXPECT_LT(last_free_x.dot(last_dir), -0.99);  // without the reference the last frame is flipped

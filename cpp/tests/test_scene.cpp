@@ -139,7 +139,7 @@ long count_of(const std::string& s, const std::string& what) {
 }
 
 Eigen::Vector3d centroid(const SceneSegmentation& s, std::size_t k) {
-  return s.objects[k].frame.T_sensor_object.block<3, 1>(0, 3);
+  return s.objects[k].frame.T_camera_object.block<3, 1>(0, 3);
 }
 
 /// The object whose centroid is nearest to `c`, and its distance.
@@ -206,11 +206,11 @@ TEST(Scene, SyntheticTableFindsTheThreeBoxes) {
     pp.up = s.plane.coefficients.head<3>();
     const catmanip::perception::PcaFrame ref_frame =
         catmanip::perception::pca_frame(view(catmanip::test::take_rows(r.cloud.points, s.objects[o].indices)), pp);
-    EXPECT_LT((s.objects[o].frame.T_sensor_object - ref_frame.T_sensor_object).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((s.objects[o].frame.T_camera_object - ref_frame.T_camera_object).cwiseAbs().maxCoeff(), 1e-12);
     EXPECT_LT((s.objects[o].frame.extents - ref_frame.extents).cwiseAbs().maxCoeff(), 1e-12);
     // The first axis of every box is close to one of the box's edges (within about 25 degrees: only the
     // visible faces above min_height are seen, which tilts the axes of the near-cubic box 2).
-    const Eigen::Matrix3d Rb = s.objects[o].frame.T_sensor_object.block<3, 3>(0, 0);
+    const Eigen::Matrix3d Rb = s.objects[o].frame.T_camera_object.block<3, 3>(0, 0);
     const Eigen::Matrix3d box_axes = r.R_cw * box.rotation();
     EXPECT_GT((box_axes.transpose() * Rb.col(0)).cwiseAbs().maxCoeff(), 0.9);
   }

@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     std::printf("%3s %8s %28s %24s\n", "id", "points", "centroid [m]", "extents [m]");
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       const auto& o = scene.objects[k];
-      const auto c = o.frame.T_sensor_object.block<3, 1>(0, 3);
+      const auto c = o.frame.T_camera_object.block<3, 1>(0, 3);
       std::printf("%3zu %8zu %9.4f %9.4f %9.4f %7.3f %7.3f %7.3f\n", k, o.indices.size(), c[0], c[1], c[2],
                   o.frame.extents[0], o.frame.extents[1], o.frame.extents[2]);
     }

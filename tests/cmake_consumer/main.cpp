@@ -85,7 +85,7 @@ int main() {
     cp::Points box_pts(static_cast<long>(box.size()), 3);
     for (std::size_t i = 0; i < box.size(); ++i) box_pts.row(static_cast<long>(i)) = box[i].cast<float>().transpose();
     const cp::PcaFrame f = cp::pca_frame(view(box_pts));
-    const Eigen::Matrix4d& T = f.T_sensor_object;
+    const Eigen::Matrix4d& T = f.T_camera_object;
     std::printf("pca_frame on %d box points\n  x (%.6f, %.6f, %.6f)  y (%.6f, %.6f, %.6f)  z (%.6f, %.6f, %.6f)\n",
                 f.num_points, T(0, 0), T(1, 0), T(2, 0), T(0, 1), T(1, 1), T(2, 1), T(0, 2), T(1, 2), T(2, 2));
     std::printf("  centroid (%.6f, %.6f, %.6f)  extents (%.6f, %.6f, %.6f)\n", T(0, 3), T(1, 3), T(2, 3),

@@ -22,7 +22,8 @@ struct PcaParams {
 
 /// \brief A PCA frame.
 struct PcaFrame {
-  Eigen::Matrix4d T_sensor_object;  ///< origin = centroid; columns 0..2 = axes by decreasing variance
+  Eigen::Matrix4d T_camera_object;  ///< object frame in the camera (sensor) frame: origin = centroid,
+                                    ///< columns 0..2 = axes by decreasing variance
   Eigen::Vector3d eigenvalues;      ///< variances along the axes, decreasing, m^2
   Eigen::Vector3d extents;          ///< max - min of the points along each axis, metres
   Eigen::Vector3d box_center;       ///< centre of that bounding box in the object frame, metres
