@@ -340,7 +340,10 @@ def part_execution(per_task: int, seed: int, robot_name: str) -> bool:
     from catmanip.pipeline import plan_recording
     from catmanip.robot import load_panda
     from catmanip.sim.demos import write_item
+    from catmanip.sim.gl import select_gl_backend
     from catmanip.sim.run_plan import execute_plan
+
+    select_gl_backend()  # the scenes are rendered: an offscreen GL back-end before mujoco loads
 
     robot = load_iiwa14() if robot_name == "iiwa14" else load_panda()
     rows = []

@@ -8,7 +8,17 @@ from pathlib import Path
 
 import pytest
 
+from catmanip.exceptions import RendererError
+from catmanip.sim.gl import select_gl_backend
 from catmanip.testing import MILK_PCD, MUG_PCD
+
+# MuJoCo reads MUJOCO_GL on its first import and catmanip never sets it behind the caller's back: the suite
+# makes rendering's set-up call once, here, before any test imports mujoco. Where no headless back-end works,
+# the rendering tests skip (test_sim_world, test_sim_demos, test_bench_sim call it again and say why).
+try:
+    select_gl_backend()
+except RendererError:
+    pass
 
 
 def _real(path: Path) -> Path:

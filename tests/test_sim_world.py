@@ -4,8 +4,10 @@ noise, and the perception core on a rendered noisy scene."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
 import sys
 import time
 
@@ -140,6 +142,47 @@ def test_select_gl_backend_refuses_after_mujoco_was_imported(monkeypatch: pytest
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RendererError, match="imported before MUJOCO_GL"):
         select_gl_backend()
+
+
+#: Run in a fresh interpreter without MUJOCO_GL or a display: imports every sim module, builds and steps a
+#: world, prints the environment variables that changed, then renders (which must fail, saying what to call).
+_ENV_PROBE = """
+import json, os
+import cv2  # opencv adds its library folder to LD_LIBRARY_PATH when imported: its doing, not catmanip's
+before = dict(os.environ)
+import numpy as np
+import catmanip, catmanip.sim
+from catmanip.exceptions import RendererError
+from catmanip.sim import demos, execute, families, generate, gl, layout, mjcf, render, run_plan, sampling, world
+box = families.make_box("box", {"sx": 0.05, "sy": 0.05, "sz": 0.05}, (200, 50, 50))
+w = world.World([box], [np.eye(4)])
+w.step(10)
+changed = sorted(k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k))
+try:
+    w.render()
+    message = None
+except RendererError as err:
+    message = str(err)
+print(json.dumps({"changed": changed, "render": message}))
+"""
+
+
+def test_importing_sim_and_building_a_world_leave_the_environment_alone() -> None:
+    hidden = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")
+    env = {k: v for k, v in os.environ.items() if k not in hidden}
+    proc = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", _ENV_PROBE],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["changed"] == []
+    # Without the set-up call MuJoCo fell back to glfw, which has no display here: the error names the call.
+    assert out["render"] is not None and "catmanip.sim.gl.select_gl_backend()" in out["render"]
 
 
 # ------------------------------------------------------------------------------------------------ rendering

@@ -71,6 +71,9 @@ def run(args: argparse.Namespace) -> int:
         writer = None
         if args.record:
             from catmanip.io.recording import RecordingWriter, open_recording
+            from catmanip.sim.gl import select_gl_backend
+
+            select_gl_backend()  # the frames are rendered: fail early, with the fix, if no offscreen GL works
 
             writer = RecordingWriter(args.record, open_recording(args.scene).intrinsics)
         ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)

@@ -6,4 +6,6 @@ meshes (:mod:`catmanip.sim.meshio`), the MuJoCo world (:mod:`catmanip.sim.world`
 (:mod:`catmanip.sim.gl`), the scene layout (:mod:`catmanip.sim.layout`), the depth noise model
 (:mod:`catmanip.sim.noise`), batch generation of demonstrations and test scenes (:mod:`catmanip.sim.generate`)
 and the execution of robot trajectories (:mod:`catmanip.sim.execute`, :mod:`catmanip.sim.run_plan`).
-Submodules are imported on demand: MuJoCo loads only with the world."""
+Submodules are imported on demand: MuJoCo loads only with the world. Importing them or building a world never
+changes the process environment; a program that renders calls :func:`catmanip.sim.gl.select_gl_backend` once,
+before anything imports mujoco."""

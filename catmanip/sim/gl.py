@@ -1,10 +1,19 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""MuJoCo's OpenGL back-end and the one place that imports ``mujoco``.
+"""MuJoCo's OpenGL back-end, chosen by one explicit set-up call, and the one place that imports ``mujoco``.
 
 MuJoCo picks its OpenGL platform from the environment variable ``MUJOCO_GL`` when it is first imported
-(``egl`` or ``osmesa`` render offscreen without a display, ``glfw`` needs one). :func:`select_gl_backend`
-chooses a headless one that works on this machine and sets the variable; the rest of :mod:`catmanip.sim`
-imports ``mujoco`` only through :func:`import_mujoco`, lazily, so that the choice can be made first.
+(``egl`` or ``osmesa`` render offscreen without a display, ``glfw`` needs one). catmanip never sets it on
+its own: importing :mod:`catmanip.sim` or building a :class:`~catmanip.sim.world.World` leaves the
+environment as it is. A program that renders calls :func:`select_gl_backend` once, before anything imports
+``mujoco`` (the ``catmanip`` command, the tests' ``conftest.py``, the examples and the benchmarks do)::
+
+    from catmanip.sim.gl import select_gl_backend
+
+    select_gl_backend()  # sets MUJOCO_GL to a headless back-end that works here, e.g. "egl"
+
+The physics alone needs no GL. The rest of :mod:`catmanip.sim` imports ``mujoco`` only through
+:func:`import_mujoco`, lazily, so that the set-up call can come first; a render without a working back-end
+raises :class:`~catmanip.exceptions.RendererError` naming this call.
 """
 
 from __future__ import annotations
@@ -58,12 +67,13 @@ def _probe_backend(name: str, timeout: float = 60.0) -> tuple[bool, str]:
 
 
 def select_gl_backend() -> str:
-    """Chooses MuJoCo's OpenGL platform and puts it into ``os.environ["MUJOCO_GL"]``.
+    """Rendering's set-up call: chooses MuJoCo's OpenGL platform, puts it into ``os.environ["MUJOCO_GL"]``.
 
     A value already in ``MUJOCO_GL`` is kept as it is (and not checked). Otherwise ``"egl"`` and then
     ``"osmesa"`` are probed, each in a subprocess that creates an offscreen context, and the first that
-    works is set. Call this before anything imports ``mujoco``: MuJoCo reads the variable only on its first
-    import. Once set, the variable is the answer: a second call returns it without probing again.
+    works is set: this is the only place where catmanip writes to the environment, and only when called.
+    Call it once, before anything imports ``mujoco``: MuJoCo reads the variable only on its first import.
+    Once set, the variable is the answer: a second call returns it without probing again.
 
     Returns:
         The backend name, e.g. ``"egl"``.
@@ -99,16 +109,14 @@ def select_gl_backend() -> str:
 
 
 def import_mujoco() -> ModuleType:
-    """The ``mujoco`` module, imported after the GL backend has been chosen (:func:`select_gl_backend`).
+    """The ``mujoco`` module, imported on first use; the environment is left as it is.
+
+    Without a prior :func:`select_gl_backend` (or ``MUJOCO_GL`` set by the caller) MuJoCo falls back to
+    ``glfw``: the physics works, offscreen rendering needs a display.
 
     Returns:
         The ``mujoco`` package.
-
-    Raises:
-        RendererError: see :func:`select_gl_backend` (only on the first import).
     """
-    if "mujoco" not in sys.modules:
-        select_gl_backend()
     import mujoco
 
     return mujoco

@@ -60,7 +60,8 @@ class OffscreenRenderer:
         visual_group: The geom group that is drawn (all others are hidden).
 
     Raises:
-        RendererError: the GL context could not be created.
+        RendererError: the GL context could not be created (the message says when
+            :func:`~catmanip.sim.gl.select_gl_backend` was not called first).
     """
 
     def __init__(self, model: Any, intrinsics: CameraIntrinsics, camera_id: int, visual_group: int) -> None:
@@ -78,9 +79,16 @@ class OffscreenRenderer:
             self.con = mj.MjrContext(model, mj.mjtFontScale.mjFONTSCALE_100.value)
         except Exception as err:
             self.close()
+            backend = os.environ.get("MUJOCO_GL")
+            fix = (
+                "install libegl1 libgl1-mesa-dri (egl) or libosmesa6 (osmesa)"
+                if backend
+                else "MUJOCO_GL is not set, so MuJoCo uses glfw, which needs a display: call "
+                "catmanip.sim.gl.select_gl_backend() once before anything imports mujoco "
+                "(or set MUJOCO_GL=egl / osmesa)"
+            )
             raise RendererError(
-                f"could not create an offscreen OpenGL context with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
-                f"{err}; install libegl1 libgl1-mesa-dri (egl) or libosmesa6 (osmesa)"
+                f"could not create an offscreen OpenGL context with MUJOCO_GL={backend!r}: {err}; {fix}"
             ) from err
         mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN.value, self.con)
         self.con.readDepthMap = mj.mjtDepthMap.mjDEPTH_ZEROFAR

@@ -92,7 +92,9 @@ class World:
         * The timestep is 2 ms (implicit-fast integrator).
 
     Rendering uses one offscreen GL context, created on the first :meth:`render` and reused: one pass gives
-    colour and depth, a second flat-colour pass (only with ``segmentation=True``) the instance ids.
+    colour and depth, a second flat-colour pass (only with ``segmentation=True``) the instance ids. It needs
+    an OpenGL back-end chosen before ``mujoco`` is imported: call :func:`catmanip.sim.gl.select_gl_backend`
+    once first (building a World never touches the environment; the physics needs no GL).
     There is no anti-aliasing, so that depth and ids are those of the one surface seen at the pixel
     centre.
 
@@ -570,7 +572,9 @@ class World:
             (well below 0.1 mm at 1 m).
 
         Raises:
-            RendererError: the GL context could not be created.
+            RendererError: the GL context could not be created (e.g. no
+                :func:`~catmanip.sim.gl.select_gl_backend` before mujoco was imported), or the world is
+                closed.
         """
         if self._closed:
             raise RendererError("render: this World is closed")
