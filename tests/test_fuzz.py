@@ -4,6 +4,10 @@ the compiled core: each call must return or raise a catmanip error, never crash 
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -153,3 +157,280 @@ def test_fuzz_pcd_reader(tmp_path):
             except CatmanipError:
                 outcomes["error"] += 1
     assert outcomes["error"] > 200  # most mutations are caught as errors
+
+
+# --- PCD header mutations, each read in a child process so that a crash (a signal) is seen ---------------
+
+#: Reads the files listed on stdin ("index<TAB>path<TAB>reference.npy<TAB>check values"), one line of outcome
+#: per file on stdout, flushed before the next file is read: the file after the last outcome of a child
+#: that died is the one it died on.
+_PCD_WORKER = r"""
+import sys
+import numpy as np
+from catmanip.exceptions import DataFileError
+from catmanip.io import read_pcd
+refs = {}
+for line in sys.stdin:
+    index, path, ref, check = line.rstrip("\n").split("\t")
+    if ref not in refs:
+        refs[ref] = np.load(ref)
+    want = refs[ref]
+    try:
+        got = read_pcd(path).points
+    except DataFileError:
+        print(index, "error", flush=True)
+        continue
+    except Exception as err:
+        print(index, "other", type(err).__name__, str(err)[:200].replace("\n", " "), flush=True)
+        continue
+    if got.shape != want.shape:
+        print(index, "wrong-shape", got.shape, want.shape, flush=True)
+    elif check == "1" and not np.array_equal(got, want, equal_nan=True):
+        print(index, "wrong-values", flush=True)
+    else:
+        print(index, "ok", flush=True)
+"""
+
+_UNKNOWN_LINES = [
+    b"FOO bar",
+    b"COLOR 1 2 3",
+    b"WIDTHS 30",
+    b"COLUMNS x y z",
+    b"DATAFILE x",
+    b"VERSIONS 0.7",
+    b"x y z",
+    b"1 2 3",
+    b"nan nan nan",
+    b"",
+    b" ",
+    b"\t",
+    b"\r",
+    b" \t \r",
+    b"\x0b",
+    b"\x0c",
+    b"\x00",
+    b"# a comment",
+    b"#",
+    b"  # an indented comment",
+    b"# \xff\xfe\xc3\xa9 non-ASCII comment",
+    b"\xef\xbb\xbfVERSION 0.7",
+    b"\xc3\xa9\xff",
+    b"DATA",
+    b"DATA ascii",
+    b"DATA binary",
+    b"POINTS",
+    b"WIDTH",
+    b"FIELDS",
+    b"SIZE",
+    b"VIEWPOINT 0 0 0",
+    b"VIEWPOINT 0 0 0 1 0 0 0",
+    b"VERSION",
+]
+_NUMBERS = [
+    b"-1",
+    b"0",
+    b"-0",
+    b"+4",
+    b"1",
+    b"2",
+    b"8",
+    b"030",
+    b"4294967295",
+    b"4294967296",
+    b"2147483648",
+    b"18446744073709551615",
+    b"18446744073709551616",
+    b"99999999999999999999999",
+    b"268435457",
+    b"1073741824",
+    b"1e9",
+    b"3.5",
+    b"nan",
+    b"inf",
+    b"0x10",
+    b"",
+    b"1 2",
+    b"\xd9\xa3",
+    b"\xff",
+]
+
+
+def _header_lines(data: bytes) -> tuple[list[bytes], bytes]:
+    """The header's lines up to and including DATA (without their newlines), and the data after it."""
+    lines, pos = [], 0
+    while True:
+        end = data.index(b"\n", pos)
+        lines.append(data[pos:end])
+        pos = end + 1
+        if lines[-1].startswith(b"DATA"):
+            return lines, data[pos:]
+
+
+def _random_line(rng: np.random.Generator, header: list[bytes]) -> bytes:
+    kind = rng.integers(5)
+    if kind == 0:
+        return _UNKNOWN_LINES[int(rng.integers(len(_UNKNOWN_LINES)))]
+    if kind == 1:  # printable garbage
+        return bytes(rng.integers(32, 127, int(rng.integers(1, 40))).astype(np.uint8))
+    if kind == 2:  # any bytes but a newline
+        raw = rng.integers(0, 256, int(rng.integers(1, 20))).astype(np.uint8)
+        return bytes(raw[raw != 10])
+    if kind == 3:  # a copy of a header line (a duplicated key)
+        return header[int(rng.integers(len(header)))]
+    key = header[int(rng.integers(len(header)))].split(b" ")[0]  # a known key with random values
+    return (
+        key + b" " + b" ".join(_NUMBERS[int(i)] for i in rng.integers(0, len(_NUMBERS), rng.integers(0, 5)))
+    )
+
+
+def _mutate(rng: np.random.Generator, lines: list[bytes]) -> tuple[list[bytes], str]:
+    """One mutation of the header's lines; returns (lines, what was done)."""
+    lines = list(lines)
+    n = len(lines)
+    op = int(rng.integers(8))
+    if op == 0:  # insert a line before DATA, or right after it (the data then starts with it)
+        at = int(rng.integers(0, n + 1))
+        line = _random_line(rng, lines)
+        lines.insert(at, line)
+        return lines, f"insert {line!r} at {at}"
+    if op == 1:
+        at = int(rng.integers(n))
+        return lines[:at] + lines[at + 1 :], f"remove line {at}"
+    if op == 2:
+        a, b = (int(i) for i in rng.integers(0, n, 2))
+        lines[a], lines[b] = lines[b], lines[a]
+        return lines, f"swap lines {a} and {b}"
+    if op == 3:
+        a, b = int(rng.integers(n)), int(rng.integers(n))
+        lines.insert(b, lines.pop(a))
+        return lines, f"move line {a} to {b}"
+    if op == 4:
+        a, b = int(rng.integers(n)), int(rng.integers(n + 1))
+        lines.insert(b, lines[a])
+        return lines, f"duplicate line {a} at {b}"
+    if op == 5:  # a number out of range, negative, huge or not a number
+        numeric = [i for i, ln in enumerate(lines) if any(t.isdigit() for t in ln.split(b" ")[1:])]
+        at = numeric[int(rng.integers(len(numeric)))]
+        tokens = lines[at].split(b" ")
+        slots = [j for j, t in enumerate(tokens) if j and t.isdigit()]
+        j = slots[int(rng.integers(len(slots)))]
+        tokens[j] = _NUMBERS[int(rng.integers(len(_NUMBERS)))]
+        lines[at] = b" ".join(tokens)
+        return lines, f"line {at} -> {lines[at]!r}"
+    if op == 6:  # a non-ASCII or control byte inside a line
+        at = int(rng.integers(n))
+        ln = bytearray(lines[at])
+        byte = int(rng.choice([0, 9, 11, 12, 13, 0x80, 0xA0, 0xC3, 0xFF]))
+        ln.insert(int(rng.integers(len(ln) + 1)), byte)
+        lines[at] = bytes(ln)
+        return lines, f"byte {byte:#x} into line {at}"
+    # whitespace: CRLF, leading blanks, tabs between tokens, trailing blanks, a line cut short
+    at = int(rng.integers(n))
+    style = int(rng.integers(5))
+    ln = lines[at]
+    lines[at] = [
+        ln + b"\r",
+        b"  " + ln,
+        ln.replace(b" ", b"\t"),
+        ln + b"  ",
+        ln[: int(rng.integers(len(ln) + 1))],
+    ][style]
+    return lines, f"line {at} -> {lines[at]!r}"
+
+
+def _read_in_children(manifest: list[str], batch: int = 400) -> tuple[dict[int, str], list[tuple[int, int]]]:
+    """Outcome per file index, and (index, signal) of each file a child died on (checked alone again)."""
+    outcomes: dict[int, str] = {}
+    crashes: list[tuple[int, int]] = []
+
+    def run(rows: list[str]) -> tuple[int, list[str]]:
+        proc = subprocess.run(
+            [sys.executable, "-c", _PCD_WORKER],
+            input="".join(rows),
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        return proc.returncode, proc.stdout.splitlines()
+
+    pending = list(manifest)
+    while pending:
+        rows, pending = pending[:batch], pending[batch:]
+        rc, out = run(rows)
+        for line in out:
+            index, outcome = line.split(" ", 1)
+            outcomes[int(index)] = outcome
+        if rc == 0 and len(out) == len(rows):
+            continue
+        culprit = rows[len(out)]
+        alone_rc, _ = run([culprit])
+        crashes.append((int(culprit.split("\t")[0]), alone_rc if alone_rc < 0 else rc))
+        outcomes[int(culprit.split("\t")[0])] = f"died (rc {rc}, alone {alone_rc})"
+        pending = rows[len(out) + 1 :] + pending
+    return outcomes, crashes
+
+
+def pcd_header_mutants(folder: Path, per_base: int, seed: int = 0) -> tuple[list[str], dict[int, str]]:
+    """Writes the mutants of 12 valid files (3 formats, with and without colour, organized and not) under
+    ``folder``; returns the worker's manifest rows and what was done to each file."""
+    rng = np.random.default_rng(seed)
+    rows, what = [], {}
+    for shape in ((20, 30), (1, 50)):
+        pts = rng.normal(size=(*shape, 3)).astype(np.float32)
+        pts[rng.random(shape) < 0.1] = np.nan
+        cols = rng.integers(0, 256, (*shape, 3), dtype=np.uint8)
+        for fmt in ("ascii", "binary", "binary_compressed"):
+            for colors in (cols, None):
+                base = folder / f"base_{shape[0]}_{fmt}_{colors is not None}.pcd"
+                native.write_pcd(str(base), pts, colors, fmt)
+                ref = base.with_suffix(".npy")
+                np.save(ref, native.read_pcd(str(base))[0])
+                lines, body = _header_lines(base.read_bytes())
+                for _ in range(per_base):
+                    mutated, done = lines, []
+                    for _ in range(int(rng.integers(1, 3))):
+                        mutated, step = _mutate(rng, mutated)
+                        done.append(step)
+                    index = len(rows)
+                    path = folder / f"m{index:05d}.pcd"
+                    path.write_bytes(b"\n".join(mutated) + b"\n" + body)
+                    # Where the header still ends with its one DATA line, the data starts where it did:
+                    # the values must be the original ones (always for ascii, whose lines are checked).
+                    ends_as_before = (
+                        mutated[-1].split() == lines[-1].split()
+                        and [ln.split()[:1] for ln in mutated].count([b"DATA"]) == 1
+                    )
+                    check = ends_as_before or fmt == "ascii"
+                    rows.append(f"{index}\t{path}\t{ref}\t{int(check)}\n")
+                    what[index] = f"{base.name}: " + "; ".join(done)
+    return rows, what
+
+
+def test_fuzz_pcd_header_lines(tmp_path):
+    """Lines of a valid header inserted (unknown keys, garbage, empty, blank, comments, non-ASCII), removed,
+    reordered, duplicated, or with numbers out of range: each file, read in a child process, either reads
+    with the original shape (and values, where the data cannot have moved) or raises DataFileError; no
+    signal, no other exception."""
+    rows, what = pcd_header_mutants(tmp_path, per_base=125)
+    outcomes, crashes = _read_in_children(rows)
+    assert len(outcomes) == len(rows) == 1500
+    bad = {i: o for i, o in outcomes.items() if o not in ("ok", "error")}
+    report = "\n".join(f"{what[i]} -> {o}" for i, o in sorted(bad.items())[:30])
+    assert not crashes and not bad, f"{len(crashes)} signals, {len(bad)} bad outcomes:\n{report}"
+    counts = {k: sum(o == k for o in outcomes.values()) for k in ("ok", "error")}
+    assert counts["ok"] > 150 and counts["error"] > 600, counts  # both paths are exercised
+
+
+def test_cli_segment_pcd_with_an_unknown_first_line(tmp_path):
+    """The crash of the issue, through the command line: an error and a non-zero exit, not a signal."""
+    pts = np.random.default_rng(1).normal(size=(20, 30, 3)).astype(np.float32)
+    good = tmp_path / "good.pcd"
+    native.write_pcd(str(good), pts, None, "binary")
+    lines, body = _header_lines(good.read_bytes())
+    bad = tmp_path / "bad.pcd"
+    bad.write_bytes(b"\n".join([lines[0], b"FOO bar", *lines[1:]]) + b"\n" + body)
+    proc = subprocess.run(
+        [sys.executable, "-m", "catmanip", "segment", str(bad)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode > 0, proc.returncode
+    assert "FOO bar" in proc.stderr and "line 2" in proc.stderr, proc.stderr

@@ -229,6 +229,197 @@ TEST(PcdIo, GarbageAndMalformedFilesThrowRuntimeError) {
   EXPECT_FALSE(c.has_colors());
 }
 
+// The header is read by PCL 1.13's grammar (lines recognised by the prefix of their first word, the first
+// unknown line silently ending the header, every key overwriting the layout): what read_pcd accepts PCL
+// reads the same way; the rest is refused with the line it is on (an unknown line before the header used
+// to make PCL read out of bounds).
+std::string header_of(const std::vector<std::string>& lines) {
+  std::string text;
+  for (const std::string& l : lines) text += l + "\n";
+  return text;
+}
+
+const std::vector<std::string> kHeader = {
+    "# .PCD v0.7 - Point Cloud Data file format",
+    "VERSION 0.7",
+    "FIELDS x y z rgb",
+    "SIZE 4 4 4 4",
+    "TYPE F F F U",
+    "COUNT 1 1 1 1",
+    "WIDTH 2",
+    "HEIGHT 1",
+    "VIEWPOINT 0 0 0 1 0 0 0",
+    "POINTS 2",
+    "DATA ascii",
+};
+const std::string kAsciiData = "1 2 3 4278190335\n4 5 6 16711935\n";
+
+void expect_two_points(const std::string& path) {
+  const OrganizedCloud c = read_pcd(path);
+  ASSERT_EQ(c.width, 2);
+  ASSERT_EQ(c.height, 1);
+  EXPECT_EQ(c.points(0, 0), 1.f);
+  EXPECT_EQ(c.points(1, 2), 6.f);
+  ASSERT_TRUE(c.has_colors());
+  EXPECT_EQ(c.colors(0, 2), 255);
+}
+
+void expect_refused(const std::string& path, const std::string& text, const std::string& says) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  try {
+    read_pcd(path);
+    ADD_FAILURE() << "read:\n" << text;
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what() << "\nfor:\n" << text;
+  }
+}
+
+TEST(PcdHeader, WhatPclReadsTheSameWayIsAccepted) {
+  TempFile f("header_ok.pcd");
+  auto accept = [&](std::vector<std::string> lines, const std::string& data = kAsciiData) {
+    std::ofstream(f.path, std::ios::binary | std::ios::trunc) << header_of(lines) << data;
+    SCOPED_TRACE(header_of(lines));
+    expect_two_points(f.path);
+  };
+  accept(kHeader);
+  std::vector<std::string> h = kHeader;
+  h.insert(h.begin() + 4, "# a comment between keys");
+  h.insert(h.begin() + 2, "");  // an empty line (PCL skips those)
+  h.insert(h.begin() + 7, "   #indented comment \xff\xfe (any bytes)");
+  accept(h);
+  h = kHeader;
+  h.erase(h.begin() + 8);  // no VIEWPOINT
+  h.erase(h.begin() + 5);  // no COUNT
+  h.erase(h.begin() + 1);  // no VERSION
+  h.erase(h.begin());      // no comment
+  accept(h);
+  h = kHeader;
+  std::swap(h[6], h[7]);  // HEIGHT before WIDTH
+  std::swap(h[8], h[9]);  // POINTS before VIEWPOINT
+  accept(h);
+  h = kHeader;
+  for (std::string& l : h) l += "\r";  // CRLF
+  accept(h, "1 2 3 4278190335\r\n4 5 6 16711935\r\n");
+  h = kHeader;
+  h[2] = "  FIELDS\tx  y\t z rgb  ";  // blanks and tabs around the words
+  h[6] = "WIDTH 02";
+  accept(h, "\n1 2 3 4278190335\n\n4 5 6 16711935");  // empty data lines, no final newline
+}
+
+TEST(PcdHeader, EverythingElseIsRefusedWithItsLine) {
+  TempFile f("header_bad.pcd");
+  struct Case {
+    std::vector<std::string> lines;
+    std::string says;
+  };
+  auto with = [](int at, const std::string& line) {
+    std::vector<std::string> h = kHeader;
+    h.insert(h.begin() + at, line);
+    return h;
+  };
+  auto replaced = [](int at, const std::string& line) {
+    std::vector<std::string> h = kHeader;
+    h[static_cast<std::size_t>(at)] = line;
+    return h;
+  };
+  auto without = [](int at) {
+    std::vector<std::string> h = kHeader;
+    h.erase(h.begin() + at);
+    return h;
+  };
+  std::vector<std::string> swapped = kHeader;
+  std::swap(swapped[3], swapped[4]);
+  std::vector<std::string> late_width = kHeader;
+  late_width.erase(late_width.begin() + 6);
+  late_width.insert(late_width.begin() + 3, "WIDTH 2");
+  const std::vector<Case> cases = {
+      {with(1, "FOO bar"), "line 2 ('FOO bar'): not a PCD header line"},  // the segfault of issue 9
+      {with(0, "FOO bar"), "line 1"},
+      {with(6, "FOO bar"), "line 7"},
+      {with(10, "junk"), "line 11"},
+      {with(3, " "), "a blank line"},
+      {with(3, "\t\r"), "a blank line"},
+      {with(3, "\x0b"), "not printable ASCII"},
+      {with(3, "\xc3\xa9t\xc3\xa9"), "not printable ASCII"},
+      {replaced(6, "WIDTH 2\xff"), "not printable ASCII"},
+      {with(3, "COLUMNS x y z rgb"), "not a PCD header line"},
+      {with(3, "WIDTHS 2"), "not a PCD header line"},  // PCL would read it as WIDTH
+      {with(3, "VERSION 0.6"), "VERSION given twice"},
+      {with(9, "WIDTH 2"), "WIDTH given twice"},
+      {with(10, "POINTS 2"), "POINTS given twice"},
+      {with(3, "FIELDS x y z rgb"), "FIELDS must come first"},
+      {swapped, "line 4 ('TYPE F F F U'): TYPE must follow SIZE"},
+      {late_width, "WIDTH must follow FIELDS, SIZE, TYPE"},  // PCL's row step would be wrong
+      {without(2), "SIZE must follow FIELDS"},
+      {without(4), "COUNT must follow TYPE"},
+      {without(6), "DATA before WIDTH, HEIGHT and POINTS"},
+      {without(7), "DATA before WIDTH, HEIGHT and POINTS"},
+      {without(9), "DATA before WIDTH, HEIGHT and POINTS"},
+      {without(10), "line 11 ('1 2 3 4278190335'): not a PCD header line"},
+      {replaced(3, "SIZE 4 4 4"), "3 values for 4 FIELDS"},
+      {replaced(3, "SIZE 4 4 4 3"), "not 1, 2, 4 or 8"},
+      {replaced(3, "SIZE 4 4 4 -4"), "not 1, 2, 4 or 8"},
+      {replaced(4, "TYPE F F F X"), "field 'rgb' has TYPE 'X'"},
+      {replaced(4, "TYPE F F F FLOAT"), "has TYPE 'FLOAT'"},
+      {replaced(3, "SIZE 4 4 4 1"), "not a packed 32-bit colour"},
+      {replaced(5, "COUNT 1 1 1 0"), "not from 1 to 65536"},
+      {replaced(5, "COUNT 1 1 1 4294967297"), "not from 1 to 65536"},
+      {replaced(6, "WIDTH -1"), "expected one width"},
+      {replaced(6, "WIDTH 4294967298"), "expected one width"},
+      {replaced(6, "WIDTH 2 2"), "expected one width"},
+      {replaced(6, "WIDTH 2.0"), "expected one width"},
+      {replaced(6, "WIDTH +2"), "expected one width"},
+      {replaced(6, "WIDTH"), "expected one width"},
+      {replaced(7, "HEIGHT 0"), "invalid WIDTH/HEIGHT"},
+      {replaced(9, "POINTS 0"), "differs from WIDTH*HEIGHT"},
+      {replaced(9, "POINTS 18446744073709551615"), "expected one number of points"},
+      {replaced(8, "VIEWPOINT 0 0 0"), "VIEWPOINT tx ty tz"},
+      {replaced(8, "VIEWPOINT 0 0 0 1 0 0 nan"), "VIEWPOINT tx ty tz"},
+      {replaced(10, "DATA"), "expected DATA ascii, binary"},
+      {replaced(10, "DATA binaryX"), "expected DATA ascii, binary"},
+      {with(11, "DATA ascii"), "what PCL reads as a header line"},
+      {with(11, "#comment"), "point 1 of the ascii data has 1 values, the header declares 4"},
+      {with(11, "1 2 3"), "has 3 values, the header declares 4"},
+      {with(11, "\t"), "has 0 values"},
+  };
+  for (const Case& c : cases) expect_refused(f.path, header_of(c.lines) + kAsciiData, c.says);
+  expect_refused(f.path, header_of(kHeader) + "1 2 3 x\n4 5 6 7\n", "holds 'x', not a number");
+  expect_refused(f.path, header_of(kHeader) + "1 2 3 4\n#4 5 6 7\n", "holds '#4', not a number");
+  expect_refused(f.path, header_of(kHeader) + "1 2 3 4\n", "truncated: 1 of 2 points");
+  std::string no_newline = header_of(kHeader);
+  no_newline.pop_back();
+  expect_refused(f.path, no_newline, "nothing follows the DATA line");
+  expect_refused(f.path, "", "the file is empty");
+  expect_refused(f.path, std::string(100, '\n'), "no DATA line in the first 64 lines");
+  // A binary block may not start with what PCL reads as one more header line, nor be too short for the
+  // declared points; a compressed block may not claim more than LZF can unpack from it.
+  std::vector<std::string> bin = kHeader;
+  bin[10] = "DATA binary";
+  expect_refused(f.path, header_of(bin) + "WIDTH 1\n" + std::string(32, 'a'), "what PCL reads as a header line");
+  expect_refused(f.path, header_of(bin) + std::string(31, 'a'), "truncated: 31 data bytes, expected 32");
+  bin[10] = "DATA binary_compressed";
+  expect_refused(f.path, header_of(bin) + std::string("\x01\0\0\0\x20\0\0\0", 8), "truncated: compressed block");
+  expect_refused(f.path, header_of(bin) + std::string("\x01\0\0\0\x20\0\0\0\0", 9), "PCL could not parse it");
+  bin[6] = "WIDTH 10000";
+  bin[9] = "POINTS 10000";
+  expect_refused(f.path, header_of(bin) + std::string("\x02\0\0\0\x00\x71\x02\0\x01\x02", 10),
+                 "cannot unpack to 160000 bytes");
+  if (::access("/dev/null", R_OK) == 0) expect_refused("/dev/null", "", "not a regular file");
+}
+
+TEST(PcdHeader, ZeroPointsStillRead) {
+  // As before: an empty cloud (WIDTH 0) reads as 0 points of the given height.
+  TempFile f("zero.pcd");
+  for (const std::string data : {"ascii", "binary"}) {
+    std::ofstream(f.path, std::ios::binary | std::ios::trunc)
+        << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA "
+        << data << "\n";
+    const OrganizedCloud c = read_pcd(f.path);
+    EXPECT_EQ(c.points.rows(), 0);
+    EXPECT_EQ(c.height, 1);
+  }
+}
+
 // Known library bug (see the test report): x, y, z stored as double (or integers) do not match PCL's
 // float fields, pcl::fromPCLPointCloud2 only prints "Failed to find match for field 'x'" and read_pcd
 // returns zeros. Either reading the values or a std::runtime_error is acceptable; silent zeros are not.
