@@ -241,7 +241,7 @@ def audit(world: CollisionWorld, traj: JointTrajectory) -> tuple[int, int]:
 
 def part_motions(n: int, seed: int) -> bool:
     robot = load_iiwa14()
-    T_bw = np.linalg.inv(DEFAULT_T_WORLD_BASE)
+    T_base_world = np.linalg.inv(DEFAULT_T_WORLD_BASE)
     rng = np.random.default_rng(seed)
     times: dict[str, list[float]] = {"catmanip": [], "stock": []}
     ik_ms: list[float] = []
@@ -263,9 +263,11 @@ def part_motions(n: int, seed: int) -> bool:
         T_pre[2, 3] += APPROACH
         t0 = time.perf_counter()
         q_grasp = _ik(
-            pick_world.allow(("gripper_*", "tool"), ("iiwa_link_7*", "tool")), T_bw @ T_grasp, robot.q_home
+            pick_world.allow(("gripper_*", "tool"), ("iiwa_link_7*", "tool")),
+            T_base_world @ T_grasp,
+            robot.q_home,
         )
-        q_pre = None if q_grasp is None else _ik(pick_world, T_bw @ T_pre, q_grasp)
+        q_pre = None if q_grasp is None else _ik(pick_world, T_base_world @ T_pre, q_grasp)
         if q_pre is None:
             continue
         T_tcp_tool = np.linalg.inv(T_grasp) @ pb.T_tool
@@ -274,7 +276,7 @@ def part_motions(n: int, seed: int) -> bool:
         T_pre_place[2, 3] += APPROACH
         held = Attachment(pb.tool, np.linalg.inv(T_grasp) @ pb.tool.T_world_obstacle)  # T_grasp: world tcp
         carry_world = CollisionWorld(robot, scene, attached=[held], T_world_base=DEFAULT_T_WORLD_BASE)
-        q_pre_place = _ik(carry_world, T_bw @ T_pre_place, q_pre)
+        q_pre_place = _ik(carry_world, T_base_world @ T_pre_place, q_pre)
         ik_ms.append(1e3 * (time.perf_counter() - t0) / 3)
         if q_pre_place is None:
             continue
@@ -284,8 +286,8 @@ def part_motions(n: int, seed: int) -> bool:
             warm = True
         solved += 1
         motions = (
-            (pick_world, robot.q_home, T_bw @ T_pre, robot.q_home),
-            (carry_world, q_pre, T_bw @ T_pre_place, q_pre),
+            (pick_world, robot.q_home, T_base_world @ T_pre, robot.q_home),
+            (carry_world, q_pre, T_base_world @ T_pre_place, q_pre),
         )
         for world, qa, T_goal, q_seed in motions:
             for name in ("catmanip", "stock"):

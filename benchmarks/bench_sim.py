@@ -106,9 +106,9 @@ class Open3DFrame:
         self.RS = o3d.t.geometry.RaycastingScene
         k = world.intrinsics
         self.width, self.height = k.width, k.height
-        T_wc = world.T_world_camera
-        self.E = o3d.core.Tensor(np.linalg.inv(T_wc))  # world -> camera (OpenCV)
-        self.axis = T_wc[:3, 2].astype(np.float32)  # optical axis in the world
+        T_world_camera = world.T_world_camera
+        self.E = o3d.core.Tensor(np.linalg.inv(T_world_camera))  # world -> camera (OpenCV)
+        self.axis = T_world_camera[:3, 2].astype(np.float32)  # optical axis in the world
         self.near, self.far = world.depth_range
         L, W = world.table_size
         t = world.table_thickness
@@ -132,13 +132,13 @@ class Open3DFrame:
         # World's pixel (u, v) sees the ray ((u - cx) / fx, (v - cy) / fy, 1) (pixel centres at integers).
         # Measure where create_rays_pinhole puts its pixel centres, then shift the principal point so that
         # its rays are exactly World's.
-        R_cw = T_wc[:3, :3].T
+        R_camera_world = T_world_camera[:3, :3].T
         u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
 
         def rays_for(cx: float, cy: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             K = np.array([[k.fx, 0.0, cx], [0.0, k.fy, cy], [0.0, 0.0, 1.0]])
             d = self.RS.create_rays_pinhole(o3d.core.Tensor(K), self.E, self.width, self.height).numpy()
-            d = d[..., 3:].astype(np.float64) @ R_cw.T  # camera frame
+            d = d[..., 3:].astype(np.float64) @ R_camera_world.T  # camera frame
             # (pixel coordinate of the ray in World's convention) - (pixel index), and the camera-frame z
             return k.fx * d[..., 0] / d[..., 2] + k.cx - u, k.fy * d[..., 1] / d[..., 2] + k.cy - v, d[..., 2]
 

@@ -68,9 +68,11 @@ def test_look_at_straight_down():
     T = look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     expected = np.array([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 1.0], [0, 0, 0, 1.0]])
     np.testing.assert_allclose(T, expected, atol=1e-12)
-    T_up = look_at((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))  # straight up: image down is world -y as well
-    np.testing.assert_allclose(T_up[:3, 1], [0.0, -1.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(T_up[:3, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    T_world_camera_up = look_at(
+        (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    )  # straight up: image down is world -y as well
+    np.testing.assert_allclose(T_world_camera_up[:3, 1], [0.0, -1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(T_world_camera_up[:3, 2], [0.0, 0.0, 1.0], atol=1e-12)
 
 
 def test_look_at_rejects_bad_points():

@@ -64,9 +64,9 @@ def test_robots_dir_is_the_repo_folder(monkeypatch, tmp_path):
 
 def test_iiwa_zero_pose(iiwa):
     q = np.zeros(7)
-    T_f = iiwa.frame_pose(q, "flange")
-    np.testing.assert_allclose(T_f[:3, 3], [0, 0, FLANGE_Z], atol=1e-12)
-    np.testing.assert_allclose(T_f[:3, :3], np.eye(3), atol=1e-12)
+    T_world_flange = iiwa.frame_pose(q, "flange")
+    np.testing.assert_allclose(T_world_flange[:3, 3], [0, 0, FLANGE_Z], atol=1e-12)
+    np.testing.assert_allclose(T_world_flange[:3, :3], np.eye(3), atol=1e-12)
     T = iiwa.fk(q)
     assert abs(FLANGE_Z - 1.306) < 1e-12
     np.testing.assert_allclose(T[:3, 3], [0, 0, FLANGE_Z + TCP_OFFSET], atol=1e-12)
@@ -92,12 +92,14 @@ def test_iiwa_zero_pose(iiwa):
 )
 def test_iiwa_fk_known_answers(iiwa, q_deg, flange):
     q = D(q_deg)
-    T_f = iiwa.frame_pose(q, "flange")
-    np.testing.assert_allclose(T_f[:3, 3], flange, atol=1e-9)
+    T_world_flange = iiwa.frame_pose(q, "flange")
+    np.testing.assert_allclose(T_world_flange[:3, 3], flange, atol=1e-9)
     # the tcp is TCP_OFFSET further along the flange's z axis (the approach direction)
     T = iiwa.fk(q)
-    np.testing.assert_allclose(T[:3, 3], T_f[:3, 3] + TCP_OFFSET * T_f[:3, 2], atol=1e-9)
-    np.testing.assert_allclose(T[:3, :3], T_f[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(
+        T[:3, 3], T_world_flange[:3, 3] + TCP_OFFSET * T_world_flange[:3, 2], atol=1e-9
+    )
+    np.testing.assert_allclose(T[:3, :3], T_world_flange[:3, :3], atol=1e-12)
 
 
 def test_iiwa_fk_matches_product_of_exponentials(iiwa):
@@ -119,9 +121,9 @@ def test_iiwa_joint_axes_at_zero_pose(iiwa):
         w = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]]) / (2 * eps)
         np.testing.assert_allclose(w, AXES[i], atol=1e-6, err_msg=f"joint {i + 1}")
     for i, z in PITCH_Z.items():  # the pitch joints' origins sit at the public heights
-        T_j = iiwa.model.frames[iiwa.model.getFrameId(f"iiwa_joint_{i + 1}")]
+        joint_frame = iiwa.model.frames[iiwa.model.getFrameId(f"iiwa_joint_{i + 1}")]
         pin.framesForwardKinematics(iiwa.model, iiwa.data, np.zeros(7))
-        p = iiwa.data.oMf[iiwa.model.getFrameId(T_j.name)].translation
+        p = iiwa.data.oMf[iiwa.model.getFrameId(joint_frame.name)].translation
         np.testing.assert_allclose(p, [0, 0, z], atol=1e-12)
 
 

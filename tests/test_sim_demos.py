@@ -96,8 +96,8 @@ def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
     # The perception core finds every object of the scene (the gripper included) near its true place.
     obs = observe_scene(rec.frame(0))
     assert len(obs.objects) == len(truth.objects)
-    T_wc = rec.T_world_camera
-    found = np.array([(T_wc @ np.r_[o.centroid, 1.0])[:3] for o in obs.objects])
+    T_world_camera = rec.T_world_camera
+    found = np.array([(T_world_camera @ np.r_[o.centroid, 1.0])[:3] for o in obs.objects])
     for name, T in poses.items():
         d = np.linalg.norm(found[:, :2] - T[:2, 3], axis=1).min()
         assert d < 0.06, f"{name} not found near {T[:3, 3]}"

@@ -237,28 +237,28 @@ def box_world() -> World:
 @pytest.mark.parametrize("K", [DEFAULT_K, OFF_CENTRE_K], ids=["centred", "off-centre"])
 @pytest.mark.parametrize("cam", range(3))
 def test_object_depth_back_projects_onto_its_box(box_world: World, K: CameraIntrinsics, cam: int) -> None:
-    T_wc = CAMERA_POSES[cam]
-    box_world.set_camera(T_wc, K)
+    T_world_camera = CAMERA_POSES[cam]
+    box_world.set_camera(T_world_camera, K)
     out = box_world.render()
-    pts = world_points(out.depth, K, T_wc)
-    for i, (size, T_wo) in enumerate(BOXES):
+    pts = world_points(out.depth, K, T_world_camera)
+    for i, (size, T_world_box) in enumerate(BOXES):
         mask = out.instance == 1 + i
         assert np.count_nonzero(mask) > 500
-        p_obj = (pts[mask] - T_wo[:3, 3]) @ T_wo[:3, :3]
+        p_obj = (pts[mask] - T_world_box[:3, 3]) @ T_world_box[:3, :3]
         assert box_surface_distance(p_obj, size).max() < 1e-3
 
 
 @pytest.mark.parametrize("K", [DEFAULT_K, OFF_CENTRE_K], ids=["centred", "off-centre"])
 @pytest.mark.parametrize("cam", range(3))
 def test_instance_masks_match_projected_boxes(box_world: World, K: CameraIntrinsics, cam: int) -> None:
-    T_wc = CAMERA_POSES[cam]
-    box_world.set_camera(T_wc, K)
+    T_world_camera = CAMERA_POSES[cam]
+    box_world.set_camera(T_world_camera, K)
     out = box_world.render()
-    pts = world_points(out.depth, K, T_wc)
+    pts = world_points(out.depth, K, T_world_camera)
     valid = out.depth > 0
-    for i, (size, T_wo) in enumerate(BOXES):
+    for i, (size, T_world_box) in enumerate(BOXES):
         on_box = np.zeros(valid.shape, dtype=bool)
-        p_obj = (pts[valid] - T_wo[:3, 3]) @ T_wo[:3, :3]
+        p_obj = (pts[valid] - T_world_box[:3, 3]) @ T_world_box[:3, :3]
         on_box[valid] = box_surface_distance(p_obj, size) < 1e-3
         mask = out.instance == 1 + i
         iou = np.count_nonzero(mask & on_box) / np.count_nonzero(mask | on_box)

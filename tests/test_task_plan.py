@@ -182,19 +182,19 @@ def test_decisions_in_pca_frames_give_the_same_world_keyposes(iiwa, scenes):
     truth = open_recording(path).truth()
     grasp, place = ref.decisions
     by_name = {v: k for k, v in ref.names.items()}
-    T_wc = ref.T_world_camera
-    pca = {n: T_wc @ ref.observation.objects[i].T_camera_object for n, i in by_name.items()}
+    T_world_camera = ref.T_world_camera
+    pca = {n: T_world_camera @ ref.observation.objects[i].T_camera_object for n, i in by_name.items()}
     model = {n: truth.poses(0)[n] for n in (grasp.target, place.target)}
     tool, target = place.tool, place.target
     # step 1: the grasp in the tool's PCA frame; step 2: the tool's PCA frame (carried rigidly from its
     # observed pose to the placed model pose) in the target's PCA frame
-    T_grasp_w = model[tool] @ grasp.T_target_tool
-    T_tool_place_w = model[target] @ place.T_target_tool
-    T_toolpca_place_w = T_tool_place_w @ np.linalg.inv(model[tool]) @ pca[tool]
-    g2 = Decision(grasp.task, 1, HAND, f"object_{by_name[tool]}", np.linalg.inv(pca[tool]) @ T_grasp_w)
+    T_world_grasp = model[tool] @ grasp.T_target_tool
+    T_world_tool_place = model[target] @ place.T_target_tool
+    T_world_tool_pca_place = T_world_tool_place @ np.linalg.inv(model[tool]) @ pca[tool]
+    g2 = Decision(grasp.task, 1, HAND, f"object_{by_name[tool]}", np.linalg.inv(pca[tool]) @ T_world_grasp)
     p2 = Decision(
         place.task, 2, f"object_{by_name[tool]}", f"object_{by_name[target]}",
-        np.linalg.inv(pca[target]) @ T_toolpca_place_w,
+        np.linalg.inv(pca[target]) @ T_world_tool_pca_place,
     )  # fmt: skip
     out = plan_recording(
         path, iiwa, decisions=(g2, p2), seed=0, symmetry=ref_symmetry(ref, truth, pca, model)

@@ -20,7 +20,7 @@ from catmanip.robot.trajectory import JointTrajectory, sample_times
 
 __all__ = ["retime"]
 
-_BC = "natural"
+_SPLINE_BOUNDARY = "natural"
 
 
 def _densify(W: np.ndarray, max_step: float) -> np.ndarray:
@@ -81,7 +81,7 @@ def retime(
         return JointTrajectory(np.zeros(1), W[:1].copy(), z, z.copy(), robot.joint_names)
     s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(D, axis=0), axis=1))]
     s /= s[-1]
-    path = ta.SplineInterpolator(s, D, bc_type=_BC)
+    path = ta.SplineInterpolator(s, D, bc_type=_SPLINE_BOUNDARY)
     vmax, amax = robot.v_max * vel_scale, robot.a_max * acc_scale
     cons = [
         constraint.JointVelocityConstraint(np.stack([-vmax, vmax], 1)),

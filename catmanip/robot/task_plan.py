@@ -307,15 +307,20 @@ class _Planner:
         )
 
     def straight(
-        self, world: CollisionWorld, T_a: np.ndarray, T_b: np.ndarray, q_a: np.ndarray, what: str
+        self,
+        world: CollisionWorld,
+        T_world_start: np.ndarray,
+        T_world_end: np.ndarray,
+        q_start: np.ndarray,
+        what: str,
     ) -> np.ndarray:
-        """Joint waypoints moving the tcp along the straight line T_a -> T_b (world), every 1 cm / 3 deg."""
-        d = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
-        ang = rotation_angle(T_a[:3, :3].T @ T_b[:3, :3])
+        """Joint waypoints moving the tcp along the straight line T_world_start -> T_world_end (world), every 1 cm / 3 deg."""
+        d = float(np.linalg.norm(T_world_end[:3, 3] - T_world_start[:3, 3]))
+        ang = rotation_angle(T_world_start[:3, :3].T @ T_world_end[:3, :3])
         n = max(2, math.ceil(d / 0.01), math.ceil(ang / math.radians(3)))
-        W = [q_a]
+        W = [q_start]
         for k in range(1, n + 1):
-            T = self.T_base_world @ interpolate_pose(T_a, T_b, k / n)
+            T = self.T_base_world @ interpolate_pose(T_world_start, T_world_end, k / n)
             try:
                 r = solve_ik(self.robot, T, W[-1], restarts=0, check_collision=False)
             except IKError as err:
