@@ -39,10 +39,12 @@ def run(args: argparse.Namespace) -> int:
         0 if every object was found (centroid within 5 cm) and nothing else, else 1.
     """
     from catmanip.io import DEFAULT_INTRINSICS, read_rgbd, write_camera_json, write_color_png, write_depth_png
+    from catmanip.io.outputs import check_folder_target
     from catmanip.perception import depth_to_cloud, observe_scene
     from catmanip.testing import synthetic
 
     out = Path(args.out)
+    check_folder_target(out, "--out")
     scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
     frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
     intrinsics = DEFAULT_INTRINSICS

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from catmanip.tasks import TASKS
 
@@ -34,10 +35,22 @@ def run(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm
 
+    from catmanip.io.outputs import check_folder_target
     from catmanip.sim.generate import check_request, generate_dataset, summarize
     from catmanip.sim.gl import select_gl_backend
 
-    check_request(args.task, args.split, args.count, args.workers, args.out, args.overwrite)
+    check_request(
+        args.task,
+        args.split,
+        args.count,
+        args.workers,
+        args.out,
+        args.overwrite,
+        seed=args.seed,
+        num_distractors=args.distractors,
+        objects_json=args.objects,
+    )
+    check_folder_target(Path(args.out), "--out")
     select_gl_backend()  # fail early, with the fix, if no offscreen GL works
     with tqdm(
         total=args.count,

@@ -5,6 +5,9 @@ JSON/CSV, optionally executed in the simulated world (and recorded) and previewe
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from catmanip.exceptions import InputError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -35,9 +38,18 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         0 (failures raise a ``CatmanipError``, which ``main`` reports with exit status 2).
     """
+    from catmanip.io.outputs import check_file_target, check_folder_target
     from catmanip.pipeline import plan_recording
     from catmanip.robot import RobotPlacement, load_iiwa14, load_panda
 
+    for option in ("json", "csv", "html"):
+        if getattr(args, option):
+            check_file_target(Path(getattr(args, option)), f"--{option}")
+    if args.record:
+        record = Path(args.record)
+        if record.exists():
+            raise InputError(f"--record: '{record}' already exists; remove it or choose another folder")
+        check_folder_target(record, "--record")
     if args.model is not None:
         from catmanip.exceptions import CheckpointError
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import numbers
 import shutil
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -37,9 +38,26 @@ def item_name(split: str, index: int) -> str:
     return f"{'demo' if split == 'train' else 'scene'}_{index:04d}"
 
 
-def check_request(task: str, split: str, count: int, workers: int, out: str | Path, overwrite: bool) -> None:
+def check_request(
+    task: str,
+    split: str,
+    count: int,
+    workers: int,
+    out: str | Path,
+    overwrite: bool,
+    *,
+    seed: int = 0,
+    num_distractors: int | None = None,
+    objects_json: str | Path | None = None,
+) -> None:
     """Raises InputError for a request :func:`generate_dataset` would refuse (before any work starts)."""
     _check(task, split, count, workers)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise InputError(f"--seed: expected an integer >= 0, got {seed!r}")
+    if num_distractors is not None and not 0 <= num_distractors <= 8:
+        raise InputError(f"--distractors: expected 0..8, got {num_distractors}")
+    if objects_json is not None and not Path(objects_json).is_file():
+        raise InputError(f"--objects: '{objects_json}' does not exist")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: '{out}' is a file; expected a dataset folder")
@@ -111,7 +129,7 @@ def generate_dataset(
         split: ``"train"`` (demonstrations with training objects) or ``"test"`` (static scenes of test
             objects with their ideal keyposes in truth.json).
         count: Number of items.
-        seed: Base seed; item i uses ``(seed, i)``.
+        seed: Base seed (an integer >= 0); item i uses ``(seed, i)``.
         out: Dataset folder. It must not hold data unless ``overwrite``.
         workers: Worker processes.
         noise: Apply the depth noise model.
@@ -123,11 +141,17 @@ def generate_dataset(
     Returns:
         One :class:`ItemResult` per item, in index order.
     """
-    check_request(task, split, count, workers, out, overwrite)
-    if num_distractors is not None and not 0 <= num_distractors <= 8:
-        raise InputError(f"--distractors: expected 0..8, got {num_distractors}")
-    if objects_json is not None and not Path(objects_json).is_file():
-        raise InputError(f"--objects: '{objects_json}' does not exist")
+    check_request(
+        task,
+        split,
+        count,
+        workers,
+        out,
+        overwrite,
+        seed=seed,
+        num_distractors=num_distractors,
+        objects_json=objects_json,
+    )
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         shutil.rmtree(out)  # check_request allowed it: overwrite
