@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from catmanip.exceptions import InputError
@@ -42,3 +44,51 @@ def check_transform(
     if readonly:
         T.setflags(write=False)
     return T
+
+
+def json_kind(value: object) -> str:
+    """How a parsed JSON value reads in a message: ``true (a boolean)``, ``"615" (a string)``, ``null``, ..."""
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, str):
+        return f"{json.dumps(value)[:40]} (a string)"
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    return f"{value!r:.40}"
+
+
+def json_number_error(value: object) -> str | None:
+    """Why a parsed JSON value is not a number (booleans and strings are not), or None if it is one.
+
+    Looks into nested lists, naming the first entry that is not a number by its index (``[1][2]: ...``).
+    """
+    if isinstance(value, list):
+        for i, item in enumerate(value):
+            why = json_number_error(item)
+            if why is not None:
+                return f"[{i}]{'' if why.startswith('[') else ': '}{why}"
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return f"expected a number, got {json_kind(value)}"
+    return None
+
+
+def check_json_numbers(value: object, what: str) -> None:
+    """Raises :class:`InputError` naming ``what`` if a parsed JSON value, a number or nested lists of numbers,
+    holds anything else: a boolean (``true`` is not 1), a string (``"615"`` is not 615), null, an object."""
+    why = json_number_error(value)
+    if why is not None:
+        raise InputError(f"{what}{'' if why.startswith('[') else ': '}{why}")
+
+
+def check_json_transform(
+    value: object, what: str, *, tol: float = RIGID_TOL, readonly: bool = False
+) -> np.ndarray:
+    """:func:`check_transform` for a pose read from JSON: a 4x4 list of numbers, no booleans or strings."""
+    if isinstance(value, list):  # anything else is refused by check_transform as not a 4x4 array
+        check_json_numbers(value, what)
+    return check_transform(value, what, tol=tol, readonly=readonly)

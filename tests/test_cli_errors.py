@@ -177,3 +177,40 @@ def test_plan_refuses_outputs_it_cannot_write_before_planning(scene, tmp_path, a
     one_line_error(catmanip(*plan, "--record", "/proc/rec", cwd=tmp_path), 2, "--record", "/proc")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "folder"]
     assert not any(folder.iterdir())
+
+
+# ---------------------------------------------------------------------------- numbers in the JSON files
+
+
+@pytest.fixture(scope="module")
+def demo_frame(tmp_path_factory) -> Path:
+    """A depth frame in the on-disk format (catmanip demo), with its camera.json."""
+    out = tmp_path_factory.mktemp("demo") / "demo"
+    assert main(["demo", "--out", str(out), "--objects", "2"]) in (0, 1)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("fx", True), ("fx", "615"), ("width", "640"), ("depth_scale", False)]
+)
+def test_segment_refuses_a_camera_json_with_booleans_or_strings(demo_frame, tmp_path, key, value):
+    camera = tmp_path / "camera.json"
+    camera.write_text(json.dumps(json.loads((demo_frame / "camera.json").read_text()) | {key: value}))
+    proc = catmanip("segment", demo_frame / "depth" / "000000.png", "--camera", camera, cwd=tmp_path)
+    one_line_error(proc, 2, camera, f'"{key}"', json.dumps(value))
+
+
+def test_plan_refuses_a_placement_with_strings_or_a_list(scene, tmp_path):
+    placement = tmp_path / "placement.json"
+    eye = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    for data, names in [
+        ([1, 2, 3], ["a list of 3"]),
+        (
+            {"robot": "iiwa14", "T_world_base": [[1, 0, 0, "-0.55"], *eye[1:]]},
+            ["T_world_base[0][3]", '"-0.55"'],
+        ),
+        ({"robot": True}, ["robot", "true (a boolean)"]),
+    ]:
+        placement.write_text(json.dumps(data))
+        proc = catmanip("plan", "--scene", scene, "--truth", "--placement", placement, cwd=tmp_path)
+        one_line_error(proc, 2, placement, *names)

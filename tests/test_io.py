@@ -10,6 +10,7 @@ import pytest
 
 from catmanip import DataFileError, InputError
 from catmanip.io import (
+    DEFAULT_INTRINSICS,
     CameraIntrinsics,
     RGBDFrame,
     read_camera_json,
@@ -50,6 +51,49 @@ def test_camera_json_errors(tmp_path):
         kwargs = {"width": 64, "height": 48, "fx": 60.0, "fy": 60.0, "cx": 32.0, "cy": 24.0} | bad
         with pytest.raises(InputError, match="expected"):
             CameraIntrinsics(**kwargs)
+
+
+@pytest.mark.parametrize("key", ["width", "height", "fx", "fy", "cx", "cy", "depth_scale"])
+@pytest.mark.parametrize(
+    ("value", "got"),
+    [
+        (True, "true (a boolean)"),
+        (False, "false (a boolean)"),
+        ("615", '"615" (a string)'),
+        (None, "null"),
+        ([615], "a list of 1"),
+    ],
+    ids=["true", "false", "string", "null", "list"],
+)
+def test_camera_json_numbers_are_numbers(tmp_path, key, value, got):
+    data = DEFAULT_INTRINSICS.to_dict() | {key: value}
+    (tmp_path / "camera.json").write_text(json.dumps(data))
+    with pytest.raises(
+        DataFileError, match=rf'camera.json\': camera: "{key}": expected (a|an) .*, got '
+    ) as err:
+        read_camera_json(tmp_path / "camera.json")
+    assert str(err.value).endswith(f"got {got}")
+    with pytest.raises(InputError, match=rf"CameraIntrinsics\.{key}: expected"):
+        CameraIntrinsics(**(DEFAULT_INTRINSICS.to_dict() | {key: value}))
+
+
+def test_camera_json_pose_entries_are_numbers(tmp_path):
+    for pose, match in [
+        (
+            [[1, 0, 0, "0.1"], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+            r'T_world_camera\[0\]\[3\]: expected a number, got "0.1"',
+        ),
+        (
+            [[True, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+            r"T_world_camera\[0\]\[0\]: .*true \(a boolean\)",
+        ),
+        ([[1, 0], [0, 1, 0, 0]], r"4x4 matrix"),
+    ]:
+        (tmp_path / "camera.json").write_text(
+            json.dumps(DEFAULT_INTRINSICS.to_dict() | {"T_world_camera": pose})
+        )
+        with pytest.raises(DataFileError, match=match):
+            read_camera_json(tmp_path / "camera.json")
 
 
 def test_png_round_trip(tmp_path):

@@ -99,6 +99,32 @@ def test_placement_round_trip(tmp_path):
         RobotPlacement.from_json(tmp_path / "missing.json")
     with pytest.raises(InputError, match="robot"):
         RobotPlacement(robot="ur5")
+
+
+def test_placement_file_entries_are_checked(tmp_path):
+    good = json.loads(
+        RobotPlacement(T_world_camera=syn.look_at((0, -1, 1), (0, 0, 0)))
+        .to_json(tmp_path / "p.json")
+        .read_text()
+    )
+    for data, match in [
+        ([1, 2, 3], r"expected a JSON object with robot, T_world_base .*, got a list of 3"),
+        ({**good, "robot": 5}, r"robot: expected 'iiwa14' or 'panda', got 5"),
+        ({**good, "robot": "ur5"}, r"RobotPlacement\.robot: expected 'iiwa14' or 'panda', got 'ur5'"),
+        (
+            {**good, "T_world_base": [[1, 0, 0, "0.5"], *good["T_world_base"][1:]]},
+            r'T_world_base\[0\]\[3\]: expected a number, got "0.5" \(a string\)',
+        ),
+        (
+            {**good, "T_world_camera": [*good["T_world_camera"][:3], [0, 0, 0, True]]},
+            r"T_world_camera\[3\]\[3\]: expected a number, got true \(a boolean\)",
+        ),
+        ({**good, "T_world_base": [[1, 0], [0, 1]]}, r"T_world_base: expected a finite 4x4"),
+    ]:
+        (tmp_path / "bad.json").write_text(json.dumps(data))
+        with pytest.raises(DataFileError, match=match) as err:
+            RobotPlacement.from_json(tmp_path / "bad.json")
+        assert "bad.json" in str(err.value)
     with pytest.raises(InputError, match="rotation"):
         RobotPlacement(np.diag([1.0, 1.0, 2.0, 1.0]))
 

@@ -152,6 +152,14 @@ def test_bad_json_files_raise_data_file_error(tmp_path):
     (tmp_path / "shape.json").write_text(json.dumps({**good, "qdd": good["qdd"][:-1]}))
     with pytest.raises(DataFileError, match=r"qdd: expected shape \(11, 3\)"):
         JointTrajectory.from_json(tmp_path / "shape.json")
+    for key, value, match in [
+        ("t", [0.0, "0.1", *good["t"][2:]], r't\[1\]: expected a number, got "0.1" \(a string\)'),
+        ("q", [[True, 0.0, 0.0], *good["q"][1:]], r"q\[0\]\[0\]: expected a number, got true \(a boolean\)"),
+        ("gripper", [None] * len(good["t"]), r"gripper\[0\]: expected a number, got null"),
+    ]:
+        (tmp_path / "strings.json").write_text(json.dumps({**good, key: value}))
+        with pytest.raises(DataFileError, match=match):
+            JointTrajectory.from_json(tmp_path / "strings.json")
     (tmp_path / "ragged.json").write_text(json.dumps({**good, "q": [[0.0]] + good["q"][1:]}))
     with pytest.raises(DataFileError, match="q"):
         JointTrajectory.from_json(tmp_path / "ragged.json")

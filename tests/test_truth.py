@@ -220,13 +220,39 @@ MALFORMED = [
     ("camera.fx=-1", r"the camera entry does not describe a camera"),
     ("no camera.width", r"the camera entry does not describe a camera"),
     ("camera.T_world_camera=[[1]]", r"camera\.T_world_camera: expected a finite 4x4"),
+    (
+        "camera.fx=true",
+        r'the camera entry does not describe a camera \(camera: "fx": expected .*true \(a boolean\)',
+    ),
+    ("camera.fx='615'", r'the camera entry does not describe a camera \(camera: "fx": .*"615" \(a string\)'),
+    (
+        "camera.width='640'",
+        r'camera: "width": expected a positive integer \(pixels\), got "640" \(a string\)',
+    ),
+    ("frames.1.box=eye-string", r"frames\[1\]\['box'\]\[0\]\[3\]: expected a number, got \"0\" \(a string\)"),
+    ("steps.0.T_target_tool=eye-bool", r"steps\[0\]\.T_target_tool\[3\]\[3\]: expected a number, got true"),
+    (
+        "objects.1.keypoints.top_center=[0, 0, true]",
+        r"object 'box' keypoints\.top_center: expected a finite number",
+    ),
     ("agent=robot", r"agent: 'robot' is not one of the objects"),
     ("success=yes", r"success: expected true, false or null"),
     ("metrics.distance=none", r"metrics\.distance: expected a finite number"),
     ("ideal_place={}", r"ideal_place: expected an object with T_target_tool"),
 ]
 
-_VALUES = {"none": None, "eye": np.eye(4).tolist(), "scaled": np.diag([2.0, 1, 1, 1]).tolist(), "{}": {}}
+_EYE = np.eye(4).tolist()
+_VALUES = {
+    "none": None,
+    "eye": _EYE,
+    "scaled": np.diag([2.0, 1, 1, 1]).tolist(),
+    "{}": {},
+    "true": True,
+    "'615'": "615",
+    "'640'": "640",
+    "eye-string": [[1.0, 0.0, 0.0, "0"], *_EYE[1:]],  # a string is not a number, even one that reads as one
+    "eye-bool": [*_EYE[:3], [0.0, 0.0, 0.0, True]],  # nor is true 1
+}
 
 
 def _malformed(spec: object) -> object:

@@ -5,14 +5,25 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from catmanip._checks import check_json_numbers, json_kind
 from catmanip.exceptions import DataFileError, InputError
 
 _KEYS = ("width", "height", "fx", "fy", "cx", "cy")
+_EXPECTED = {
+    "width": "a positive integer (pixels)",
+    "height": "a positive integer (pixels)",
+    "fx": "a number > 0 (pixels)",
+    "fy": "a number > 0 (pixels)",
+    "cx": "a number (pixels)",
+    "cy": "a number (pixels)",
+    "depth_scale": "a number > 0 (depth units per metre, 1000 for millimetres)",
+}
 
 
 @dataclass(frozen=True)
@@ -45,10 +56,10 @@ class CameraIntrinsics:
             object.__setattr__(self, key, int(value))
         for key in ("fx", "fy", "cx", "cy", "depth_scale"):
             value = getattr(self, key)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"CameraIntrinsics.{key}: expected a number, got {value!r}") from None
+            # A boolean or a string is not a number here (float(True) is 1.0, float("615") 615.0).
+            if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+                raise InputError(f"CameraIntrinsics.{key}: expected a number, got {value!r}")
+            number = float(value)
             if not math.isfinite(number) or (key in ("fx", "fy", "depth_scale") and number <= 0.0):
                 raise InputError(
                     f"CameraIntrinsics.{key}: expected a finite {'positive ' if key in ('fx', 'fy', 'depth_scale') else ''}number, got {value!r}"
@@ -74,7 +85,12 @@ class CameraIntrinsics:
 
     @classmethod
     def from_dict(cls, data: dict) -> CameraIntrinsics:
-        """Builds intrinsics from a ``camera.json``-style mapping (``depth_scale`` defaults to 1000)."""
+        """Builds intrinsics from a ``camera.json``-style mapping (``depth_scale`` defaults to 1000).
+
+        Every value must be a JSON number of the right kind: ``width`` and ``height`` positive integers,
+        ``fx``, ``fy`` and ``depth_scale`` finite numbers > 0, ``cx`` and ``cy`` finite numbers; a boolean or
+        a string (``"fx": "615"``) is refused, naming the key.
+        """
         if not isinstance(data, dict):
             raise InputError(
                 f"camera: expected a JSON object with keys {list(_KEYS)}, got {type(data).__name__}"
@@ -82,7 +98,13 @@ class CameraIntrinsics:
         missing = [key for key in _KEYS if key not in data]
         if missing:
             raise InputError(f"camera: expected keys {list(_KEYS)} (+ depth_scale), missing {missing}")
-        return cls(**{key: data[key] for key in _KEYS}, depth_scale=data.get("depth_scale", 1000.0))
+        values = {key: data[key] for key in _KEYS} | {"depth_scale": data.get("depth_scale", 1000.0)}
+        for key, value in values.items():
+            expected = _EXPECTED[key]
+            kind_ok = isinstance(value, int) if key in ("width", "height") else isinstance(value, int | float)
+            if isinstance(value, bool) or not kind_ok:
+                raise InputError(f'camera: "{key}": expected {expected}, got {json_kind(value)}')
+        return cls(**values)
 
 
 DEFAULT_INTRINSICS = CameraIntrinsics(
@@ -116,7 +138,13 @@ def read_camera_json(path: str | Path) -> tuple[CameraIntrinsics, np.ndarray | N
     pose = data.get("T_world_camera")
     if pose is None:
         return intrinsics, None
-    T = np.asarray(pose, dtype=np.float64)
+    try:
+        check_json_numbers(pose, "T_world_camera")
+        T = np.asarray(pose, dtype=np.float64)
+    except (InputError, ValueError) as err:
+        raise DataFileError(
+            f"camera file '{path}': expected T_world_camera as a 4x4 matrix ({err})"
+        ) from None
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise DataFileError(
             f"camera file '{path}': expected T_world_camera as a 4x4 matrix, got shape {T.shape}"

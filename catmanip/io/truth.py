@@ -35,7 +35,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from catmanip._checks import check_transform
+from catmanip._checks import check_json_transform
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import CameraIntrinsics
 from catmanip.tasks import AGENT_CATEGORIES, TASKS
@@ -234,7 +234,7 @@ def _number(where: str, what: str, value: object) -> float:
 
 def _pose(where: str, what: str, value: object) -> np.ndarray:
     try:
-        return check_transform(value, what, tol=POSE_TOL, readonly=True)
+        return check_json_transform(value, what, tol=POSE_TOL, readonly=True)
     except InputError as err:
         raise DataFileError(f"{where}: {err}; {_FIX}") from None
 

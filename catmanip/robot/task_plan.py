@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from catmanip._checks import check_transform
+from catmanip._checks import check_json_numbers, check_transform, json_kind
 from catmanip._geometry import interpolate_pose, pose, rot_z, rotation_about, rotation_angle, translated
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, IKError, InputError, PlanningError
@@ -120,21 +120,40 @@ class RobotPlacement:
 
     @staticmethod
     def from_json(path: str | Path) -> RobotPlacement:
-        """Reads a placement file (see :meth:`to_json`); DataFileError if missing or malformed."""
+        """Reads a placement file (see :meth:`to_json`).
+
+        The file is a JSON object: ``robot`` (``"iiwa14"`` or ``"panda"``; default ``"iiwa14"``),
+        ``T_world_base`` (a 4x4 list of numbers; default :data:`DEFAULT_T_WORLD_BASE`) and ``T_world_camera``
+        (4x4 or null). Booleans and strings are not numbers.
+
+        Raises:
+            DataFileError: The file is missing or not JSON, or an entry is malformed (the message names it,
+                says what was expected and what came).
+        """
         path = Path(path)
+        expected = "expected a JSON object with robot, T_world_base (4x4) and T_world_camera (4x4 or null)"
         try:
             data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise DataFileError(f"placement file '{path}' does not exist") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise DataFileError(f"'{path}': {expected}: {err}") from None
+        if not isinstance(data, dict):
+            raise DataFileError(f"'{path}': {expected}, got {json_kind(data)}")
+        robot = data.get("robot", "iiwa14")
+        try:
+            if not isinstance(robot, str):
+                raise InputError(f"robot: expected 'iiwa14' or 'panda', got {json_kind(robot)}")
+            for key in ("T_world_base", "T_world_camera"):
+                if data.get(key) is not None:
+                    check_json_numbers(data[key], key)
             return RobotPlacement(
                 np.asarray(data.get("T_world_base", DEFAULT_T_WORLD_BASE), dtype=np.float64),
                 None if data.get("T_world_camera") is None else np.asarray(data["T_world_camera"], float),
-                str(data.get("robot", "iiwa14")),
+                robot,
             )
-        except FileNotFoundError:
-            raise DataFileError(f"placement file '{path}' does not exist") from None
-        except (OSError, json.JSONDecodeError, AttributeError, TypeError, ValueError, InputError) as err:
-            raise DataFileError(
-                f"'{path}': expected JSON with robot, T_world_base (4x4) and T_world_camera (4x4 or null): {err}"
-            ) from None
+        except (TypeError, ValueError, InputError) as err:
+            raise DataFileError(f"'{path}': {expected}: {err}") from None
 
 
 # ------------------------------------------------------------------------------------------------- plan

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from catmanip._checks import check_json_numbers
 from catmanip.exceptions import DataFileError, InputError
 
 __all__ = ["MAX_FILE_DT", "JointTrajectory", "sample_times"]
@@ -248,6 +249,9 @@ class JointTrajectory:
         if not isinstance(names, list) or not all(isinstance(s, str) for s in names):
             raise DataFileError(f"{p}: joint_names: expected a list of strings, got {names!r:.80}")
         try:
+            for key in ("t", "q", "qd", "qdd", "gripper"):
+                if key != "gripper" or data[key] is not None:
+                    check_json_numbers(data[key], key)
             return cls(data["t"], data["q"], data["qd"], data["qdd"], tuple(names), data["gripper"])
         except InputError as exc:
             raise DataFileError(f"{p}: {exc}") from exc
