@@ -23,7 +23,7 @@ try:
 except RendererError as _err:  # pragma: no cover - machines without EGL / OSMesa
     pytest.skip(f"no headless OpenGL backend for MuJoCo: {_err}", allow_module_level=True)
 
-from catmanip.io.camera import CameraIntrinsics
+from catmanip.io.camera import DEFAULT_INTRINSICS, CameraIntrinsics
 from catmanip.perception import depth_to_cloud, observe_scene
 from catmanip.sim.layout import look_at, sample_camera, sample_layout
 from catmanip.sim.noise import apply_depth_noise
@@ -33,7 +33,7 @@ from catmanip.sim.world import World
 from catmanip.testing import planar_pose
 
 TABLE = (1.2, 0.8)
-DEFAULT_K = CameraIntrinsics(640, 480, 615.0, 615.0, 319.5, 239.5)
+DEFAULT_K = DEFAULT_INTRINSICS
 OFF_CENTRE_K = CameraIntrinsics(640, 480, 540.0, 540.0, 281.25, 266.75)
 SMALL_K = CameraIntrinsics(320, 240, 300.0, 300.0, 200.0, 100.0)
 
@@ -144,14 +144,16 @@ def test_select_gl_backend_refuses_after_mujoco_was_imported(monkeypatch: pytest
         select_gl_backend()
 
 
-#: Run in a fresh interpreter without MUJOCO_GL or a display: imports every sim module, builds and steps a
-#: world, prints the environment variables that changed, then renders (which must fail, saying what to call).
+#: Run in a fresh interpreter without MUJOCO_GL or a display: imports every package of catmanip and every sim
+#: module, builds and steps a world, prints the environment variables that changed, then renders (which must
+#: fail, saying what to call). OpenCV, which adds its library folder to LD_LIBRARY_PATH when imported, is
+#: imported by catmanip only when an image is read or written.
 _ENV_PROBE = """
 import json, os
-import cv2  # opencv adds its library folder to LD_LIBRARY_PATH when imported: its doing, not catmanip's
 before = dict(os.environ)
 import numpy as np
-import catmanip, catmanip.sim
+import catmanip, catmanip.cli, catmanip.decision, catmanip.io, catmanip.perception, catmanip.pipeline
+import catmanip.robot, catmanip.sim, catmanip.tasks, catmanip.viz
 from catmanip.exceptions import RendererError
 from catmanip.sim import demos, execute, families, generate, gl, layout, mjcf, render, run_plan, sampling, world
 box = families.make_box("box", {"sx": 0.05, "sy": 0.05, "sz": 0.05}, (200, 50, 50))

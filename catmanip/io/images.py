@@ -5,12 +5,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
-import cv2
 import numpy as np
 
 from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.camera import CameraIntrinsics, read_camera_json
+
+
+def _cv2() -> ModuleType:
+    """OpenCV, imported on first use: importing cv2 rewrites the process's LD_LIBRARY_PATH, which merely
+    importing catmanip must not do."""
+    import cv2
+
+    return cv2
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +65,7 @@ def _describe(a: object) -> str:
 def _read(path: Path, flags: int, what: str) -> np.ndarray:
     if not path.is_file():
         raise DataFileError(f"{what} '{path}' does not exist")
-    image = cv2.imread(str(path), flags)
+    image = _cv2().imread(str(path), flags)
     if image is None:
         raise DataFileError(f"{what} '{path}' is not a readable PNG (truncated or of another format)")
     return image
@@ -66,7 +74,7 @@ def _read(path: Path, flags: int, what: str) -> np.ndarray:
 def read_depth_png(path: str | Path) -> np.ndarray:
     """Reads a 16-bit depth PNG as a (H, W) uint16 array (units of the camera's depth_scale)."""
     path = Path(path)
-    depth = _read(path, cv2.IMREAD_UNCHANGED, "depth image")
+    depth = _read(path, _cv2().IMREAD_UNCHANGED, "depth image")
     if depth.ndim != 2 or depth.dtype != np.uint16:
         raise DataFileError(
             f"depth image '{path}': expected a single-channel 16-bit PNG, got {depth.dtype} with shape {depth.shape}"
@@ -77,7 +85,7 @@ def read_depth_png(path: str | Path) -> np.ndarray:
 def read_color_png(path: str | Path) -> np.ndarray:
     """Reads an 8-bit colour PNG as a (H, W, 3) uint8 RGB array."""
     path = Path(path)
-    image = _read(path, cv2.IMREAD_COLOR, "colour image")
+    image = _read(path, _cv2().IMREAD_COLOR, "colour image")
     return np.ascontiguousarray(image[:, :, ::-1])
 
 
@@ -85,7 +93,7 @@ def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
     """Writes a (H, W) uint16 depth array as a 16-bit PNG."""
     if not isinstance(depth, np.ndarray) or depth.ndim != 2 or depth.dtype != np.uint16:
         raise InputError(f"depth: expected a (H, W) uint16 array, got {_describe(depth)}")
-    if not cv2.imwrite(str(path), depth):
+    if not _cv2().imwrite(str(path), depth):
         raise DataFileError(f"cannot write '{path}' (check that the folder exists)")
 
 
@@ -93,7 +101,7 @@ def write_color_png(path: str | Path, color: np.ndarray) -> None:
     """Writes a (H, W, 3) uint8 RGB array as an 8-bit PNG."""
     if not isinstance(color, np.ndarray) or color.ndim != 3 or color.shape[2] != 3 or color.dtype != np.uint8:
         raise InputError(f"color: expected a (H, W, 3) uint8 array, got {_describe(color)}")
-    if not cv2.imwrite(str(path), np.ascontiguousarray(color[:, :, ::-1])):
+    if not _cv2().imwrite(str(path), np.ascontiguousarray(color[:, :, ::-1])):
         raise DataFileError(f"cannot write '{path}' (check that the folder exists)")
 
 

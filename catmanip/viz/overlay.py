@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from catmanip.exceptions import InputError
@@ -45,6 +44,8 @@ def segmentation_overlay(
     Returns:
         (H, W, 3) uint8 RGB image.
     """
+    import cv2  # on first use: importing cv2 rewrites the process's LD_LIBRARY_PATH
+
     if observation.image_size is None:
         raise InputError(
             "segmentation_overlay: expected an observation of an organized frame (an image), got an "
