@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """Whole-frame perception benchmark: catmanip vs the stock PCL pipeline vs Open3D, on one CPU core.
 
-Frames (640x480): the two real PCDs in ``/work/shared/data/real`` (skipped with a note if absent) and
+Frames (640x480): the two real PCDs in ``../shared/data/real`` beside the checkout (skipped with a note if absent) and
 ``--frames`` synthetic frames ``render(default_scene(seed), noise_std=0.002, seed=seed)``.
 
 Methods, each timed from the organized float32 cloud (NaN = invalid) to object centroids + PCA:
@@ -35,7 +35,6 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,6 +43,7 @@ import numpy as np
 import catmanip.perception as cp
 from catmanip import _perception
 from catmanip.io import DEFAULT_INTRINSICS, read_pcd
+from catmanip.testing import SHARED_DATA
 from catmanip.testing.synthetic import default_scene, render
 
 try:
@@ -53,7 +53,7 @@ try:
 except ImportError:  # pragma: no cover - open3d is the optional "bench" extra
     o3d = None
 
-REAL_DIR = Path("/work/shared/data/real")
+REAL_DIR = SHARED_DATA / "real"
 REAL_FILES = ("milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd")
 MILK_MAX_DEPTH = 1.4  # workspace limit (metres from the sensor) for the milk frame, all methods
 NOISE_STD = 0.002

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
-from catmanip.testing import positive, result_line
+from catmanip.testing import SHARED_DATA, positive, result_line
 
 BENCH = Path(__file__).parents[1] / "benchmarks"
-REAL_DIR = Path("/work/shared/data/real")
+REAL_DIR = SHARED_DATA / "real"
 HAVE_OPEN3D = importlib.util.find_spec("open3d") is not None
 
 pytestmark = pytest.mark.slow

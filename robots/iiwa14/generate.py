@@ -13,7 +13,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
-# --- public facts (KUKA LBR iiwa 14 R820 datasheet, /work/shared/STACK.md) -------------------------------
+# --- public facts (KUKA LBR iiwa 14 R820 datasheet, the project's shared STACK notes) -------------------------------
 BASE_TO_J2, J2_TO_J4, J4_TO_J6, J6_TO_FLANGE = 0.36, 0.42, 0.40, 0.126
 AXES = [(0, 0, 1), (0, 1, 0), (0, 0, 1), (0, -1, 0), (0, 0, 1), (0, 1, 0), (0, 0, 1)]
 LIMITS_DEG = [170, 120, 170, 120, 170, 120, 175]
