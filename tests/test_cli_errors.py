@@ -214,3 +214,18 @@ def test_plan_refuses_a_placement_with_strings_or_a_list(scene, tmp_path):
         placement.write_text(json.dumps(data))
         proc = catmanip("plan", "--scene", scene, "--truth", "--placement", placement, cwd=tmp_path)
         one_line_error(proc, 2, placement, *names)
+
+
+# ---------------------------------------------------------------------------------------- named paths
+
+
+def test_segment_uses_the_camera_it_is_given_or_none(demo_frame, tmp_path):
+    depth = demo_frame / "depth" / "000000.png"
+    assert (demo_frame / "camera.json").is_file()  # another camera.json that must not be used instead
+    for camera, why in [(tmp_path / "missing.json", "does not exist"), (tmp_path, "is a folder")]:
+        one_line_error(
+            catmanip("segment", depth, "--camera", camera, cwd=tmp_path), 2, "--camera", camera, why
+        )
+    missing = tmp_path / "depth" / "000000.png"
+    one_line_error(catmanip("segment", missing, cwd=tmp_path), 2, "INPUT", missing, "does not exist")
+    one_line_error(catmanip("segment", depth, "--color", missing, cwd=tmp_path), 2, missing, "does not exist")

@@ -13,7 +13,7 @@ from catmanip.cli.common import (
     write_json,
     write_overlay,
 )
-from catmanip.exceptions import InputError
+from catmanip.exceptions import DataFileError, InputError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,13 +47,23 @@ def run(args: argparse.Namespace) -> int:
             )
         source = read_pcd(source_path)
     elif suffix == ".png":
-        camera = Path(args.camera) if args.camera else source_path.parent / "camera.json"
-        if not camera.is_file() and source_path.parent.name == "depth":
-            camera = source_path.parent.parent / "camera.json"
-        if not camera.is_file():
-            raise InputError(
-                f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
-            )
+        if not source_path.is_file():
+            raise DataFileError(f"INPUT: depth image '{source_path}' does not exist")
+        if args.camera:  # the file named is the one used, or none
+            camera = Path(args.camera)
+            if not camera.is_file():
+                raise DataFileError(
+                    f"--camera: '{camera}' {'is a folder' if camera.is_dir() else 'does not exist'}; "
+                    "expected the camera.json recorded with the depth image"
+                )
+        else:
+            camera = source_path.parent / "camera.json"
+            if not camera.is_file() and source_path.parent.name == "depth":
+                camera = source_path.parent.parent / "camera.json"
+            if not camera.is_file():
+                raise InputError(
+                    f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
+                )
         read_camera_json(camera)  # validates the file before the images are read
         source = read_rgbd(source_path, camera, args.color)
     else:
