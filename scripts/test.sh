@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Runs every test: the C++ core built standalone with its GoogleTest suite (ctest), the exported CMake
-# package consumed by tests/cmake_consumer, and the Python suite (pytest). Needs scripts/setup.sh first.
+# Runs every check: the linters and the type checker (ruff check, ruff format --check, mypy on catmanip/),
+# the C++ core built standalone with its GoogleTest suite (ctest), the exported CMake package consumed by
+# tests/cmake_consumer, and the Python suite (pytest). Needs scripts/setup.sh first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 export PATH="$root/.venv/bin:$PATH"
 jobs=${CATMANIP_JOBS:-2}
+
+echo "== Lint and types: ruff check, ruff format --check, mypy"
+ruff check .
+ruff format --check .
+mypy
 
 echo "== C++: standalone build and GoogleTest (ctest)"
 cmake -S cpp -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -Wno-dev > build-cpp-configure.log 2>&1 \

@@ -30,11 +30,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Segments the input, prints the object table, writes the overlay and JSON asked for; returns 0."""
-    from catmanip.io import read_camera_json, read_pcd, read_rgbd
+    from catmanip.io import PointCloud, RGBDFrame, read_camera_json, read_pcd, read_rgbd
     from catmanip.io.outputs import check_file_target
     from catmanip.perception import observe_scene
 
     source_path = Path(args.input)
+    source: PointCloud | RGBDFrame
     suffix = source_path.suffix.lower()
     if args.json:
         check_file_target(Path(args.json), "--json", make_folders=True)

@@ -40,7 +40,7 @@ from catmanip.exceptions import OutputError
 try:
     import fcntl
 except ImportError:  # not POSIX: lock files made with O_EXCL, and a pid check for stale ones
-    fcntl = None  # type: ignore[assignment]
+    fcntl = None  # type: ignore[assignment]  # the module or None: code checks for None before use
 
 __all__ = [
     "LOCK_NAME",

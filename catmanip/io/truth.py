@@ -32,6 +32,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -163,7 +164,7 @@ class SceneTruth:
         return self.frames[int(frame)]
 
     @staticmethod
-    def from_dict(data: object, where: str = "truth") -> SceneTruth:
+    def from_dict(data: Any, where: str = "truth") -> SceneTruth:
         """Validates a parsed ``truth.json`` and builds the :class:`SceneTruth`.
 
         Args:

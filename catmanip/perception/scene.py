@@ -227,10 +227,12 @@ def observe_scene(
     objects = []
     for i, o in enumerate(raw["objects"]):
         idx = _frozen(o["indices"])
-        bbox = tuple(int(v) for v in o["bbox"]) if organized else None
+        bbox: tuple[int, int, int, int] | None = None
         crop = None
-        if organized and cols is not None:
-            u0, v0, u1, v1 = bbox
+        if organized:
+            u0, v0, u1, v1 = (int(v) for v in o["bbox"])
+            bbox = (u0, v0, u1, v1)
+        if bbox is not None and cols is not None:
             crop = _frozen(np.ascontiguousarray(cols[v0 : v1 + 1, u0 : u1 + 1]))
         objects.append(
             ObjectObservation(

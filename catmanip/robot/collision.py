@@ -15,6 +15,7 @@ import fnmatch
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -137,7 +138,9 @@ class Obstacle:
             return coal.Sphere(self.size[0])
         cached = self.__dict__.get("_hull")
         if cached is None:
-            cached = _convex_hull(self.vertices)  # type: ignore[arg-type]
+            if self.vertices is None:  # __post_init__ gives every convex obstacle its vertices
+                raise InputError(f"Obstacle {self.name!r}: a convex obstacle without vertices")
+            cached = _convex_hull(self.vertices)
             object.__setattr__(self, "_hull", cached)  # shapes are immutable: built once, shared
         return cached
 
@@ -228,9 +231,9 @@ class CollisionWorld:
                 raise InputError(f"attached[{k}]: expected an Attachment, got {type(a).__name__}")
             if not robot.model.existFrame(a.frame):
                 raise InputError(f"attached[{k}]: {robot.name} has no frame {a.frame!r}")
-        allowed = tuple(tuple(p) for p in allowed)
-        if not all(len(p) == 2 and all(isinstance(x, str) for x in p) for p in allowed):
-            raise InputError(f"allowed: expected (pattern, pattern) string pairs, got {allowed!r}")
+        pairs = tuple(tuple(p) for p in allowed)
+        if not all(len(p) == 2 and all(isinstance(x, str) for x in p) for p in pairs):
+            raise InputError(f"allowed: expected (pattern, pattern) string pairs, got {pairs!r}")
         self.robot = robot
         self.T_world_base = (
             None
@@ -240,7 +243,7 @@ class CollisionWorld:
         T_base_world = None if self.T_world_base is None else np.linalg.inv(self.T_world_base)
         self.obstacles = tuple(obstacles)
         self.attached = tuple(attached)
-        self.allowed: tuple[tuple[str, str], ...] = allowed  # type: ignore[assignment]
+        self.allowed: tuple[tuple[str, str], ...] = tuple((str(a), str(b)) for a, b in pairs)
         self.margin = float(margin)
         # one geometry model: the robot's (with its self-collision pairs), the obstacles on the universe joint
         # and the attachments on their frames' joints; pinocchio checks all pairs in C++
@@ -317,8 +320,8 @@ class CollisionWorld:
         )
         self.n_checks = 0
 
-    def _with(self, **changes: object) -> CollisionWorld:
-        kw: dict[str, object] = {
+    def _with(self, **changes: Any) -> CollisionWorld:
+        kw: dict[str, Any] = {
             "obstacles": self.obstacles,
             "margin": self.margin,
             "attached": self.attached,
@@ -326,7 +329,7 @@ class CollisionWorld:
             "T_world_base": self.T_world_base,
         }
         kw.update(changes)
-        return CollisionWorld(self.robot, **kw)  # type: ignore[arg-type]
+        return CollisionWorld(self.robot, **kw)
 
     def padded(self, extra_margin: float) -> CollisionWorld:
         """The same world with ``extra_margin`` metres more clearance on robot-vs-environment pairs."""

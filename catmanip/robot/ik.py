@@ -25,6 +25,7 @@ environment is never changed. (URIs not found there are left for placo, which th
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,10 +80,12 @@ def _check_pose(T: object) -> np.ndarray:
 
 
 def _check_positive(value: object, name: str, integer: bool = False) -> None:
-    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    if ok and integer:
-        ok = float(value).is_integer()
-    if not ok or not np.isfinite(value) or value <= 0:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        ok, number = False, math.nan
+    else:
+        number = float(value)
+        ok = number.is_integer() or not integer
+    if not ok or not math.isfinite(number) or number <= 0:
         kind = "a positive integer" if integer else "a positive number"
         raise InputError(f"{name}: expected {kind}, got {value!r}")
 

@@ -29,6 +29,7 @@ import contextlib
 import time
 import warnings
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -365,7 +366,7 @@ def plan_motion(
     seed: int = 0,
     resolution: float = 0.002,
     plan_margin: float = 0.02,
-    **retime_kw: object,
+    **retime_kw: Any,
 ) -> JointTrajectory:
     """:func:`plan_path` then :func:`~catmanip.robot.retiming.retime`, re-checked against ``world`` every
     ``check_dt`` seconds (None: only at the returned samples).
@@ -386,4 +387,4 @@ def plan_motion(
     if padded is not world and (padded.in_collision(qs) or padded.in_collision(qg)):
         padded = world  # an endpoint inside the padding: plan against the exact world, re-check all the same
     W = plan_path(padded, qs, qg, planner=planner, timeout=timeout, seed=seed, resolution=resolution)
-    return retime(world.robot, W, world=world, check_dt=check_dt, **retime_kw)  # type: ignore[arg-type]
+    return retime(world.robot, W, world=world, check_dt=check_dt, **retime_kw)

@@ -10,6 +10,7 @@ first call (its import takes about a second).
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 
@@ -91,7 +92,10 @@ def retime(
     for attempt in range(3):  # constraints hold at grid points only: refine the grid if samples break them
         g = grid * 2**attempt
         inst = algo.TOPPRA(
-            cons, path, gridpoints=np.linspace(*path.path_interval, g), parametrizer="ParametrizeConstAccel"
+            cons,
+            path,
+            gridpoints=np.linspace(path.path_interval[0], path.path_interval[1], g),
+            parametrizer="ParametrizeConstAccel",
         )
         traj = inst.compute_trajectory(0, 0)
         if traj is None:
@@ -122,9 +126,9 @@ def _limit_violation(robot: RobotModel, traj: JointTrajectory) -> str | None:
     return None
 
 
-def _sample(traj: object, T: float, dt: float, W: np.ndarray, names: tuple[str, ...] = ()) -> JointTrajectory:
+def _sample(traj: Any, T: float, dt: float, W: np.ndarray, names: tuple[str, ...] = ()) -> JointTrajectory:
     t = sample_times(T, dt)
-    q, qd, qdd = (np.asarray(traj(t, k), dtype=np.float64) for k in range(3))  # type: ignore[operator]
+    q, qd, qdd = (np.asarray(traj(t, k), dtype=np.float64) for k in range(3))
     q[0], q[-1] = W[0], W[-1]
     qd[0] = qd[-1] = 0.0
     return JointTrajectory(t, q, qd, qdd, names)

@@ -338,7 +338,8 @@ class JointTrajectory:
                 raise InputError(
                     f"parts[{k}]: expected {n} joints named {names}, got {p.n_joints} named {p.joint_names}"
                 )
-        ts, qs, qds, qdds, gs = [parts[0].t], [parts[0].q], [parts[0].qd], [parts[0].qdd], [parts[0].gripper]
+        ts, qs, qds, qdds = [parts[0].t], [parts[0].q], [parts[0].qd], [parts[0].qdd]
+        gs = [_commands(parts[0])]
         end = parts[0].duration
         for k in range(1, len(parts)):
             prev, p = parts[k - 1], parts[k]
@@ -354,7 +355,7 @@ class JointTrajectory:
             qs.append(p.q[1:])
             qds.append(p.qd[1:])
             qdds.append(p.qdd[1:])
-            gs.append(p.gripper[1:])  # type: ignore[index]
+            gs.append(_commands(p)[1:])
             end += p.duration
         return cls(
             np.concatenate(ts),
@@ -362,7 +363,7 @@ class JointTrajectory:
             np.concatenate(qds),
             np.concatenate(qdds),
             names,
-            np.concatenate(gs),  # type: ignore[arg-type]
+            np.concatenate(gs),
         )
 
 
@@ -376,3 +377,9 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
 def _lerp_columns(t: np.ndarray, ts: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Each column of ``a`` (samples at ``ts``) linearly interpolated at times ``t``: shape (len(t), n)."""
     return np.stack([np.interp(t, ts, a[:, i]) for i in range(a.shape[1])], axis=1)
+
+
+def _commands(trajectory: JointTrajectory) -> np.ndarray:
+    """The gripper command of every sample (a validated trajectory always has them; None reads as open)."""
+    g = trajectory.gripper
+    return np.zeros(trajectory.t.size) if g is None else g

@@ -51,7 +51,7 @@ import pinocchio as pin
 
 from catmanip import tasks
 from catmanip._checks import check_transform
-from catmanip.exceptions import InputError
+from catmanip.exceptions import InputError, RendererError
 from catmanip.sim.gl import import_mujoco
 from catmanip.sim.types import AGENT_CATEGORIES, KinematicBody, KinematicGeom, ObjectModel
 from catmanip.sim.world import World
@@ -557,6 +557,8 @@ class _Replay:
             self.trace_p[n].append(poses[n][:3, 3].copy())
         if self.writer is not None:
             out = self.world.render()
+            if out.instance is None:
+                raise RendererError("the world rendered no instance ids although they were asked for")
             mask = (out.instance + 1).astype(np.uint16)
             self.writer.add_frame(out.color, out.depth, mask)
             self.frames += 1

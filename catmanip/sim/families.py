@@ -159,7 +159,7 @@ def _model(
     color: tuple[int, int, int],
     mass: float,
     params: Mapping[str, float],
-    keypoints: Mapping[str, Sequence[float]],
+    keypoints: Mapping[str, Sequence[float] | np.ndarray],
 ) -> ObjectModel:
     return ObjectModel(
         name=name,
@@ -318,7 +318,7 @@ def make_cup(name: str, params: Mapping[str, float], color: Sequence[int]) -> Ob
     section = [(ri, tb), (ro, tb), (ro, h), (ri, h)]
     collision += [sector_hull(section, k * step, (k + 1) * step) for k in range(CUP_WALL_SEGMENTS)]
     parts = [visual]
-    keypoints: dict[str, Sequence[float]] = {
+    keypoints: dict[str, Sequence[float] | np.ndarray] = {
         "rim_center": (0.0, 0.0, h),
         "bottom_center": (0.0, 0.0, 0.0),
         "inner_bottom": (0.0, 0.0, tb),

@@ -46,7 +46,7 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def _floats(values: np.ndarray) -> str:
+def _floats(values: np.ndarray | Sequence[float]) -> str:
     """Space-separated shortest round-trip floats for MJCF attributes."""
     return " ".join(repr(float(v)) for v in np.asarray(values, dtype=np.float64).ravel())
 

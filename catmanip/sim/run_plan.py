@@ -107,7 +107,7 @@ class ExecutedPlan:
 
 
 def execute_plan(
-    truth: dict | str | Path,
+    truth: SceneTruth | str | Path,
     plan: TaskPlan,
     robot: RobotModel,
     *,

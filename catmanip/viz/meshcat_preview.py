@@ -16,7 +16,7 @@ import subprocess
 import tempfile
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,10 @@ if TYPE_CHECKING:
     from catmanip.robot.trajectory import JointTrajectory
 
 _log = logging.getLogger(__name__)
+
+#: A robot's drawn visuals: the robot, its pinocchio visual GeometryModel and GeometryData (untyped
+#: bindings), and per drawn geometry its index, fixed local transform (4, 4) and meshcat geometry.
+_VisualEntry = tuple[Any, Any, Any, list[tuple[int, np.ndarray, Any]]]
 
 #: meshcat cylinders run along their local y axis, coal/URDF ones along z: this maps y onto z.
 _Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
@@ -65,7 +69,7 @@ class Preview:
             self.vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
         self.vis.delete()
         # id(robot) -> (robot, visual GeometryModel, GeometryData, [(geometry index, fixed local transform, meshcat geometry)])
-        self._robots: dict[int, tuple[object, object, object, list[tuple[int, np.ndarray, object]]]] = {}
+        self._robots: dict[int, _VisualEntry] = {}
         # meshcat path prefix -> (robot id, T_world_base)
         self._robot_names: dict[str, tuple[int, np.ndarray]] = {}
 
@@ -168,9 +172,7 @@ class Preview:
             )
         )
 
-    def _visual(
-        self, robot: RobotModel
-    ) -> tuple[object, object, object, list[tuple[int, np.ndarray, object]]]:
+    def _visual(self, robot: RobotModel) -> _VisualEntry:
         """The robot's visual GeometryModel (built once per robot), its data and the drawable geometries."""
         entry = self._robots.get(id(robot))
         if entry is not None and entry[0] is robot:
@@ -191,7 +193,7 @@ class Preview:
         self._robots[id(robot)] = entry
         return entry
 
-    def _geometry(self, go: object) -> tuple[object, np.ndarray] | None:
+    def _geometry(self, go: Any) -> tuple[Any, np.ndarray] | None:
         """A meshcat geometry for a pinocchio GeometryObject and its fixed local transform, or None."""
         import coal
 

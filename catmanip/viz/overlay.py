@@ -71,6 +71,8 @@ def segmentation_overlay(
         idx = o.pixel_indices
         flat[idx] = np.clip((1 - alpha) * flat[idx] + alpha * color, 0, 255).astype(np.uint8)
     for o in observation.objects:
+        if o.bbox is None:  # objects of an organized frame always have one
+            continue
         u0, v0, u1, v1 = o.bbox
         color = tuple(int(c) for c in PALETTE[o.id % len(PALETTE)])
         cv2.rectangle(out, (u0, v0), (u1, v1), color, 1)
