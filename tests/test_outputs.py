@@ -302,6 +302,8 @@ def test_lock_contention_across_two_processes(tmp_path):
     )
     try:
         assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(OutputError, match=f"pid {holder.pid}"):
+            FolderLock(tmp_path).check_free()  # a check before the work, without taking the lock
         with pytest.raises(OutputError) as err:
             FolderLock(tmp_path, option="--out").acquire()
         msg = str(err.value)
@@ -328,6 +330,8 @@ def test_lock_of_a_killed_process_is_taken_over(tmp_path):
     holder.kill()
     holder.communicate()
     assert json.loads((tmp_path / LOCK_NAME).read_text())["pid"] == holder.pid  # left behind
+    FolderLock(tmp_path).check_free()
+    assert json.loads((tmp_path / LOCK_NAME).read_text())["pid"] == holder.pid  # a check changes nothing
     with FolderLock(tmp_path) as lock:
         assert lock.held and json.loads((tmp_path / LOCK_NAME).read_text())["pid"] == os.getpid()
 
@@ -352,6 +356,8 @@ def test_lock_files_without_flock(tmp_path, monkeypatch):
         (tmp_path / LOCK_NAME).write_text(json.dumps({"pid": sleeper.pid, "command": "alive"}))
         with pytest.raises(OutputError, match=f"pid {sleeper.pid}, alive"):
             FolderLock(tmp_path).acquire()
+        with pytest.raises(OutputError, match=f"pid {sleeper.pid}, alive"):
+            FolderLock(tmp_path).check_free()
     finally:
         sleeper.kill()
         sleeper.wait()

@@ -115,8 +115,13 @@ def test_bad_requests(tmp_path):
     with pytest.raises(InputError, match="already holds data"):
         generate_dataset("pour", "test", 1, 0, tmp_path / "full")
     assert (tmp_path / "full" / "keep.txt").is_file()
-    res = generate_dataset("pour", "test", 1, 0, tmp_path / "full", overwrite=True)
-    assert res[0].ok and not (tmp_path / "full" / "keep.txt").exists()
+    # The user's own folder is never replaced, not even with overwrite (issue 9); a dataset folder is.
+    with pytest.raises(InputError, match="already holds data that catmanip did not write"):
+        generate_dataset("pour", "test", 1, 0, tmp_path / "full", overwrite=True)
+    assert [p.name for p in (tmp_path / "full").iterdir()] == ["keep.txt"]
+    assert generate_dataset("pour", "test", 1, 0, tmp_path / "ds")[0].ok
+    res = generate_dataset("pour", "test", 1, 0, tmp_path / "ds", overwrite=True)
+    assert res[0].ok and (tmp_path / "ds" / "scene_0000").is_dir()
     with pytest.raises(InputError, match="does not exist"):
         generate_dataset("pour", "test", 1, 0, tmp_path / "y", objects_json=tmp_path / "none.json")
     with pytest.raises(InputError, match=r"0\.\.8"):

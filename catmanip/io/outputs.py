@@ -337,6 +337,34 @@ class FolderLock:
             f"{self.option}: cannot lock '{self.folder}': its lock file keeps changing; try again"
         )
 
+    def check_free(self) -> None:
+        """Raises if another live process holds the lock (without taking it or changing the lock file).
+
+        Raises:
+            OutputError: The folder is being written by another run.
+        """
+        if self._fd is not None or not self.path.is_file():
+            return
+        holder = _read_holder(self.path)
+        if fcntl is not None:
+            try:
+                fd = os.open(self.path, os.O_RDONLY)
+            except OSError:
+                return
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise self._busy(holder) from None
+            except OSError:  # no flock here: judge by the pid
+                pass
+            else:
+                return
+            finally:
+                os.close(fd)
+        pid = holder.get("pid")
+        if isinstance(pid, int) and pid != os.getpid() and _pid_alive(pid):
+            raise self._busy(holder)
+
     def moved_to(self, folder: str | os.PathLike[str]) -> None:
         """Tells the lock that its folder was renamed to ``folder`` (the lock file went with it)."""
         self.folder = Path(folder)
@@ -587,6 +615,8 @@ class OutputFolder:
         command: The command, e.g. ``"catmanip demo"`` (marker, lock file).
         marker: Write the marker on commit (a dataset's index.json is its marker instead).
         recognise: See :func:`inspect_folder`.
+        marked_by: What shows that catmanip wrote a folder, for the message about one it did not write
+            (default: the marker).
     """
 
     def __init__(
@@ -599,8 +629,10 @@ class OutputFolder:
         command: str = "",
         marker: bool = True,
         recognise: Callable[[Path], bool] | None = None,
+        marked_by: str = f"a {MARKER_NAME} marker",
     ) -> None:
         self.path = Path(path)
+        self.marked_by = marked_by
         self.option = option
         self.kind = kind
         self.arguments = dict(arguments or {})
@@ -635,6 +667,19 @@ class OutputFolder:
             raise
         return self
 
+    def peek(self) -> OutputFolder:
+        """Checks the path, that no other run holds the folder's lock, and inspects the folder, without making
+        or locking it (a check before the work; :meth:`open` checks again under the lock).
+
+        Raises:
+            OutputError: The path cannot be written, or another run is writing the folder.
+        """
+        check_folder_target(self.path, self.option)
+        if self.path.is_dir():
+            self._lock.check_free()
+        self.state = inspect_folder(self.path, self.kind, self.recognise)
+        return self
+
     def check_not_foreign(self) -> None:
         """Raises unless catmanip wrote what the folder holds (or it holds nothing).
 
@@ -643,9 +688,9 @@ class OutputFolder:
         """
         if self.state.state == "foreign":
             raise OutputError(
-                f"{self.option}: '{self.path}' holds files catmanip did not write (no {MARKER_NAME} marker); "
-                f"catmanip never replaces them, even with --overwrite: choose another {self.option} or empty "
-                "the folder yourself"
+                f"{self.option}: '{self.path}' already holds data that catmanip did not write (no "
+                f"{self.marked_by}); catmanip never replaces it, even with --overwrite: choose another "
+                f"{self.option} or empty the folder yourself"
             )
         if self.state.state == "other":
             raise OutputError(
