@@ -32,7 +32,7 @@ from catmanip.sim.families import (
     make_hand,
     object_from_params,
 )
-from catmanip.sim.meshio import load_mesh, load_objects_json, mass_properties, user_object
+from catmanip.sim.meshio import MIN_USER_EXTENT, load_mesh, load_objects_json, mass_properties, user_object
 from catmanip.sim.ranges import BOX_SIZE_CLASS_RANGES, BOX_SIZE_CLASSES, COLOR_RANGES, PARAM_RANGES
 from catmanip.sim.sampling import sample_object
 from catmanip.sim.types import Mesh, ObjectModel
@@ -665,6 +665,26 @@ def test_user_object_bad_input(tmp_path: Path) -> None:
     flat.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n")
     with pytest.raises(DataFileError, match="volume"):
         user_object(flat, "box")
+
+
+def test_user_object_too_small_to_be_seen(tmp_path: Path) -> None:
+    # A 6 cm box modelled in centimetres and read with a scale 100 times too small: 0.6 mm, 0-1 pixels.
+    path = tmp_path / "cube.obj"
+    _write_obj(path, _CUBE_V, _CUBE_QUADS)
+    with pytest.raises(
+        InputError, match=r"at least 1 cm along x, y and z .* got extents \[0\.6, 0\.6, 0\.6\] mm"
+    ):
+        user_object(path, "box", scale=0.0006)  # the unit cube
+    _write_obj(path, _CUBE_V * [1, 1, 0.1], _CUBE_QUADS)  # 5 cm wide, 5 mm high: lost in the table
+    with pytest.raises(InputError, match=r"got extents \[50\.0, 50\.0, 5\.0\] mm with scale 0\.05"):
+        user_object(path, "box", scale=0.05)
+    assert user_object(path, "box", scale=0.1).height == pytest.approx(MIN_USER_EXTENT)  # the limit itself
+    spec = tmp_path / "OBJECTS.json"
+    spec.write_text(json.dumps([{"path": "cube.obj", "category": "box", "scale": 0.05}]))
+    with pytest.raises(
+        DataFileError, match=r"OBJECTS\.json: entry 0: .*cube\.obj: expected an object at least 1 cm"
+    ):
+        load_objects_json(spec)
 
 
 @pytest.mark.parametrize(

@@ -28,6 +28,7 @@ from catmanip.sim.types import Mesh, ObjectModel
 __all__ = [
     "DEFAULT_USER_COLOR",
     "DEFAULT_USER_DENSITY",
+    "MIN_USER_EXTENT",
     "convex_hull_mesh",
     "load_mesh",
     "load_objects_json",
@@ -36,6 +37,12 @@ __all__ = [
     "user_object",
 ]
 
+#: Smallest extent (along x, y and z, after scaling) of a user object, metres. Below it the camera cannot see
+#: the object as one: the segmentation gives the lowest 1 cm of every object to the table
+#: (:attr:`catmanip.perception.SceneParams.min_height`), and 1 cm spans about 5 pixels from the simulated
+#: camera (fx = 615 pixels, 0.8 to 1.2 m from the table's centre). A mesh in millimetres read with
+#: ``scale`` 1 (or a ``scale`` 100 times too small) is caught here; the smallest procedural object is 2 cm.
+MIN_USER_EXTENT: float = 0.01
 #: Colour of a user object whose colour is not given (RGB, 0-255).
 DEFAULT_USER_COLOR: tuple[int, int, int] = (150, 150, 150)
 #: Density of user objects, kg/m^3 (applied to the volume of the collision hulls).
@@ -402,7 +409,8 @@ def user_object(
         (``(0, 0, height)``).
 
     Raises:
-        InputError: A bad ``category``, ``scale``, ``color``, ``name``, ``n_slabs`` or ``density``.
+        InputError: A bad ``category``, ``scale``, ``color``, ``name``, ``n_slabs`` or ``density``, or an
+            object smaller than :data:`MIN_USER_EXTENT` (1 cm) along x, y or z once scaled.
         DataFileError: The file is missing, garbled, or the mesh is degenerate (spans no volume).
     """
     if not isinstance(category, str) or not category.strip():
@@ -439,6 +447,13 @@ def user_object(
     if not np.all(extent > 1e-9):
         raise DataFileError(
             f"{p}: expected a mesh spanning a volume, got extents {extent.tolist()} m (flat or a point)"
+        )
+    if extent.min() < MIN_USER_EXTENT:
+        raise InputError(
+            f"{p}: expected an object at least {100 * MIN_USER_EXTENT:g} cm along x, y and z (smaller ones the "
+            f"camera cannot see: 1 cm spans about 5 pixels at 1.2 m, and the lowest 1 cm counts as table), got "
+            f"extents {np.round(extent * 1000, 2).tolist()} mm with scale {float(scale):g}; check the file's "
+            "units and the scale (file units times scale are metres)"
         )
     v = v - np.array([0.0, 0.0, lo[2]])
     height = float(extent[2])
