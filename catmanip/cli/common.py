@@ -58,12 +58,10 @@ def scene_params(args: argparse.Namespace) -> SceneParams:
 
 
 def write_json(path: Path, data: dict) -> None:
-    """Writes ``data`` as indented JSON to ``path`` (through a ``.part`` file, so it appears whole)."""
+    """Writes ``data`` as indented JSON to ``path`` (a file staged by :mod:`catmanip.io.outputs`, which makes
+    it appear whole)."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
-        tmp.replace(path)
+        path.write_text(json.dumps(data, indent=2) + "\n")
     except OSError as err:
         raise InputError(f"cannot write '{path}': {err.strerror}") from None
 
@@ -78,4 +76,3 @@ def write_overlay(path: Path, observation: SceneObservation, image: np.ndarray |
     if image is not None and image.ndim == 3 and image.shape[2] == 3:
         image = np.ascontiguousarray(image)
     write_color_png(path, segmentation_overlay(observation, image))
-    print(f"wrote {path}")

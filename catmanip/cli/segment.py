@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
             observation,
             getattr(source, "color", None) if suffix == ".png" else getattr(source, "colors", None),
         )
+        print(f"wrote {Path(args.overlay)}")
     if args.json:
         data = observation.to_json_dict()
         data["input"] = str(source_path)

@@ -629,7 +629,7 @@ class OutputFolder:
         command: str = "",
         marker: bool = True,
         recognise: Callable[[Path], bool] | None = None,
-        marked_by: str = f"a {MARKER_NAME} marker",
+        marked_by: str = f"{MARKER_NAME} marker",
     ) -> None:
         self.path = Path(path)
         self.marked_by = marked_by
