@@ -108,3 +108,128 @@ def test_demo_into_an_empty_or_new_folder(tmp_path, capsys, existing):
     assert sorted(_tree(out)) == sorted(
         [MARKER_NAME, "camera.json", "color/000000.png", "depth/000000.png", "objects.json", "objects.png"]
     )
+
+
+# -- plan --json/--csv/--html/--record ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    from catmanip.sim.demos import write_item
+    from catmanip.sim.gl import select_gl_backend
+
+    select_gl_backend()
+    path = tmp_path_factory.mktemp("plan") / "scene"
+    write_item("stack_large_on_small", "test", 4, 0, path)
+    return path
+
+
+@pytest.fixture
+def no_planning(monkeypatch):
+    """Fails the test if planning starts."""
+    import catmanip.pipeline
+
+    def refuse(*args, **kwargs):
+        pytest.fail("planning started before the outputs were checked")
+
+    monkeypatch.setattr(catmanip.pipeline, "plan_recording", refuse)
+
+
+def test_plan_finds_an_unwritable_output_before_planning(scene, tmp_path, capsys, no_planning):
+    a = tmp_path / "a.json"
+    a.write_text("old")
+    (tmp_path / "blocker").write_text("a file")
+    (tmp_path / "dir.csv").mkdir()
+    for bad in (["--csv", str(tmp_path / "blocker" / "b.csv")], ["--csv", str(tmp_path / "dir.csv")]):
+        assert main(["plan", "--scene", str(scene), "--truth", "--json", str(a), *bad]) == 2
+        line = _one_line(capsys.readouterr().err)
+        assert "--csv" in line
+    assert main(["plan", "--scene", str(scene), "--truth", "--html", str(tmp_path / "no" / "p.html")]) == 2
+    assert "create it first" in _one_line(capsys.readouterr().err)
+    assert main(["plan", "--scene", str(scene), "--truth", "--record", str(scene)]) == 2
+    assert "already exists" in _one_line(capsys.readouterr().err)
+    assert a.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "blocker", "dir.csv"]
+
+
+@pytest.mark.parametrize("failure", [RuntimeError("the preview failed"), KeyboardInterrupt()])
+def test_plan_writes_its_outputs_together_after_the_work(scene, tmp_path, capsys, monkeypatch, failure):
+    import catmanip.viz.plan_preview
+
+    def broken(*args, **kwargs):
+        raise failure
+
+    monkeypatch.setattr(catmanip.viz.plan_preview, "show_plan", broken)
+    (tmp_path / "a.json").write_text("old")
+    argv = ["plan", "--scene", str(scene), "--truth", "--json", str(tmp_path / "a.json")]
+    argv += ["--csv", str(tmp_path / "b.csv"), "--html", str(tmp_path / "c.html")]
+    assert main(argv) == (130 if isinstance(failure, KeyboardInterrupt) else 1)
+    out = capsys.readouterr().out
+    assert "wrote" not in out and "samples" in out  # it planned, then wrote nothing
+    assert (tmp_path / "a.json").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
+
+
+def test_plan_record_folder_being_written_is_refused(scene, tmp_path, capsys, no_planning):
+    from catmanip.io.outputs import FolderLock
+
+    partial = tmp_path / "run.partial"
+    (partial / "depth").mkdir(parents=True)
+    (partial / "depth" / "000000.png").write_bytes(b"another run's frame")
+    with FolderLock(partial, command="catmanip plan"):
+        assert main(["plan", "--scene", str(scene), "--truth", "--record", str(tmp_path / "run")]) == 2
+        line = _one_line(capsys.readouterr().err)
+        assert "--record" in line and "being written by another catmanip run" in line and "pid" in line
+        assert (partial / "depth" / "000000.png").read_bytes() == b"another run's frame"  # left alone
+    assert not (tmp_path / "run").exists()
+
+
+# -- segment --json/--overlay ---------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def depth_frame(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path / "frame"), "--objects", "2"]) == 0
+    capsys.readouterr()
+    return tmp_path / "frame" / "depth" / "000000.png"
+
+
+def test_segment_finds_an_unwritable_output_before_reading(depth_frame, tmp_path, capsys, monkeypatch):
+    import catmanip.perception
+
+    def refuse(*args, **kwargs):
+        pytest.fail("segmentation started before the outputs were checked")
+
+    monkeypatch.setattr(catmanip.perception, "observe_scene", refuse)
+    (tmp_path / "blocker").write_text("a file")
+    argv = ["segment", str(depth_frame), "--json", str(tmp_path / "new" / "a.json")]
+    assert main([*argv, "--overlay", str(tmp_path / "blocker" / "b.png")]) == 2
+    assert "--overlay" in _one_line(capsys.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocker", "frame"]  # not even the json's folder
+
+
+def test_segment_writes_json_and_overlay_together(depth_frame, tmp_path, capsys, monkeypatch):
+    import catmanip.cli.segment
+    from catmanip.exceptions import InputError
+
+    def broken(*args, **kwargs):
+        raise InputError("--overlay needs an organized frame (a depth image or an organized PCD)")
+
+    argv = [
+        "segment",
+        str(depth_frame),
+        "--json",
+        str(tmp_path / "a.json"),
+        "--overlay",
+        str(tmp_path / "b.png"),
+    ]
+    monkeypatch.setattr(catmanip.cli.segment, "write_overlay", broken)
+    assert main(argv) == 2
+    assert not (tmp_path / "a.json").exists() and not (tmp_path / "b.png").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame"]
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-2:] == [f"wrote {tmp_path / 'b.png'}", f"wrote {tmp_path / 'a.json'}"]
+    assert (tmp_path / "a.json").is_file() and (tmp_path / "b.png").is_file()

@@ -13,6 +13,7 @@ import pytest
 
 from catmanip.cli import main
 from catmanip.io import read_color_png
+from catmanip.io.outputs import LOCK_NAME, read_marker
 from catmanip.io.recording import open_recording
 from catmanip.robot import load_iiwa14
 from catmanip.sim.demos import write_item
@@ -55,6 +56,13 @@ def test_plan_writes_trajectory_files(planned, capsys):
     # the execution was recorded in the demo format and met the criterion
     rec = open_recording(out / "run")
     assert rec.num_frames >= 0.9 * t[-1] / 0.1 and rec.T_world_camera is not None
+    marker = read_marker(out / "run")  # a folder catmanip wrote, with the command that wrote it
+    assert (
+        marker is not None
+        and marker["kind"] == "recording"
+        and marker["arguments"]["record"] == str(out / "run")
+    )
+    assert not (out / "run.partial").exists() and not (out / "run" / LOCK_NAME).exists()
 
 
 def test_plan_prints_segments_and_success(scene, tmp_path, capsys):

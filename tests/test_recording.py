@@ -107,3 +107,53 @@ def test_real_layout_without_truth_feeds_perception(tmp_path):
     rec = open_recording(tmp_path / "real")
     assert not rec.has_truth
     assert len(observe_scene(rec.frame(0)).objects) == 3
+
+
+def test_a_second_writer_of_the_same_recording_is_refused(tmp_path):
+    from catmanip.exceptions import OutputError
+
+    first = RecordingWriter(tmp_path / "run", K)
+    for color, depth in frames(2):
+        first.add_frame(color, depth)
+    with pytest.raises(OutputError, match=r"run\.partial' is being written by another catmanip run"):
+        RecordingWriter(tmp_path / "run", K)
+    assert (tmp_path / "run.partial" / "depth" / "000001.png").is_file()  # the first one's frames stay
+    first.close()
+    assert open_recording(tmp_path / "run").num_frames == 2
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["camera.json", "color", "depth"]
+
+
+def test_leftovers_of_a_writer_that_stopped_are_cleared(tmp_path):
+    (tmp_path / "run.partial" / "depth").mkdir(parents=True)
+    (tmp_path / "run.partial" / "depth" / "000007.png").write_bytes(b"old")
+    with RecordingWriter(tmp_path / "run", K) as w:
+        for color, depth in frames(1):
+            w.add_frame(color, depth)
+    assert open_recording(tmp_path / "run").num_frames == 1
+
+
+def test_discard_marker_and_what_overwrite_replaces(tmp_path):
+    from catmanip.exceptions import OutputError
+    from catmanip.io.outputs import read_marker
+
+    w = RecordingWriter(tmp_path / "gone", K)
+    w.discard()
+    assert list(tmp_path.iterdir()) == []
+    with RecordingWriter(tmp_path / "m", K, marker={"kind": "recording", "command": "catmanip plan"}) as w:
+        for color, depth in frames(1):
+            w.add_frame(color, depth)
+    assert read_marker(tmp_path / "m") == {
+        "written_by": "catmanip",
+        "kind": "recording",
+        "command": "catmanip plan",
+        "arguments": {},
+    }
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("precious")
+    with pytest.raises(OutputError, match="not a recording"):
+        RecordingWriter(tmp_path / "mine", K, overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m", "mine"]
+    with RecordingWriter(tmp_path / "m", K, overwrite=True) as w:  # a recording is replaced
+        for color, depth in frames(2):
+            w.add_frame(color, depth)
+    assert open_recording(tmp_path / "m").num_frames == 2 and read_marker(tmp_path / "m") is None

@@ -5,6 +5,7 @@ JSON/CSV, optionally executed in the simulated world (and recorded) and previewe
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from catmanip.exceptions import InputError
@@ -35,75 +36,98 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Plans a scene's task with the robot (keyposes from truth), writes the trajectory and the preview.
 
+    Every output (``--json``, ``--csv``, ``--html``, the ``--record`` folder) is checked before the work and
+    staged; they appear together once the plan, the execution and the preview have succeeded, or none does
+    (see :mod:`catmanip.io.outputs`). The ``--record`` folder must not exist; while it is written its
+    ``.partial`` folder is locked, and the recording is marked (``.catmanip``) with the command's arguments.
+
     Returns:
         0 (failures raise a ``CatmanipError``, which ``main`` reports with exit status 2).
     """
-    from catmanip.io.outputs import check_file_target, check_folder_target
+    from catmanip.io.outputs import OutputSet, check_folder_target
     from catmanip.pipeline import plan_recording
     from catmanip.robot import RobotPlacement, load_iiwa14, load_panda
 
-    for option in ("json", "csv", "html"):
-        if getattr(args, option):
-            check_file_target(Path(getattr(args, option)), f"--{option}")
-    if args.record:
-        record = Path(args.record)
-        if record.exists():
-            raise InputError(f"--record: '{record}' already exists; remove it or choose another folder")
-        check_folder_target(record, "--record")
-    if args.model is not None:
-        from catmanip.exceptions import CheckpointError
+    with OutputSet() as outputs:
+        staged = {
+            option: outputs.file(getattr(args, option), f"--{option}")
+            for option in ("json", "csv", "html")
+            if getattr(args, option)
+        }
+        if args.record:
+            record = Path(args.record)
+            if os.path.lexists(record):
+                raise InputError(f"--record: '{record}' already exists; remove it or choose another folder")
+            check_folder_target(record, "--record")
+        if args.model is not None:
+            from catmanip.exceptions import CheckpointError
 
-        raise CheckpointError(
-            f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
-            "part of it yet); plan with --truth on simulated test scenes"
+            raise CheckpointError(
+                f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
+                "part of it yet); plan with --truth on simulated test scenes"
+            )
+        placement = (
+            RobotPlacement.from_json(args.placement) if args.placement else RobotPlacement(robot=args.robot)
         )
-    placement = (
-        RobotPlacement.from_json(args.placement) if args.placement else RobotPlacement(robot=args.robot)
-    )
-    robot = load_iiwa14() if placement.robot == "iiwa14" else load_panda()
-    planned = plan_recording(
-        args.scene, robot, placement=placement, frame=args.frame, seed=args.seed, planner=args.planner,
-        timeout=args.timeout,
-    )  # fmt: skip
-    plan = planned.plan
-    traj = plan.trajectory
-    for s in plan.segments:
-        print(f"{s.name:>10}: {s.trajectory.duration:6.2f} s  ({s.compute_ms:6.1f} ms to plan)")
-    print(
-        f"{robot.name}: {plan.tool} -> {plan.target}, {traj.duration:.2f} s, {len(traj.t)} samples, "
-        f"planned in {plan.compute_ms:.0f} ms (keyposes from {planned.source})"
-    )
-    if args.json:
-        print(f"wrote {traj.to_json(args.json)}")
-    if args.csv:
-        print(f"wrote {traj.to_csv(args.csv)}")
-    if args.execute or args.record:
-        from catmanip.sim.run_plan import execute_plan
-
         writer = None
         if args.record:
             from catmanip.io.recording import RecordingWriter, open_recording
             from catmanip.sim.gl import select_gl_backend
 
             select_gl_backend()  # the frames are rendered: fail early, with the fix, if no offscreen GL works
-
-            writer = RecordingWriter(args.record, open_recording(args.scene).intrinsics)
-        ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)
-        if writer is not None:
-            from catmanip.io.camera import write_camera_json
-
-            write_camera_json(writer.partial / "camera.json", writer.intrinsics, planned.T_world_camera)
-            print(f"wrote {writer.close()} ({ex.result.num_frames} frames)")
-        metrics = ", ".join(f"{k} {v:.4g}" for k, v in ex.outcome.metrics.items())
+            arguments = {k: v for k, v in vars(args).items() if k != "func"}
+            writer = RecordingWriter(
+                args.record,
+                open_recording(args.scene).intrinsics,
+                marker={"kind": "recording", "command": "catmanip plan", "arguments": arguments},
+                option="--record",
+            )
+            outputs.add(writer.close, writer.discard)
+        robot = load_iiwa14() if placement.robot == "iiwa14" else load_panda()
+        planned = plan_recording(
+            args.scene, robot, placement=placement, frame=args.frame, seed=args.seed, planner=args.planner,
+            timeout=args.timeout,
+        )  # fmt: skip
+        plan = planned.plan
+        traj = plan.trajectory
+        for s in plan.segments:
+            print(f"{s.name:>10}: {s.trajectory.duration:6.2f} s  ({s.compute_ms:6.1f} ms to plan)")
         print(
-            f"simulation: grasped {ex.result.grasped}; {'SUCCESS' if ex.success else 'FAILURE'} ({metrics})"
+            f"{robot.name}: {plan.tool} -> {plan.target}, {traj.duration:.2f} s, {len(traj.t)} samples, "
+            f"planned in {plan.compute_ms:.0f} ms (keyposes from {planned.source})"
         )
-    if args.html or args.live:
+        report: list[str] = []  # printed once every output is written
+        if args.json:
+            traj.to_json(staged["json"])
+            report.append(f"wrote {Path(args.json)}")
+        if args.csv:
+            traj.to_csv(staged["csv"])
+            report.append(f"wrote {Path(args.csv)}")
+        if args.execute or args.record:
+            from catmanip.sim.run_plan import execute_plan
+
+            ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)
+            if writer is not None:
+                from catmanip.io.camera import write_camera_json
+
+                write_camera_json(writer.partial / "camera.json", writer.intrinsics, planned.T_world_camera)
+                report.append(f"wrote {Path(args.record)} ({ex.result.num_frames} frames)")
+            metrics = ", ".join(f"{k} {v:.4g}" for k, v in ex.outcome.metrics.items())
+            report.append(
+                f"simulation: grasped {ex.result.grasped}; {'SUCCESS' if ex.success else 'FAILURE'} ({metrics})"
+            )
+        if not (args.html or args.live):
+            outputs.commit()
+            _print(report)
+            return 0
         from catmanip.viz.plan_preview import show_plan
 
         with show_plan(plan, planned.observation, planned.T_world_camera, robot) as pv:
             if args.html:
-                print(f"wrote {pv.save_html(args.html)}")
+                pv.save_html(staged["html"])
+                report.append(f"wrote {Path(args.html)}")
+            outputs.commit()
+            _print(report)
             if args.live:
                 print(f"live preview at {pv.url()} (local meshcat server); press Enter to stop")
                 try:
@@ -111,3 +135,8 @@ def run(args: argparse.Namespace) -> int:
                 except (EOFError, KeyboardInterrupt):
                     pass
     return 0
+
+
+def _print(lines: list[str]) -> None:
+    if lines:
+        print("\n".join(lines))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from catmanip.cli.common import (
     add_segmentation_options,
@@ -14,6 +15,9 @@ from catmanip.cli.common import (
     write_overlay,
 )
 from catmanip.exceptions import DataFileError, InputError
+
+if TYPE_CHECKING:
+    from catmanip.io import PointCloud, RGBDFrame
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -29,58 +33,69 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Segments the input, prints the object table, writes the overlay and JSON asked for; returns 0."""
-    from catmanip.io import PointCloud, RGBDFrame, read_camera_json, read_pcd, read_rgbd
-    from catmanip.io.outputs import check_file_target
+    """Segments the input, prints the object table, writes the overlay and JSON asked for; returns 0.
+
+    The outputs are checked before the input is read and appear together once the segmentation succeeded,
+    or neither does (see :mod:`catmanip.io.outputs`).
+    """
+    from catmanip.io.outputs import OutputSet
     from catmanip.perception import observe_scene
 
     source_path = Path(args.input)
-    source: PointCloud | RGBDFrame
     suffix = source_path.suffix.lower()
-    if args.json:
-        check_file_target(Path(args.json), "--json", make_folders=True)
-    if args.overlay:
-        check_file_target(Path(args.overlay), "--overlay")
+    with OutputSet() as outputs:
+        json_tmp = outputs.file(args.json, "--json", make_folders=True) if args.json else None
+        overlay_tmp = outputs.file(args.overlay, "--overlay") if args.overlay else None
+        source = _read_source(args, source_path, suffix)
+        observation = observe_scene(source, params=scene_params(args))
+        print(object_table(observation))
+        report: list[str] = []  # printed once the files are written
+        if overlay_tmp is not None:
+            write_overlay(
+                overlay_tmp,
+                observation,
+                getattr(source, "color", None) if suffix == ".png" else getattr(source, "colors", None),
+            )
+            report.append(f"wrote {Path(args.overlay)}")
+        if json_tmp is not None:
+            data = observation.to_json_dict()
+            data["input"] = str(source_path)
+            write_json(json_tmp, data)
+            report.append(f"wrote {args.json}")
+        outputs.commit()
+    for line in report:
+        print(line)
+    return 0
+
+
+def _read_source(args: argparse.Namespace, source_path: Path, suffix: str) -> PointCloud | RGBDFrame:
+    """The organized PCD or the depth PNG (with its camera.json and optional colour) named by INPUT."""
+    from catmanip.io import read_camera_json, read_pcd, read_rgbd
+
     if suffix == ".pcd":
         if args.color or args.camera:
             raise InputError(
                 "--color/--camera apply to depth PNG input; a PCD carries its own points and colours"
             )
-        source = read_pcd(source_path)
-    elif suffix == ".png":
-        if not source_path.is_file():
-            raise DataFileError(f"INPUT: depth image '{source_path}' does not exist")
-        if args.camera:  # the file named is the one used, or none
-            camera = Path(args.camera)
-            if not camera.is_file():
-                raise DataFileError(
-                    f"--camera: '{camera}' {'is a folder' if camera.is_dir() else 'does not exist'}; "
-                    "expected the camera.json recorded with the depth image"
-                )
-        else:
-            camera = source_path.parent / "camera.json"
-            if not camera.is_file() and source_path.parent.name == "depth":
-                camera = source_path.parent.parent / "camera.json"
-            if not camera.is_file():
-                raise InputError(
-                    f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
-                )
-        read_camera_json(camera)  # validates the file before the images are read
-        source = read_rgbd(source_path, camera, args.color)
-    else:
+        return read_pcd(source_path)
+    if suffix != ".png":
         raise InputError(f"INPUT: expected an organized .pcd or a 16-bit depth .png, got '{source_path}'")
-    observation = observe_scene(source, params=scene_params(args))
-    print(object_table(observation))
-    if args.overlay:
-        write_overlay(
-            Path(args.overlay),
-            observation,
-            getattr(source, "color", None) if suffix == ".png" else getattr(source, "colors", None),
-        )
-        print(f"wrote {Path(args.overlay)}")
-    if args.json:
-        data = observation.to_json_dict()
-        data["input"] = str(source_path)
-        write_json(Path(args.json), data)
-        print(f"wrote {args.json}")
-    return 0
+    if not source_path.is_file():
+        raise DataFileError(f"INPUT: depth image '{source_path}' does not exist")
+    if args.camera:  # the file named is the one used, or none
+        camera = Path(args.camera)
+        if not camera.is_file():
+            raise DataFileError(
+                f"--camera: '{camera}' {'is a folder' if camera.is_dir() else 'does not exist'}; "
+                "expected the camera.json recorded with the depth image"
+            )
+    else:
+        camera = source_path.parent / "camera.json"
+        if not camera.is_file() and source_path.parent.name == "depth":
+            camera = source_path.parent.parent / "camera.json"
+        if not camera.is_file():
+            raise InputError(
+                f"a depth PNG needs its intrinsics: pass --camera camera.json (looked for '{camera}')"
+            )
+    read_camera_json(camera)  # validates the file before the images are read
+    return read_rgbd(source_path, camera, args.color)

@@ -54,6 +54,7 @@ __all__ = [
     "folder_digest",
     "inspect_folder",
     "is_protected",
+    "marker_text",
     "read_marker",
     "remove_entries",
     "write_text_atomic",
@@ -548,6 +549,13 @@ class OutputSet:
 # -- folders written in place ----------------------------------------------------------------------------------
 
 
+def marker_text(kind: str, command: str = "", arguments: Mapping[str, Any] | None = None) -> str:
+    """The text of a :data:`MARKER_NAME` marker: JSON ``{"written_by": "catmanip", "kind", "command",
+    "arguments"}`` (values that are not JSON become strings)."""
+    info = {"written_by": "catmanip", "kind": kind, "command": command, "arguments": dict(arguments or {})}
+    return json.dumps(info, indent=1, sort_keys=True, default=str) + "\n"
+
+
 def read_marker(folder: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The marker of a folder catmanip wrote (see :data:`MARKER_NAME`), or None."""
     path = Path(folder) / MARKER_NAME
@@ -734,14 +742,8 @@ class OutputFolder:
     def commit(self) -> None:
         """Renames every staged file onto its name and writes the marker (if ``marker``)."""
         if self.marker:
-            info = {
-                "written_by": "catmanip",
-                "kind": self.kind,
-                "command": self.command,
-                "arguments": self.arguments,
-            }
             tmp = self._outputs.file(self.path / MARKER_NAME, self.option)
-            tmp.write_text(json.dumps(info, indent=1, sort_keys=True, default=str) + "\n", encoding="utf-8")
+            tmp.write_text(marker_text(self.kind, self.command, self.arguments), encoding="utf-8")
         self._outputs.commit()
         self._made.clear()
 

@@ -18,15 +18,17 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from catmanip.exceptions import DataFileError, InputError
+from catmanip.exceptions import DataFileError, InputError, OutputError
 from catmanip.io.camera import CameraIntrinsics, read_camera_json, write_camera_json
 from catmanip.io.images import RGBDFrame, read_color_png, read_depth_png, write_color_png, write_depth_png
+from catmanip.io.outputs import LOCK_NAME, MARKER_NAME, FolderLock, marker_text, read_marker
 from catmanip.io.truth import SceneTruth, read_truth
 
 PARTIAL_SUFFIX = ".partial"
@@ -127,13 +129,23 @@ def open_recording(path: str | Path) -> Recording:
 class RecordingWriter:
     """Writes one recording into ``DIR.partial`` and renames it to ``DIR`` on :meth:`close`, so a folder
     without the suffix is always complete; a writer that fails leaves the ``.partial`` folder behind,
-    clearly marked. Use as a context manager: an exception leaves the partial folder for inspection.
+    clearly marked. Use as a context manager: an exception leaves the partial folder for inspection, and
+    :meth:`discard` removes it.
+
+    While it writes, the ``.partial`` folder is locked (:class:`~catmanip.io.outputs.FolderLock`): a second
+    writer of the same recording is refused, naming the first one's pid, instead of deleting its frames; the
+    leftovers of a writer that stopped are cleared.
 
     Args:
         path: The final folder; must not exist unless ``overwrite``.
         intrinsics: The camera model (its depth_scale sets the depth PNG units).
         T_world_camera: Optional (4, 4) camera pose for camera.json.
-        overwrite: Replace an existing folder at ``path`` (only when the new one is complete).
+        overwrite: Replace an existing recording at ``path`` (only when the new one is complete; a folder
+            that is neither empty, a recording nor marked by catmanip is refused).
+        marker: Optional ``{"kind", "command", "arguments"}`` of the marker
+            (:data:`~catmanip.io.outputs.MARKER_NAME`) written into the recording, for folders a command
+            writes (``plan --record``).
+        option: The option that named ``path``, for messages.
     """
 
     def __init__(
@@ -143,18 +155,38 @@ class RecordingWriter:
         T_world_camera: np.ndarray | None = None,
         *,
         overwrite: bool = False,
+        marker: Mapping[str, Any] | None = None,
+        option: str = "recording",
     ) -> None:
         self.path = Path(path)
         if self.path.exists() and not overwrite:
             raise InputError(f"'{self.path}' already exists; pass overwrite=True (--overwrite) to replace it")
+        if self.path.exists() and not _replaceable(self.path):
+            raise OutputError(
+                f"{option}: '{self.path}' is not a recording (no camera.json) and not empty; a recording "
+                "replaces only a recording: choose another folder"
+            )
         self.partial = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
-        if self.partial.exists():
-            shutil.rmtree(self.partial)
-        (self.partial / "color").mkdir(parents=True)
-        (self.partial / "depth").mkdir()
-        self.intrinsics = intrinsics
-        self.overwrite = overwrite
-        write_camera_json(self.partial / "camera.json", intrinsics, T_world_camera)
+        self.partial.mkdir(parents=True, exist_ok=True)
+        self._lock = FolderLock(self.partial, option=option, command=str((marker or {}).get("command", "")))
+        self._lock.acquire()
+        try:
+            for child in self.partial.iterdir():  # what a writer that stopped left
+                if child.name == LOCK_NAME:
+                    continue
+                if child.is_dir() and not child.is_symlink():
+                    shutil.rmtree(child)
+                else:
+                    child.unlink()
+            (self.partial / "color").mkdir()
+            (self.partial / "depth").mkdir()
+            self.intrinsics = intrinsics
+            self.overwrite = overwrite
+            self.marker = dict(marker) if marker is not None else None
+            write_camera_json(self.partial / "camera.json", intrinsics, T_world_camera)
+        except BaseException:
+            self._lock.release()
+            raise
         self.num_frames = 0
         self._closed = False
 
@@ -178,16 +210,29 @@ class RecordingWriter:
         (self.partial / "truth.json").write_text(json.dumps(truth, indent=1, default=_jsonable) + "\n")
 
     def close(self) -> Path:
-        """Finishes the recording: renames ``DIR.partial`` to ``DIR`` (replacing it with ``overwrite``)."""
+        """Finishes the recording: renames ``DIR.partial`` to ``DIR`` (replacing it with ``overwrite``) and
+        releases the lock."""
         if self._closed:
             return self.path
         if self.num_frames == 0:
             raise InputError("a recording needs at least one frame")
+        if self.marker is not None:
+            (self.partial / MARKER_NAME).write_text(marker_text(**self.marker), encoding="utf-8")
         if self.path.exists():
             shutil.rmtree(self.path)
         os.replace(self.partial, self.path)
+        self._lock.moved_to(self.path)
+        self._lock.release()
         self._closed = True
         return self.path
+
+    def discard(self) -> None:
+        """Removes the ``.partial`` folder (a recording that is not wanted any more) and releases the lock."""
+        if self._closed:
+            return
+        shutil.rmtree(self.partial, ignore_errors=True)
+        self._lock.release()
+        self._closed = True
 
     def __enter__(self) -> RecordingWriter:
         return self
@@ -195,6 +240,15 @@ class RecordingWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.close()
+        else:
+            self._lock.release()  # the partial folder stays, for inspection
+
+
+def _replaceable(path: Path) -> bool:
+    """Whether a recording may replace ``path``: an empty folder, a recording, or a folder catmanip marked."""
+    if not path.is_dir():
+        return False
+    return (path / "camera.json").is_file() or read_marker(path) is not None or not any(path.iterdir())
 
 
 def _jsonable(value: object) -> object:

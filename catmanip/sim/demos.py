@@ -489,14 +489,13 @@ def write_item(
         extra = tuple(load_objects_json(objects_json))
     intrinsics = DEFAULT_INTRINSICS
     run = run_demo if split == "train" else run_test_scene
-    writer = RecordingWriter(folder, intrinsics, overwrite=overwrite)
-    truth = run(task, split, rng, writer, noise=noise, extra=extra, num_distractors=num_distractors)
-    # camera.json gets the pose too (the writer was opened before the camera was sampled).
     from catmanip.io.camera import write_camera_json
 
-    write_camera_json(
-        writer.partial / "camera.json", intrinsics, np.asarray(truth["camera"]["T_world_camera"])
-    )
-    writer.write_truth(truth)
-    writer.close()
+    with RecordingWriter(folder, intrinsics, overwrite=overwrite) as writer:  # an error leaves NAME.partial
+        truth = run(task, split, rng, writer, noise=noise, extra=extra, num_distractors=num_distractors)
+        # camera.json gets the pose too (the writer was opened before the camera was sampled).
+        write_camera_json(
+            writer.partial / "camera.json", intrinsics, np.asarray(truth["camera"]["T_world_camera"])
+        )
+        writer.write_truth(truth)
     return truth.get("success")
