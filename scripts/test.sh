@@ -3,7 +3,15 @@
 # Runs every check: the linters and the type checker (ruff check, ruff format --check, mypy on catmanip/),
 # the C++ core built standalone with its GoogleTest suite (ctest), the exported CMake package consumed by
 # tests/cmake_consumer, and the Python suite (pytest). Needs scripts/setup.sh first.
+#   scripts/test.sh [--fast] [PYTEST ARGS...]
+# --fast, for development: skips the install and consumer build and the tests marked slow (pytest -m "not
+# slow"); CI runs everything.
 set -euo pipefail
+fast=0
+if [[ ${1:-} == --fast ]]; then
+  fast=1
+  shift
+fi
 cd "$(dirname "$0")/.."
 root=$PWD
 export PATH="$root/.venv/bin:$PATH"
@@ -20,6 +28,11 @@ cmake -S cpp -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -Wno-dev > build-c
 rm -f build-cpp-configure.log
 cmake --build build/cpp -j "$jobs"
 ctest --test-dir build/cpp --output-on-failure -j "$jobs"
+
+if ((fast)); then
+  echo "== Python: pytest, without the tests marked slow (--fast)"
+  exec python -m pytest -m "not slow" "$@"
+fi
 
 echo "== C++: install and build tests/cmake_consumer against the installed package"
 rm -rf build/cpp-install build/consumer

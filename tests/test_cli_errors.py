@@ -162,6 +162,7 @@ def test_plan_malformed_truth(scene, tmp_path, truth, expected):
     )
 
 
+@pytest.mark.slow  # a dozen catmanip processes
 def test_plan_refuses_outputs_it_cannot_write_before_planning(scene, tmp_path, a_file):
     folder = tmp_path / "folder"
     folder.mkdir()

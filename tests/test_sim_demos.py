@@ -56,6 +56,7 @@ def test_demonstration_meets_the_task_criterion(task, tmp_path):
     assert rec.T_world_camera is not None and rec.frame(0).depth.shape == (480, 640)
 
 
+@pytest.mark.slow
 def test_demonstrations_vary_and_are_deterministic(tmp_path):
     a = generate_dataset("stack_small_on_large", "train", 2, 5, tmp_path / "a", workers=1)
     b = generate_dataset("stack_small_on_large", "train", 2, 5, tmp_path / "b", workers=2)
@@ -211,6 +212,7 @@ def _revolved_obj(path: Path, profile: list[tuple[float, float]], segments: int 
     path.write_text("\n".join(lines) + "\n")
 
 
+@pytest.mark.slow
 def test_user_mesh_takes_a_task_role(tmp_path):
     # A user's own bottle (body, shoulder, neck) becomes the tool of some pouring demonstrations.
     _revolved_obj(tmp_path / "my_bottle.obj", [(0.03, 0.0), (0.03, 0.12), (0.012, 0.16), (0.012, 0.2)])
