@@ -5,7 +5,10 @@ written when the command refuses before it starts."""
 
 from __future__ import annotations
 
+import argparse
+import ast
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -13,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from catmanip.cli import main
+from catmanip.cli import build_parser, main
 from catmanip.exceptions import DataFileError, PlanningError
 
 
@@ -230,3 +233,223 @@ def test_segment_uses_the_camera_it_is_given_or_none(demo_frame, tmp_path):
     missing = tmp_path / "depth" / "000000.png"
     one_line_error(catmanip("segment", missing, cwd=tmp_path), 2, "INPUT", missing, "does not exist")
     one_line_error(catmanip("segment", depth, "--color", missing, cwd=tmp_path), 2, missing, "does not exist")
+
+
+# ------------------------------------------------------------------------ options checked before work
+
+
+PLAN_OPTIONS = [
+    (["--planner", "Foo"], ["--planner", "'Foo'", "RRTConnect"]),
+    (["--timeout", "0"], ["--timeout", "0"]),
+    (["--timeout", "-1"], ["--timeout", "-1"]),
+    (["--timeout", "nan"], ["--timeout", "nan"]),
+    (["--timeout", "inf"], ["--timeout", "inf"]),
+    (["--seed", "-1"], ["--seed", "-1"]),
+    (["--seed", str(2**32)], ["--seed", str(2**32)]),
+    (["--frame", "1"], ["--frame", "0..0", "1 frame"]),
+    (["--frame", "-1"], ["--frame", "-1"]),
+]
+
+
+@pytest.mark.parametrize(("args", "names"), PLAN_OPTIONS, ids=[" ".join(a) for a, _ in PLAN_OPTIONS])
+def test_plan_options_are_checked_before_work(scene, tmp_path, args, names):
+    proc = catmanip("plan", "--scene", scene, "--truth", *args, "--json", tmp_path / "t.json", cwd=tmp_path)
+    one_line_error(proc, 2, *names)
+    assert not (tmp_path / "t.json").exists()
+
+
+def test_plan_robot_and_placement_must_agree(scene, tmp_path):
+    from catmanip.robot import RobotPlacement
+
+    placement = RobotPlacement(robot="panda").to_json(tmp_path / "placement.json")
+    proc = catmanip(
+        "plan", "--scene", scene, "--truth", "--robot", "iiwa14", "--placement", placement, cwd=tmp_path
+    )
+    one_line_error(proc, 2, "--robot iiwa14", "--placement", placement, "'panda'")
+    proc = catmanip("plan", "--scene", scene, "--truth", "--placement", tmp_path / "none.json", cwd=tmp_path)
+    one_line_error(proc, 2, "--placement", tmp_path / "none.json", "does not exist")
+    one_line_error(
+        catmanip("plan", "--scene", tmp_path / "none", "--truth", cwd=tmp_path), 2, "--scene", "none"
+    )
+    no_camera = tmp_path / "no_camera"
+    shutil.copytree(scene, no_camera)
+    (no_camera / "camera.json").unlink()
+    line = one_line_error(
+        catmanip("plan", "--scene", no_camera, "--truth", cwd=tmp_path), 2, "--scene", "camera.json"
+    )
+    assert "--camera" not in line  # plan has no --camera
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--threshold", "nan"),
+        ("--threshold", "0"),
+        ("--tolerance", "inf"),
+        ("--tolerance", "-0.01"),
+        ("--min-points", "0"),
+        ("--min-points", "-3"),
+        ("--max-depth", "nan"),
+        ("--max-depth", "-1"),
+        ("--seed", "-1"),
+        ("--seed", str(2**32)),
+    ],
+)
+def test_segmentation_numbers_are_checked_before_work(demo_frame, tmp_path, option, value):
+    depth = demo_frame / "depth" / "000000.png"
+    out = tmp_path / "out.json"
+    one_line_error(catmanip("segment", depth, option, value, "--json", out, cwd=tmp_path), 2, option, value)
+    one_line_error(
+        catmanip("demo", "--out", tmp_path / "demo", option, value, cwd=tmp_path), 2, option, value
+    )
+    assert not out.exists() and not (tmp_path / "demo").exists()
+
+
+def test_demo_and_segment_options(demo_frame, tmp_path):
+    for n in ("-1", "40"):
+        one_line_error(
+            catmanip("demo", "--out", tmp_path / "d", "--objects", n, cwd=tmp_path), 2, "--objects", n
+        )
+    assert not (tmp_path / "d").exists()
+    depth = demo_frame / "depth" / "000000.png"
+    overlay = tmp_path / "overlay.xyz"
+    one_line_error(catmanip("segment", depth, "--overlay", overlay, cwd=tmp_path), 2, "--overlay", overlay)
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--count", "0"),
+        ("--count", "nan"),
+        ("--workers", "0"),
+        ("--workers", "-2"),
+        ("--distractors", "9"),
+        ("--distractors", "-1"),
+        ("--seed", "-1"),
+        ("--seed", "1.5"),
+    ],
+)
+def test_generate_numbers_are_checked_before_anything_is_made(tmp_path, option, value):
+    args = {"--task": "paint", "--split": "test", "--count": "1", "--out": str(tmp_path / "g")} | {
+        option: value
+    }
+    proc = catmanip("generate", *[x for kv in args.items() for x in kv], "--quiet", cwd=tmp_path)
+    one_line_error(proc, 2, option, value)
+    assert not (tmp_path / "g").exists()
+
+
+def test_generate_refuses_objects_json_with_booleans_or_strings(tmp_path):
+    mesh = tmp_path / "cube.obj"
+    corners = [(x, y, z) for x in (0, 0.05) for y in (0, 0.05) for z in (0, 0.05)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    mesh.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in corners)
+        + "".join(f"f {a} {b} {c} {d}\n" for a, b, c, d in faces)
+    )
+    spec = tmp_path / "OBJECTS.json"
+    generate = [
+        "generate",
+        "--task",
+        "pour",
+        "--split",
+        "test",
+        "--count",
+        "1",
+        "--quiet",
+        "--out",
+        tmp_path / "g",
+    ]
+    for entry, names in [
+        ({"path": "cube.obj", "category": "box", "scale": "1"}, ["'scale'", "'1'"]),
+        ({"path": "cube.obj", "category": "box", "scale": True}, ["'scale'", "True"]),
+        ({"path": "cube.obj", "category": "box", "color": [255, 0, True]}, ["'color'"]),
+        ({"path": "cube.obj", "category": 7}, ["'category'"]),
+        (
+            {"path": "cube.obj", "category": "box", "scale": 0.01},
+            ["cube.obj", "at least 1 cm", "[0.5, 0.5, 0.5] mm"],
+        ),
+    ]:
+        spec.write_text(json.dumps([entry]))
+        one_line_error(catmanip(*generate, "--objects", spec, cwd=tmp_path), 2, spec, *names)
+    assert not (tmp_path / "g").exists()
+
+
+# ------------------------------------------------------------------- messages name options that exist
+
+#: The commands that can raise the messages of a module naming command-line options. A library module not
+#: listed here must not name options (the Python API has none), and a message that names another command
+#: (``catmanip generate --split test``) is checked against that command.
+MESSAGE_COMMANDS = {
+    "cli/__init__.py": ("segment", "generate", "plan", "demo"),
+    "cli/common.py": ("segment", "demo"),  # the segmentation options and the outputs of both
+    "cli/segment.py": ("segment",),
+    "cli/generate.py": ("generate",),
+    "cli/plan.py": ("plan",),
+    "cli/demo.py": ("demo",),
+    "sim/generate.py": ("generate",),  # the engine of catmanip generate, whose options it checks
+    "sim/demos.py": ("generate",),  # write_item, reached from generate only
+    "io/outputs.py": ("generate", "demo"),  # --overwrite: OutputFolder.check_writable, used by both
+}
+_OPTION = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
+_COMMAND = re.compile(r"\bcatmanip (segment|generate|plan|demo)\b")
+
+
+def _messages(tree: ast.AST) -> list[ast.Constant]:
+    """String constants of messages: in a raise statement, a print call, or an option name passed to a call."""
+    found: list[ast.Constant] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Raise) and node.exc is not None:
+            found += [
+                n for n in ast.walk(node.exc) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+            ]
+        elif isinstance(node, ast.Call):
+            if isinstance(node.func, ast.Name) and node.func.id == "print":
+                found += [
+                    n for n in ast.walk(node) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+                ]
+            else:
+                found += [
+                    a
+                    for a in [*node.args, *(k.value for k in node.keywords)]
+                    if isinstance(a, ast.Constant) and isinstance(a.value, str) and _OPTION.fullmatch(a.value)
+                ]
+    return found
+
+
+def test_messages_name_only_options_their_command_has():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    options = {name: set(p._option_string_actions) for name, p in sub.choices.items()}
+    package = Path(main.__code__.co_filename).parents[1]  # the catmanip package
+    problems, checked = [], 0
+    for path in sorted(package.rglob("*.py")):
+        module = path.relative_to(package).as_posix()
+        for node in _messages(ast.parse(path.read_text())):
+            for match in _OPTION.finditer(node.value):
+                before = node.value[: match.start()]
+                if "pip install" in before:  # another program's option
+                    continue
+                named = _COMMAND.findall(before)
+                commands = named[-1:] or MESSAGE_COMMANDS.get(module)
+                where = f"{module}:{node.lineno}: {match.group()}"
+                if commands is None:
+                    problems.append(f"{where}: a library message names a command-line option")
+                    continue
+                checked += 1
+                problems += [
+                    f"{where}: catmanip {c} has no such option"
+                    for c in commands
+                    if match.group() not in options[c]
+                ]
+    assert not problems, "\n".join(problems)
+    assert checked > 30  # the scan sees the messages
+
+
+def test_the_message_scan_finds_what_it_should():
+    bad = ast.parse(
+        'raise InputError("pass --camera camera.json")\nprint("see --overwrite", file=sys.stderr)\n'
+    )
+    assert [n.value for n in _messages(bad)] == ["pass --camera camera.json", "see --overwrite"]
+    assert [n.value for n in _messages(ast.parse('check_file_target(p, "--json")\nrun(["--headless"])'))] == [
+        "--json"
+    ]

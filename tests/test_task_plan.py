@@ -153,6 +153,20 @@ def test_unreachable_start_in_collision_and_timeouts(iiwa, scenes):
         plan_recording(path, iiwa, timeout=1e-5)
 
 
+def test_planner_options_are_input_errors_before_any_work(iiwa, scenes):
+    path = scenes["stack_small_on_large"]
+    for kwargs, match in [
+        ({"planner": "Foo"}, r"planner: expected one of \['RRTConnect'"),
+        ({"timeout": 0.0}, r"timeout: expected seconds > 0, got 0\.0"),
+        ({"timeout": float("nan")}, r"timeout: expected seconds > 0, got nan"),
+        ({"seed": -1}, r"seed: expected an int in \[0, 2\*\*32 - 1\), got -1"),
+        ({"seed": 2**32}, r"seed: expected an int"),
+    ]:
+        with pytest.raises(InputError, match=match) as err:  # not a PlanningError of every candidate
+            plan_recording(path, iiwa, **kwargs)
+        assert "candidate" not in str(err.value)
+
+
 def test_empty_scene_and_missing_camera(iiwa, tmp_path):
     import catmanip.testing.synthetic as syn
     from catmanip._geometry import look_at

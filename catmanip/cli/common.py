@@ -45,9 +45,26 @@ def add_segmentation_options(p: argparse.ArgumentParser) -> None:
 
 
 def scene_params(args: argparse.Namespace) -> SceneParams:
-    """The ``SceneParams`` of the options :func:`add_segmentation_options` added."""
+    """The ``SceneParams`` of the options :func:`add_segmentation_options` added (call it before any work).
+
+    Raises:
+        InputError: An option out of range (NaN, infinite, zero or negative), naming it.
+    """
     from catmanip.perception import SceneParams
 
+    for option, value in (("--threshold", args.threshold), ("--tolerance", args.tolerance)):
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"{option}: expected a distance in metres > 0, got {value}")
+    if args.max_depth is not None and not (math.isfinite(args.max_depth) and args.max_depth > 0):
+        raise InputError(
+            f"--max-depth: expected a distance in metres > 0 (or no --max-depth), got {args.max_depth}"
+        )
+    if not 1 <= args.min_points < 2**31:
+        raise InputError(
+            f"--min-points: expected a number of points in 1..{2**31 - 1}, got {args.min_points}"
+        )
+    if not 0 <= args.seed < 2**32:
+        raise InputError(f"--seed: expected an integer in 0..{2**32 - 1}, got {args.seed}")
     return SceneParams(
         distance_threshold=args.threshold,
         cluster_tolerance=args.tolerance,
@@ -72,7 +89,7 @@ def write_overlay(path: Path, observation: SceneObservation, image: np.ndarray |
     from catmanip.viz import segmentation_overlay
 
     if observation.image_size is None:
-        raise InputError("--overlay needs an organized frame (a depth image or an organized PCD)")
+        raise InputError("an overlay needs an organized frame (a depth image or an organized PCD)")
     if image is not None and image.ndim == 3 and image.shape[2] == 3:
         image = np.ascontiguousarray(image)
     write_color_png(path, segmentation_overlay(observation, image))

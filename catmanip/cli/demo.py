@@ -20,6 +20,7 @@ from catmanip.cli.common import (
     write_json,
     write_overlay,
 )
+from catmanip.exceptions import InputError
 
 #: The files a demo folder holds (an older version wrote them without the marker).
 DEMO_FILES = ("camera.json", "color/000000.png", "depth/000000.png", "objects.json", "objects.png")
@@ -61,15 +62,21 @@ def run(args: argparse.Namespace) -> int:
     from catmanip.perception import depth_to_cloud, observe_scene
     from catmanip.testing import synthetic
 
+    params = scene_params(args)
+    if args.objects < 0:
+        raise InputError(f"--objects: expected a number of objects >= 0, got {args.objects}")
     out = Path(args.out)
     arguments = {k: v for k, v in vars(args).items() if k != "func"}
     lines: list[str] = []  # printed once the files are written
+    try:
+        scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
+    except InputError as err:
+        raise InputError(f"--objects {args.objects}: {err}; ask for fewer") from None
     with OutputFolder(
         out, "--out", kind="demo", arguments=arguments, command="catmanip demo", recognise=_older_demo
     ) as folder:
         folder.check_writable(args.overwrite)
         staged = {name: folder.file(name) for name in DEMO_FILES}
-        scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
         frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
         intrinsics = DEFAULT_INTRINSICS
         depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
@@ -77,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         write_color_png(staged["color/000000.png"], frame.color)
         write_camera_json(staged["camera.json"], intrinsics, np.linalg.inv(scene.T_camera_table))
         rgbd = read_rgbd(staged["depth/000000.png"], staged["camera.json"], staged["color/000000.png"])
-        observation = observe_scene(rgbd, params=scene_params(args))
+        observation = observe_scene(rgbd, params=params)
         lines.append(f"synthetic frame (seed {args.seed}, {len(scene.objects)} objects) written to {out}/")
         lines.append(object_table(observation))
         # Compare with the known objects: the centroid of each object's rendered surface above min_height
@@ -85,7 +92,6 @@ def run(args: argparse.Namespace) -> int:
         exact = synthetic.render(scene) if not args.no_noise else frame
         cloud = depth_to_cloud(exact.depth, intrinsics).astype(np.float64)
         height = cloud @ scene.plane()[:3] + scene.plane()[3]
-        params = scene_params(args)
         truth = [
             cloud[(exact.labels == i + 1) & (height > params.min_height)].mean(axis=0)
             for i in range(len(scene.objects))

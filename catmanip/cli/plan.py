@@ -5,10 +5,15 @@ JSON/CSV, optionally executed in the simulated world (and recorded) and previewe
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from catmanip.exceptions import InputError
+from catmanip.exceptions import DataFileError, InputError
+
+if TYPE_CHECKING:
+    from catmanip.robot import RobotPlacement
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -18,8 +23,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--truth", action="store_true", help="keyposes from the scene's truth.json")
     src.add_argument("--model", help="keyposes from a learned policy checkpoint (MODEL.pt)")
-    p.add_argument("--robot", choices=("iiwa14", "panda"), default="iiwa14", help="robot (iiwa14)")
-    p.add_argument("--placement", help="JSON with robot, T_world_base and T_world_camera (overrides --robot)")
+    p.add_argument("--robot", choices=("iiwa14", "panda"), default=None, help="robot (iiwa14)")
+    p.add_argument(
+        "--placement",
+        help="JSON with robot, T_world_base and T_world_camera (its robot, if --robot is given too)",
+    )
     p.add_argument("--frame", type=int, default=0, help="frame to plan on (0)")
     p.add_argument("--json", help="write the trajectory as JSON here")
     p.add_argument("--csv", help="write the trajectory as CSV here")
@@ -41,13 +49,41 @@ def run(args: argparse.Namespace) -> int:
     (see :mod:`catmanip.io.outputs`). The ``--record`` folder must not exist; while it is written its
     ``.partial`` folder is locked, and the recording is marked (``.catmanip``) with the command's arguments.
 
+    The options, the scene and the placement file are checked before that.
+
     Returns:
-        0 (failures raise a ``CatmanipError``, which ``main`` reports with exit status 2).
+        0 (errors raise a ``CatmanipError``, which ``main`` reports: exit status 2 for a bad option or file,
+        1 when no plan is found).
     """
     from catmanip.io.outputs import OutputSet, check_folder_target
+    from catmanip.io.recording import open_recording
     from catmanip.pipeline import plan_recording
-    from catmanip.robot import RobotPlacement, load_iiwa14, load_panda
+    from catmanip.robot import load_iiwa14, load_panda
+    from catmanip.robot.planning import PLANNERS
 
+    if args.model is not None:
+        from catmanip.exceptions import CheckpointError
+
+        raise CheckpointError(
+            f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
+            "part of it yet); plan with --truth on simulated test scenes"
+        )
+    if args.planner not in PLANNERS:
+        raise InputError(f"--planner: expected one of {', '.join(PLANNERS)}, got {args.planner!r}")
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise InputError(f"--timeout: expected a planning budget in seconds > 0, got {args.timeout}")
+    if not 0 <= args.seed < 2**32 - 1:
+        raise InputError(f"--seed: expected an integer in 0..{2**32 - 2}, got {args.seed}")
+    try:
+        frames = open_recording(args.scene).num_frames
+    except DataFileError as err:
+        raise DataFileError(f"--scene: {err}") from None
+    if not 0 <= args.frame < frames:
+        raise InputError(
+            f"--frame: expected a frame index 0..{frames - 1} (the scene '{args.scene}' has {frames} "
+            f"frame{'' if frames == 1 else 's'}), got {args.frame}"
+        )
+    placement = _placement(args)
     with OutputSet() as outputs:
         staged = {
             option: outputs.file(getattr(args, option), f"--{option}")
@@ -59,19 +95,9 @@ def run(args: argparse.Namespace) -> int:
             if os.path.lexists(record):
                 raise InputError(f"--record: '{record}' already exists; remove it or choose another folder")
             check_folder_target(record, "--record")
-        if args.model is not None:
-            from catmanip.exceptions import CheckpointError
-
-            raise CheckpointError(
-                f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
-                "part of it yet); plan with --truth on simulated test scenes"
-            )
-        placement = (
-            RobotPlacement.from_json(args.placement) if args.placement else RobotPlacement(robot=args.robot)
-        )
         writer = None
         if args.record:
-            from catmanip.io.recording import RecordingWriter, open_recording
+            from catmanip.io.recording import RecordingWriter
             from catmanip.sim.gl import select_gl_backend
 
             select_gl_backend()  # the frames are rendered: fail early, with the fix, if no offscreen GL works
@@ -135,6 +161,25 @@ def run(args: argparse.Namespace) -> int:
                 except (EOFError, KeyboardInterrupt):
                     pass
     return 0
+
+
+def _placement(args: argparse.Namespace) -> RobotPlacement:
+    """The robot placement: the ``--placement`` file's (its robot must be ``--robot``'s, if given), else the
+    default placement of ``--robot``."""
+    from catmanip.robot import RobotPlacement
+
+    if not args.placement:
+        return RobotPlacement(robot=args.robot or "iiwa14")
+    try:
+        placement = RobotPlacement.from_json(args.placement)
+    except DataFileError as err:
+        raise DataFileError(f"--placement: {err}") from None
+    if args.robot is not None and args.robot != placement.robot:
+        raise InputError(
+            f"--robot {args.robot} and --placement '{args.placement}' (robot {placement.robot!r}) disagree; "
+            f'drop --robot, or set "robot": "{args.robot}" in the placement file'
+        )
+    return placement
 
 
 def _print(lines: list[str]) -> None:

@@ -38,16 +38,27 @@ def run(args: argparse.Namespace) -> int:
     The outputs are checked before the input is read and appear together once the segmentation succeeded,
     or neither does (see :mod:`catmanip.io.outputs`).
     """
+    import cv2
+
+    from catmanip.io import PointCloud
     from catmanip.io.outputs import OutputSet
     from catmanip.perception import observe_scene
 
+    params = scene_params(args)
+    if args.overlay and not cv2.haveImageWriter(str(args.overlay)):
+        raise InputError(f"--overlay: expected the name of a PNG file (.png), got '{args.overlay}'")
     source_path = Path(args.input)
     suffix = source_path.suffix.lower()
     with OutputSet() as outputs:
         json_tmp = outputs.file(args.json, "--json", make_folders=True) if args.json else None
         overlay_tmp = outputs.file(args.overlay, "--overlay") if args.overlay else None
         source = _read_source(args, source_path, suffix)
-        observation = observe_scene(source, params=scene_params(args))
+        if args.overlay and isinstance(source, PointCloud) and not source.is_organized:
+            raise InputError(
+                f"--overlay: '{source_path}' is an unorganized PCD (no image to draw on); drop --overlay or "
+                "segment an organized PCD or a depth image"
+            )
+        observation = observe_scene(source, params=params)
         print(object_table(observation))
         report: list[str] = []  # printed once the files are written
         if overlay_tmp is not None:

@@ -128,7 +128,9 @@ def read_camera_json(path: str | Path) -> tuple[CameraIntrinsics, np.ndarray | N
     try:
         data = json.loads(path.read_text())
     except FileNotFoundError:
-        raise DataFileError(f"camera file '{path}' does not exist; pass --camera camera.json") from None
+        raise DataFileError(
+            f"camera file '{path}' does not exist; expected the camera.json (intrinsics) recorded with the images"
+        ) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise DataFileError(f"camera file '{path}' is not readable JSON ({err})") from None
     try:

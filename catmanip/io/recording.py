@@ -160,7 +160,9 @@ class RecordingWriter:
     ) -> None:
         self.path = Path(path)
         if self.path.exists() and not overwrite:
-            raise InputError(f"'{self.path}' already exists; pass overwrite=True (--overwrite) to replace it")
+            raise InputError(
+                f"'{self.path}' already exists; choose another folder, or pass overwrite=True to replace it"
+            )
         if self.path.exists() and not _replaceable(self.path):
             raise OutputError(
                 f"{option}: '{self.path}' is not a recording (no camera.json) and not empty; a recording "

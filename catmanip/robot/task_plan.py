@@ -37,6 +37,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import numbers
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -51,7 +52,7 @@ from catmanip.exceptions import DataFileError, IKError, InputError, PlanningErro
 from catmanip.robot.collision import Attachment, CollisionWorld, Obstacle
 from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel
-from catmanip.robot.planning import plan_motion
+from catmanip.robot.planning import PLANNERS, plan_motion
 from catmanip.robot.retiming import retime
 from catmanip.robot.trajectory import JointTrajectory
 
@@ -445,6 +446,18 @@ def plan_task(
     for k, v in (("approach", approach), ("lift", lift), ("gripper_time", gripper_time)):
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{k}: expected a positive number, got {v!r}")
+    # checked here as plan_path checks them, so that a bad one is an InputError before any work, not the
+    # failure of every candidate keypose
+    if planner not in PLANNERS:
+        raise InputError(f"planner: expected one of {list(PLANNERS)}, got {planner!r}")
+    if (
+        isinstance(timeout, bool)
+        or not isinstance(timeout, numbers.Real)
+        or not (np.isfinite(timeout) and timeout > 0)
+    ):
+        raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32 - 1:
+        raise InputError(f"seed: expected an int in [0, 2**32 - 1), got {seed!r}")
     T_world_base = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
     release = grasp.task in RELEASING_TASKS if release is None else bool(release)
     T_world_tool = _check_T(frames[tool], f"frames[{tool!r}]")
