@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Exact kNN benchmark (k = 20, self query) on one CPU core: catmanip vs scipy cKDTree vs torch.
+"""Exact kNN benchmark (k = 20, self query) on one CPU core: catmanip vs scipy cKDTree vs torch; and a
+large-k case (k = N) against numpy brute force.
 
 Cases: (a) 1,024 uniform random points, (b) 100,000 uniform random points (2,000 with ``--quick``), both in
 the unit cube, float32; (c) a 16^3 integer lattice (4,096 points, many exact distance ties), a correctness
@@ -12,9 +13,17 @@ check of the tie handling, timed too.
   ``CHUNK_BYTES`` of distances (< 2 GB in all). For large inputs only ``--torch-chunks`` evenly spaced chunks
   are timed and the time is extrapolated to all queries (said in the output).
 
+Large k: (d) 10,000 uniform random points (1,000 with ``--quick``), every point's N neighbours (k = N), where
+catmanip switches from its kd-tree to brute force:
+
+- catmanip: ``catmanip.perception.knn(points, N)``;
+- numpy: per chunk of queries, the float32 squared distances (the same formula as catmanip), then
+  ``np.argpartition`` for the k nearest and a stable ``np.argsort`` of those.
+
 catmanip's indices must equal cKDTree's; a position may differ only where both neighbours are at exactly the
 same (float64) distance from the query (an exact tie; catmanip breaks ties by increasing index, cKDTree in
-its own order). The script exits 1 when any other difference is found. Wall times are printed, never
+its own order). Against numpy the distances must be equal and the indices may differ only at equal float32
+distances (argpartition orders ties arbitrarily). The script exits 1 when any other difference is found. Wall times are printed, never
 asserted. Each method has one untimed warm-up call, then ``--repeats`` rounds in which each runs once in turn
 (interleaved); medians are printed.
 """
@@ -42,6 +51,7 @@ except RuntimeError:  # already set (parallel work has started)
     pass
 
 K = 20
+NUMPY_CHUNK_BYTES = 256 * 1024**2  # float32 distances per numpy chunk in the large-k case
 CHUNK_BYTES = 512 * 1024**2  # float32 distances per torch chunk (cdist's own temporaries stay well < 2 GB)
 
 
@@ -119,6 +129,52 @@ def run_case(name: str, points: np.ndarray, repeats: int, torch_chunks: int) -> 
     }
 
 
+def numpy_knn(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Brute-force kNN of every point: float32 squared distances, argpartition, then a stable argsort."""
+    n = points.shape[0]
+    chunk = max(1, NUMPY_CHUNK_BYTES // (4 * n))
+    idx = np.empty((n, k), np.int64)
+    d2 = np.empty((n, k), np.float32)
+    for s in range(0, n, chunk):
+        q = points[s : s + chunk]
+        d = (q[:, None, 0] - points[None, :, 0]) ** 2
+        d += (q[:, None, 1] - points[None, :, 1]) ** 2
+        d += (q[:, None, 2] - points[None, :, 2]) ** 2
+        part = np.argpartition(d, k - 1, axis=1)[:, :k]
+        dp = np.take_along_axis(d, part, axis=1)
+        order = np.argsort(dp, axis=1, kind="stable")
+        idx[s : s + chunk] = np.take_along_axis(part, order, axis=1)
+        d2[s : s + chunk] = np.take_along_axis(dp, order, axis=1)
+    return idx, d2
+
+
+def run_large_k(points: np.ndarray, repeats: int) -> dict[str, Any]:
+    """catmanip vs numpy brute force for k = N; checks catmanip's rows against numpy's and themselves."""
+    n = points.shape[0]
+    med, res = timed_interleaved(
+        {"cat": lambda: cp.knn(points, n), "numpy": lambda: numpy_knn(points, n)}, repeats
+    )
+    cat, (np_idx, np_d2) = res["cat"], res["numpy"]
+    idx, d2 = cat.indices, cat.sq_distances
+    mismatch = int((d2 != np_d2).sum())  # numpy's sorted distances, exactly
+    ties = 0
+    for s in range(0, n, 500):  # in row blocks: the (N, N) temporaries stay small
+        rows = slice(s, min(s + 500, n))
+        q, nb = points[rows], points[idx[rows]]
+        own = (
+            (q[:, None, 0] - nb[..., 0]) ** 2
+            + (q[:, None, 1] - nb[..., 1]) ** 2
+            + (q[:, None, 2] - nb[..., 2]) ** 2
+        )
+        mismatch += int((own != d2[rows]).sum())  # each index is at the distance reported for it
+        mismatch += int((np.sort(idx[rows], axis=1) != np.arange(n)).sum())  # every point once (k = N)
+        tied = d2[rows, 1:] == d2[rows, :-1]
+        mismatch += int((tied & (idx[rows, 1:] < idx[rows, :-1])).sum())  # ties by increasing index
+        # numpy's argpartition orders equal distances freely: those positions may hold other indices
+        ties += int((idx[rows] != np_idx[rows]).sum())
+    return {"n": n, "k": n, "cat_ms": med["cat"], "np_ms": med["numpy"], "ties": ties, "mismatch": mismatch}
+
+
 def fmt_ms(v: float) -> str:
     return f"{v:.1f}" if v >= 10 else f"{v:.3f}"
 
@@ -128,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="2,000 points instead of 100,000, 2 repeats")
     ap.add_argument("--repeats", type=int, default=None, help="timed calls per method and case (default 5)")
     ap.add_argument("--large", type=int, default=None, help="size of case (b) (default 100000, 2000 quick)")
+    ap.add_argument("--large-k", type=int, default=None, help="N = k of case (d) (default 10000, 1000 quick)")
     ap.add_argument(
         "--torch-chunks",
         type=int,
@@ -138,8 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     repeats = args.repeats if args.repeats is not None else (2 if args.quick else 5)
     large = args.large if args.large is not None else (2_000 if args.quick else 100_000)
-    if repeats < 1 or large <= K or args.torch_chunks < 1:
-        ap.error("--repeats >= 1, --large > 20 and --torch-chunks >= 1 expected")
+    large_k = args.large_k if args.large_k is not None else (1_000 if args.quick else 10_000)
+    if repeats < 1 or large <= K or args.torch_chunks < 1 or large_k < 2:
+        ap.error("--repeats >= 1, --large > 20, --large-k >= 2 and --torch-chunks >= 1 expected")
 
     rng = np.random.default_rng(args.seed)
     g = np.arange(16, dtype=np.float32)
@@ -190,6 +248,19 @@ def main(argv: list[str] | None = None) -> int:
                 f"(rows sorted {r['sorted']}, self first {r['self_first']})"
             )
 
+    big = run_large_k(rng.random((large_k, 3), dtype=np.float32), repeats)
+    print(f"\ncase large-k random-{big['n']}: {big['n']} points, k = N (catmanip uses brute force here)")
+    print(
+        f"  median ms: catmanip {fmt_ms(big['cat_ms'])}, numpy brute force (argpartition + argsort) "
+        f"{fmt_ms(big['np_ms'])}; numpy/catmanip {big['np_ms'] / big['cat_ms']:.2f}x"
+    )
+    print(
+        f"  catmanip vs numpy: {big['mismatch']} differences in distances, neighbours or tie order; indices "
+        f"differ at {big['ties']} positions, all between neighbours at equal float32 distances"
+    )
+    if big["mismatch"]:
+        problems.append(f"large-k random-{big['n']}: {big['mismatch']} differences from numpy brute force")
+
     print()
     for r in results:
         c = r["cat_vs_ckd"]
@@ -208,6 +279,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{'PASS' if rt > 1 else 'FAIL'}); indices equal to cKDTree {agree:.4f} % "
             f"({c['ties']} exact ties, {c['mismatch']} mismatches)"
         )
+    rn = big["np_ms"] / big["cat_ms"]
+    print(
+        f"RESULT knn large-k random-{big['n']} k={big['k']}: catmanip {fmt_ms(big['cat_ms'])} ms, numpy brute "
+        f"force {fmt_ms(big['np_ms'])} ms; numpy/catmanip {rn:.2f}x (target >= 1: {'PASS' if rn >= 1 else 'FAIL'}); "
+        f"{big['mismatch']} mismatches ({big['ties']} positions reordered among equal distances)"
+    )
     print(f"RESULT knn repeats={repeats}, one core ({_PINNED}), medians, build + query for every method")
     for p in problems:
         print(f"RESULT DISAGREEMENT {p}")

@@ -174,7 +174,8 @@ def fit_plane(
 
 def knn(reference: typing.Any, queries: typing.Any, k: typing.SupportsInt | typing.SupportsIndex) -> tuple:
     """
-    Exact kNN of queries among reference: ((Q, k) int32 indices, (Q, k) float32 squared distances).
+    Exact kNN of queries among reference: ((Q, k) int32 indices, (Q, k) float32 squared distances); a kd-tree
+    for small k, brute force for large k; Ctrl-C interrupts it.
     """
 
 def knn_self(

@@ -114,6 +114,15 @@ def test_bench_knn_quick() -> None:
         assert float(m.group("agree")) == 100.0
     assert int(cases["random-1024"].group("ties")) == 0  # random float32 points: no exact ties expected
     assert int(cases["lattice-16^3 (ties)"].group("ties")) > 0  # the tie path is exercised
+    # k = N: catmanip (brute force) against numpy's argpartition + argsort, distances and tie order exact
+    big = result_line(
+        lines,
+        r"^RESULT knn large-k random-1000 k=1000: catmanip (?P<cat>[\d.]+) ms, numpy brute force "
+        r"(?P<np>[\d.]+) ms; numpy/catmanip (?P<ratio>[\d.]+)x .*; (?P<mis>\d+) mismatches",
+    )
+    for key in ("cat", "np", "ratio"):
+        positive(big.group(key))
+    assert int(big.group("mis")) == 0
 
 
 def test_bench_perception_exits_1_when_catmanip_finds_nothing() -> None:

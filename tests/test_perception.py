@@ -4,6 +4,10 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -292,6 +296,86 @@ def test_knn_on_structured_cloud_with_duplicates():
     idx, d2 = brute_knn(pts, pts, 7)
     np.testing.assert_array_equal(res.sq_distances, d2)
     np.testing.assert_array_equal(res.indices, idx)
+
+
+@pytest.mark.parametrize("k", [1, 40, 180, 190, 600, 1200])
+def test_knn_large_k_equals_brute_force(k):
+    """Below k*k = 30*N the kd-tree answers, above it brute force (N = 1200: k >= 190): same answers,
+    up to k = N, ties by index (a tenth of the points are exact duplicates)."""
+    rng = np.random.default_rng(k)
+    ref = rng.normal(size=(1200, 3)).astype(np.float32)
+    ref[1080:] = ref[:120]
+    qry = np.concatenate([rng.normal(size=(150, 3)).astype(np.float32), ref[:50]])
+    res = P.knn(ref, k, qry)
+    idx, d2 = brute_knn(ref, qry, k)
+    np.testing.assert_array_equal(res.indices, idx)
+    np.testing.assert_array_equal(res.sq_distances, d2)
+    self_res = P.knn(ref, k)
+    idx, d2 = brute_knn(ref, ref, k)
+    np.testing.assert_array_equal(self_res.indices, idx)
+    np.testing.assert_array_equal(self_res.sq_distances, d2)
+    excl = P.knn(ref, min(k, 1199), exclude_self=True)
+    idx, _ = brute_knn(ref, ref, min(k, 1199) + 1)
+    # leaving each point out of its own list: its duplicate (same distance 0) stays
+    expected = np.array([row[row != i][: min(k, 1199)] for i, row in enumerate(idx)])
+    np.testing.assert_array_equal(excl.indices, expected)
+
+
+def test_knn_k_equals_n_on_a_lattice_with_ties():
+    grid = (
+        np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3).astype(np.float32) * 0.01
+    )
+    pts = np.concatenate([grid, grid[:20]])
+    res = P.knn(pts, len(pts))
+    idx, d2 = brute_knn(pts, pts, len(pts))
+    np.testing.assert_array_equal(res.indices, idx)
+    np.testing.assert_array_equal(res.sq_distances, d2)
+
+
+#: A long native call in a child process: prints "computing", then exits 3 on KeyboardInterrupt.
+_LONG_CALL = """
+import sys, time
+import numpy as np
+import catmanip.perception as P
+case = sys.argv[1]
+rng = np.random.default_rng(0)
+if case == "knn kd-tree":  # 100,000 identical points: every query scans them all (about 20 s)
+    pts = np.zeros((100_000, 3), np.float32)
+    call = lambda: P.knn(pts, 1)
+elif case == "knn brute force":  # k = 6000 of 10^6 points for 3000 queries (about 25 s)
+    pts = rng.random((1_000_000, 3), dtype=np.float32)
+    call = lambda: P.knn(pts, 6000, pts[:3000].copy())
+else:  # farthest point sampling, 20,000 of 10^6 points (about 20 s)
+    pts = rng.random((1_000_000, 3), dtype=np.float32)
+    call = lambda: P.farthest_point_sampling(pts, 20_000)
+print("computing", flush=True)
+try:
+    call()
+except KeyboardInterrupt:
+    sys.exit(3)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.parametrize("case", ["knn kd-tree", "knn brute force", "farthest point sampling"])
+def test_long_native_calls_stop_on_ctrl_c(case):
+    """SIGINT during a call that would take about 20 s raises KeyboardInterrupt within 2 s."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _LONG_CALL, case], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "computing"
+        time.sleep(0.5)  # well inside the native call
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        elapsed = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 3, (proc.returncode, out, err)
+    assert elapsed < 2.0, f"KeyboardInterrupt came {elapsed:.2f} s after SIGINT"
 
 
 def test_knn_bad_input():

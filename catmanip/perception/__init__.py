@@ -3,7 +3,9 @@
 
 Every function takes C-contiguous float32 points, ``(N, 3)`` or organized ``(H, W, 3)`` with NaN for
 invalid pixels, in metres in the sensor (camera) frame, and raises :class:`catmanip.InputError` for a
-wrong shape, dtype or value and :class:`catmanip.PerceptionError` when a result cannot be found.
+wrong shape, dtype or value and :class:`catmanip.PerceptionError` when a result cannot be found. The long
+calls (kNN, farthest point sampling, voxel grid, segmentation, :func:`observe_scene`) release the GIL and
+stop with ``KeyboardInterrupt`` on Ctrl-C.
 
 Stages: :func:`depth_to_cloud` -> :func:`fit_plane` -> :func:`segment_objects` -> :func:`pca_frame`;
 :func:`observe_scene` runs them all on one frame and returns a :class:`SceneObservation`.

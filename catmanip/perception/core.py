@@ -289,7 +289,8 @@ class KnnResult(NamedTuple):
 def knn(
     reference: np.ndarray, k: int, queries: np.ndarray | None = None, *, exclude_self: bool = False
 ) -> KnnResult:
-    """Exact k-nearest neighbours (kd-tree).
+    """Exact k-nearest neighbours: a kd-tree for small k, brute force with a partial sort when k is a large
+    fraction of N (k * k >= 30 * N, the measured crossover); both give the same answers.
 
     ``indices[i, j]`` is the index in ``reference`` of the j-th nearest neighbour of query i (of
     reference point i when ``queries`` is None, the point itself first unless ``exclude_self``).

@@ -10,11 +10,9 @@ void bind_resample(py::module_& m) {
       "farthest_point_sampling",
       [](const py::object& points, long count) {
         const PointsArg p = points_arg(points, "points", false);
-        std::vector<std::int64_t> idx;
-        {
-          py::gil_scoped_release release;
-          idx = perception::farthest_point_sampling(p.view(), count);
-        }
+        std::vector<std::int64_t> idx = interruptible([&](const perception::CancelCheck& cancel) {
+          return perception::farthest_point_sampling(p.view(), count, cancel);
+        });
         const auto n = static_cast<py::ssize_t>(idx.size());
         return vector_to_numpy(std::move(idx), {n});
       },

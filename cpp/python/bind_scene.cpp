@@ -15,11 +15,9 @@ void bind_scene(py::module_& m) {
       "segment_scene",
       [](const py::object& points, const perception::SceneParams& params) {
         const PointsArg p = points_arg(points, "points", true);
-        perception::SceneSegmentation s;
-        {
-          py::gil_scoped_release release;
-          s = perception::segment_scene(p.view(), p.width, p.height, params);
-        }
+        perception::SceneSegmentation s = interruptible([&](const perception::CancelCheck& cancel) {
+          return perception::segment_scene(p.view(), p.width, p.height, params, cancel);
+        });
         std::vector<py::ssize_t> shape = p.organized ? std::vector<py::ssize_t>{p.height, p.width}
                                                      : std::vector<py::ssize_t>{p.rows};
         py::list objects;

@@ -25,11 +25,9 @@ void bind_segmentation(py::module_& m) {
         const PointsArg p = points_arg(points, "points", true);
         if (!p.organized) throw std::invalid_argument("points: expected an organized (H, W, 3) cloud, got (N, 3)");
         const Eigen::Vector4d pl = plane_arg(plane, "plane");
-        perception::Segmentation seg;
-        {
-          py::gil_scoped_release release;
-          seg = perception::segment_organized(p.view(), p.width, p.height, pl, params);
-        }
+        perception::Segmentation seg = interruptible([&](const perception::CancelCheck& cancel) {
+          return perception::segment_organized(p.view(), p.width, p.height, pl, params, cancel);
+        });
         return py::make_tuple(vector_to_numpy(std::move(seg.labels), {p.height, p.width}), seg.num_objects);
       },
       py::arg("points"), py::arg("plane"), py::arg("params"),
@@ -39,11 +37,9 @@ void bind_segmentation(py::module_& m) {
       [](const py::object& points, const py::object& plane, const perception::SegmentationParams& params) {
         const PointsArg p = points_arg(points, "points", false);
         const Eigen::Vector4d pl = plane.is_none() ? Eigen::Vector4d::Zero() : plane_arg(plane, "plane");
-        perception::Segmentation seg;
-        {
-          py::gil_scoped_release release;
-          seg = perception::euclidean_clusters(p.view(), pl, params);
-        }
+        perception::Segmentation seg = interruptible([&](const perception::CancelCheck& cancel) {
+          return perception::euclidean_clusters(p.view(), pl, params, cancel);
+        });
         return py::make_tuple(vector_to_numpy(std::move(seg.labels), {p.rows}), seg.num_objects);
       },
       py::arg("points"), py::arg("plane"), py::arg("params"),

@@ -11,12 +11,10 @@ void bind_voxel_grid(py::module_& m) {
       [](const py::object& points, const py::object& colors, double leaf_size) {
         const PointsArg p = points_arg(points, "points", true);
         const std::uint8_t* c = colors_arg(colors, "colors", p.rows);
-        perception::VoxelGridResult r;
-        {
-          py::gil_scoped_release release;
+        perception::VoxelGridResult r = interruptible([&](const perception::CancelCheck& cancel) {
           perception::ColorsView cv(c, c ? p.rows : 0, 3);
-          r = perception::voxel_grid(p.view(), c ? &cv : nullptr, leaf_size);
-        }
+          return perception::voxel_grid(p.view(), c ? &cv : nullptr, leaf_size, cancel);
+        });
         const auto rows = static_cast<py::ssize_t>(r.points.rows());
         py::object colors_out = py::none();
         if (c) colors_out = to_numpy(std::move(r.colors), {rows, 3});

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "catmanip/perception/cancel.hpp"
 #include "catmanip/perception/types.hpp"
 
 namespace catmanip::bindings {
@@ -38,6 +39,23 @@ PointsArg points_arg(const py::object& obj, const char* name, bool allow_organiz
 const std::uint8_t* colors_arg(const py::object& obj, const char* name, long rows);
 /// A (4,) finite float64 plane.
 Eigen::Vector4d plane_arg(const py::object& obj, const char* name);
+
+/// Runs `fn(cancel)` with the GIL released. Now and then (see perception::CancelCheck) `cancel` takes the
+/// GIL for a moment and runs Python's signal handlers; when one raises (Ctrl-C: KeyboardInterrupt), the
+/// computation stops and that exception reaches Python, as after a call that returned.
+template <typename F>
+auto interruptible(F&& fn) -> decltype(fn(std::declval<const perception::CancelCheck&>())) {
+  const perception::CancelCheck cancel = [] {
+    py::gil_scoped_acquire gil;
+    return PyErr_CheckSignals() != 0;  // the handler's exception stays set for error_already_set
+  };
+  try {
+    py::gil_scoped_release release;
+    return fn(cancel);
+  } catch (const perception::Cancelled&) {
+    throw py::error_already_set();
+  }
+}
 
 /// Hands an Eigen matrix to numpy without a copy; `shape` must hold rows*cols elements.
 template <typename M>

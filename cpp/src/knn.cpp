@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -41,14 +42,100 @@ struct Best {
   }
 };
 
-}  // namespace
+/// Queries between two cancellation checks in a kd-tree search.
+constexpr long kTreeQueriesPerCheck = 1024;
+/// Distances computed between two cancellation checks in a brute-force search (a few milliseconds).
+constexpr long kDistancesPerCheck = 1L << 22;
 
-KdTree::KdTree(const PointsView& points, int leaf_size) : leaf_size_(std::max(1, leaf_size)) {
-  const long n = points.rows();
+/// (squared distance, index) as one 64-bit key whose order is the lexicographic order of the pair: the
+/// bits of a non-negative float (+inf included) order like the float.
+inline std::uint64_t pair_key(float d, std::int32_t i) {
+  std::uint32_t bits;
+  std::memcpy(&bits, &d, sizeof(bits));
+  return (static_cast<std::uint64_t>(bits) << 32) | static_cast<std::uint32_t>(i);
+}
+
+void check_k(long k, long limit, const std::string& what) {
+  if (k < 1 || k > limit) {
+    throw std::invalid_argument("knn: expected 1 <= k <= " + std::to_string(limit) + " (" + what + "), got k=" +
+                                std::to_string(k));
+  }
+}
+
+/// Brute force sorts all keys by radix when k >= N / kRadixFraction.
+constexpr long kRadixFraction = 4;
+
+/// Sorts `count` keys made in increasing index order by their distance bits (the upper 32) with a
+/// stable LSD radix sort: equal distances keep their index order, so the result is sorted by the whole key.
+void radix_sort_by_distance(std::uint64_t* keys, std::uint64_t* scratch, std::size_t count) {
+  constexpr int kBits = 11, kBuckets = 1 << kBits;
+  std::uint64_t* from = keys;
+  std::uint64_t* to = scratch;
+  for (int shift = 32; shift < 64; shift += kBits) {
+    std::size_t start[kBuckets + 1] = {0};
+    for (std::size_t j = 0; j < count; ++j) ++start[((from[j] >> shift) & (kBuckets - 1)) + 1];
+    if (start[((from[0] >> shift) & (kBuckets - 1)) + 1] == count) continue;  // one digit: nothing to do
+    for (int b = 0; b < kBuckets; ++b) start[b + 1] += start[b];
+    for (std::size_t j = 0; j < count; ++j) to[start[(from[j] >> shift) & (kBuckets - 1)]++] = from[j];
+    std::swap(from, to);
+  }
+  if (from != keys) std::copy(from, from + count, keys);
+}
+
+/// Brute force: for each query every distance (the kd-tree's float formula), then the k smallest
+/// (distance, index) keys by nth_element and a sort. `self` drops reference q from query q.
+KnnResult brute_force(const PointsView& ref, const PointsView& queries, int k, bool self, const CancelCheck& cancel) {
+  const long n = ref.rows(), m = queries.rows();
+  KnnResult out;
+  out.indices.resize(m, k);
+  out.sq_distances.resize(m, k);
+  std::vector<std::uint64_t> keys(static_cast<std::size_t>(n));
+  // For many neighbours sorting all N keys by radix beats selecting k of them and sorting those.
+  const bool radix = static_cast<long>(k) * kRadixFraction >= n;
+  std::vector<std::uint64_t> scratch(radix ? keys.size() : 0);
+  CancelPoll poll(cancel, std::max(1L, kDistancesPerCheck / std::max(1L, n)));
+  const float* P = ref.data();
+  for (long q = 0; q < m; ++q) {
+    poll.tick();
+    const float* x = queries.data() + 3 * q;
+    std::size_t count = 0;
+    for (long i = 0; i < n; ++i) {
+      if (self && i == q) continue;
+      const float* p = P + 3 * i;
+      const float dx = x[0] - p[0], dy = x[1] - p[1], dz = x[2] - p[2];
+      keys[count++] = pair_key(dx * dx + dy * dy + dz * dz, static_cast<std::int32_t>(i));
+    }
+    if (radix) {
+      radix_sort_by_distance(keys.data(), scratch.data(), count);
+    } else {
+      const auto first = keys.begin(), kth = first + k, last = first + static_cast<std::ptrdiff_t>(count);
+      if (kth < last) std::nth_element(first, kth - 1, last);
+      std::sort(first, kth);
+    }
+    std::int32_t* idx = out.indices.data() + q * k;
+    float* d2 = out.sq_distances.data() + q * k;
+    for (int j = 0; j < k; ++j) {
+      const std::uint64_t key = keys[static_cast<std::size_t>(j)];
+      idx[j] = static_cast<std::int32_t>(key & 0xFFFFFFFFu);
+      const auto bits = static_cast<std::uint32_t>(key >> 32);
+      std::memcpy(d2 + j, &bits, sizeof(bits));
+    }
+  }
+  return out;
+}
+
+void check_size(long n) {
   if (n < 1) throw std::invalid_argument("knn: expected at least 1 reference point, got 0");
   if (n > std::numeric_limits<std::int32_t>::max() / 4) {
     throw std::invalid_argument("knn: expected fewer than 2^29 points, got " + std::to_string(n));
   }
+}
+
+}  // namespace
+
+KdTree::KdTree(const PointsView& points, int leaf_size) : leaf_size_(std::max(1, leaf_size)) {
+  const long n = points.rows();
+  check_size(n);
   check_finite(points, "reference");
   perm_.resize(static_cast<std::size_t>(n));
   std::iota(perm_.begin(), perm_.end(), 0);
@@ -145,35 +232,32 @@ void KdTree::search(const float* q, int k, std::int32_t skip, std::int32_t* out_
   }
 }
 
-KnnResult KdTree::query(const PointsView& queries, int k) const {
-  if (k < 1 || k > size()) {
-    throw std::invalid_argument("knn: expected 1 <= k <= " + std::to_string(size()) +
-                                " (the number of reference points), got k=" + std::to_string(k));
-  }
+KnnResult KdTree::query(const PointsView& queries, int k, const CancelCheck& cancel) const {
+  check_k(k, size(), "the number of reference points");
   check_finite(queries, "query");
   KnnResult out;
   const long m = queries.rows();
   out.indices.resize(m, k);
   out.sq_distances.resize(m, k);
+  CancelPoll poll(cancel, kTreeQueriesPerCheck);
   for (long i = 0; i < m; ++i) {
+    poll.tick();
     search(queries.data() + 3 * i, k, -1, out.indices.data() + i * k, out.sq_distances.data() + i * k);
   }
   return out;
 }
 
-KnnResult KdTree::query_self(int k, bool exclude_self) const {
+KnnResult KdTree::query_self(int k, bool exclude_self, const CancelCheck& cancel) const {
   const long limit = exclude_self ? size() - 1 : size();
-  if (k < 1 || k > limit) {
-    throw std::invalid_argument("knn: expected 1 <= k <= " + std::to_string(limit) + " (" +
-                                std::to_string(size()) + " points" + (exclude_self ? ", excluding self" : "") +
-                                "), got k=" + std::to_string(k));
-  }
+  check_k(k, limit, std::to_string(size()) + " points" + (exclude_self ? ", excluding self" : ""));
   KnnResult out;
   const long n = size();
   out.indices.resize(n, k);
   out.sq_distances.resize(n, k);
+  CancelPoll poll(cancel, kTreeQueriesPerCheck);
   // Queries in tree order: consecutive queries share most of their search path.
   for (long j = 0; j < n; ++j) {
+    poll.tick();
     const std::int32_t i = perm_[j];
     search(xyz_.data() + 3 * j, k, exclude_self ? i : -1, out.indices.data() + static_cast<long>(i) * k,
            out.sq_distances.data() + static_cast<long>(i) * k);
@@ -181,13 +265,30 @@ KnnResult KdTree::query_self(int k, bool exclude_self) const {
   return out;
 }
 
-KnnResult knn(const PointsView& reference, const PointsView& queries, int k) {
-  return KdTree(reference).query(queries, k);
+bool knn_uses_brute_force(long n, long k) { return k * k >= 30 * n; }
+
+KnnResult knn(const PointsView& reference, const PointsView& queries, int k, KnnMethod method,
+              const CancelCheck& cancel) {
+  const bool brute = method == KnnMethod::kBruteForce ||
+                     (method == KnnMethod::kAuto && knn_uses_brute_force(reference.rows(), k));
+  if (!brute) return KdTree(reference).query(queries, k, cancel);
+  check_size(reference.rows());
+  check_finite(reference, "reference");
+  check_k(k, reference.rows(), "the number of reference points");
+  check_finite(queries, "query");
+  return brute_force(reference, queries, k, false, cancel);
 }
 
-KnnResult knn_self(const PointsView& points, int k, bool exclude_self) {
+KnnResult knn_self(const PointsView& points, int k, bool exclude_self, KnnMethod method, const CancelCheck& cancel) {
   if (points.rows() < 1) throw std::invalid_argument("knn: expected at least 1 point, got 0");
-  return KdTree(points).query_self(k, exclude_self);
+  const bool brute = method == KnnMethod::kBruteForce ||
+                     (method == KnnMethod::kAuto && knn_uses_brute_force(points.rows(), k));
+  if (!brute) return KdTree(points).query_self(k, exclude_self, cancel);
+  check_size(points.rows());
+  check_finite(points, "reference");
+  const long limit = exclude_self ? points.rows() - 1 : points.rows();
+  check_k(k, limit, std::to_string(points.rows()) + " points" + (exclude_self ? ", excluding self" : ""));
+  return brute_force(points, points, k, exclude_self, cancel);
 }
 
 }  // namespace catmanip::perception

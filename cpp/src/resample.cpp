@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "catmanip/perception/resample.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -20,7 +21,7 @@ void check_count(const char* function, long count) {
 
 }  // namespace
 
-std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count) {
+std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count, const CancelCheck& cancel) {
   check_count("farthest_point_sampling", count);
   const long n = points.rows();
   if (n < 1) throw std::invalid_argument("farthest_point_sampling: expected at least 1 point, got 0");
@@ -50,7 +51,9 @@ std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long
   std::vector<std::uint8_t> chosen(static_cast<std::size_t>(n), 0);
   long cur = first;
   const float* P = points.data();
+  CancelPoll poll(cancel, std::max(1L, (1L << 22) / n));  // one sample costs n distances
   for (long s = 0; s < m; ++s) {
+    poll.tick();
     out.push_back(cur);
     chosen[static_cast<std::size_t>(cur)] = 1;
     const float qx = P[3 * cur], qy = P[3 * cur + 1], qz = P[3 * cur + 2];

@@ -18,11 +18,13 @@ double ms_since(Clock::time_point t0) {
 
 }  // namespace
 
-SceneSegmentation segment_scene(const OrganizedCloud& cloud, const SceneParams& params) {
-  return segment_scene(PointsView(cloud.points.data(), cloud.points.rows(), 3), cloud.width, cloud.height, params);
+SceneSegmentation segment_scene(const OrganizedCloud& cloud, const SceneParams& params, const CancelCheck& cancel) {
+  return segment_scene(PointsView(cloud.points.data(), cloud.points.rows(), 3), cloud.width, cloud.height, params,
+                       cancel);
 }
 
-SceneSegmentation segment_scene(const PointsView& pts, int width, int height, const SceneParams& params) {
+SceneSegmentation segment_scene(const PointsView& pts, int width, int height, const SceneParams& params,
+                                const CancelCheck& cancel) {
   const auto t_start = Clock::now();
   const long n = static_cast<long>(width) * height;
   if (width < 1 || height < 1 || pts.rows() != n) {
@@ -32,13 +34,15 @@ SceneSegmentation segment_scene(const PointsView& pts, int width, int height, co
   validate(params.segmentation);
   SceneSegmentation out;
   auto t0 = Clock::now();
+  check_cancel(cancel);
   out.plane = fit_plane(pts, params.plane);
   out.timings_ms["plane"] = ms_since(t0);
+  check_cancel(cancel);
 
   t0 = Clock::now();
   const Plane& plane = out.plane.coefficients;
-  Segmentation seg = height > 1 ? segment_organized(pts, width, height, plane, params.segmentation)
-                                : euclidean_clusters(pts, plane, params.segmentation);
+  Segmentation seg = height > 1 ? segment_organized(pts, width, height, plane, params.segmentation, cancel)
+                                : euclidean_clusters(pts, plane, params.segmentation, cancel);
   out.timings_ms["segmentation"] = ms_since(t0);
 
   t0 = Clock::now();
@@ -52,6 +56,7 @@ SceneSegmentation segment_scene(const PointsView& pts, int width, int height, co
   std::vector<std::int32_t> relabel(members.size(), -1);
   Points obj_pts;
   for (std::size_t k = 0; k < members.size(); ++k) {
+    check_cancel(cancel);
     const auto& idx = members[k];
     obj_pts.resize(static_cast<long>(idx.size()), 3);
     SceneObject obj;

@@ -96,13 +96,15 @@ void check_plane(const Plane& plane, bool allow_zero) {
 
 }  // namespace
 
-Segmentation segment_organized(const OrganizedCloud& cloud, const Plane& plane, const SegmentationParams& params) {
+Segmentation segment_organized(const OrganizedCloud& cloud, const Plane& plane, const SegmentationParams& params,
+                               const CancelCheck& cancel) {
   return segment_organized(PointsView(cloud.points.data(), cloud.points.rows(), 3), cloud.width, cloud.height, plane,
-                           params);
+                           params, cancel);
 }
 
 Segmentation segment_organized(const PointsView& pts, int width, int height, const Plane& plane,
-                               const SegmentationParams& params) {
+                               const SegmentationParams& params, const CancelCheck& cancel) {
+  constexpr long kPixelsPerCheck = 1L << 16;
   validate(params);
   check_plane(plane, false);
   const long n = static_cast<long>(width) * height;
@@ -130,7 +132,9 @@ Segmentation segment_organized(const PointsView& pts, int width, int height, con
     const float dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
     return dx * dx + dy * dy + dz * dz <= tol2;
   };
+  CancelPoll poll(cancel, kPixelsPerCheck);
   for (const std::int32_t i : cidx) {
+    poll.tick();
     const int v = i / W, u = i % W;
     for (int g = 1; g <= G; ++g) {
       if (u + g < W && cand[i + g] && close(i, i + g)) unite(parent, i, i + g);
@@ -150,6 +154,7 @@ Segmentation segment_organized(const PointsView& pts, int width, int height, con
     // candidates across the gap: a handle behind its shadow, a rim with dropped pixels.
     auto invalid = [&](long j) { return !std::isfinite(P[3 * j + 2]); };
     for (const std::int32_t i : cidx) {
+      poll.tick();
       const int v = i / W, u = i % W;
       if (u < 1 || v < 1 || u + 1 >= W || v + 1 >= H) continue;
       if (!(invalid(i - 1) || invalid(i + 1) || invalid(i - W) || invalid(i + W))) continue;
@@ -196,7 +201,8 @@ Segmentation segment_organized(const PointsView& pts, int width, int height, con
   return seg;
 }
 
-Segmentation euclidean_clusters(const PointsView& points, const Plane& plane, const SegmentationParams& params) {
+Segmentation euclidean_clusters(const PointsView& points, const Plane& plane, const SegmentationParams& params,
+                                const CancelCheck& cancel) {
   validate(params);
   check_plane(plane, true);
   const long n = points.rows();
@@ -220,7 +226,9 @@ Segmentation euclidean_clusters(const PointsView& points, const Plane& plane, co
   ec.setMaxClusterSize(params.max_points);
   ec.setSearchMethod(tree);
   ec.setInputCloud(cloud);
+  check_cancel(cancel);
   ec.extract(clusters);  // sorted by decreasing size
+  check_cancel(cancel);
   for (const auto& c : clusters) {
     Eigen::Array3f lo = Eigen::Array3f::Constant(std::numeric_limits<float>::infinity()), hi = -lo;
     for (const auto j : c.indices) {

@@ -10,7 +10,9 @@
 
 namespace catmanip::perception {
 
-VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, double leaf_size) {
+VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, double leaf_size,
+                           const CancelCheck& cancel) {
+  constexpr long kPointsPerCheck = 1L << 20;
   if (!(std::isfinite(leaf_size) && leaf_size > 0.0)) {
     throw std::invalid_argument("voxel_grid: expected leaf_size > 0 metres, got " + std::to_string(leaf_size));
   }
@@ -24,7 +26,9 @@ VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, d
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   long finite = 0;
+  CancelPoll poll(cancel, kPointsPerCheck);
   for (long i = 0; i < n; ++i) {
+    poll.tick();
     const auto p = points.row(i).cast<double>();
     if (!p.allFinite()) continue;
     lo = lo.cwiseMin(p.transpose());
@@ -57,6 +61,7 @@ VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, d
   const bool with_color = colors != nullptr;
   std::int32_t m = 0;
   for (long i = 0; i < n; ++i) {
+    poll.tick();
     const float* p = points.data() + 3 * i;
     if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) continue;
     const auto ix = static_cast<std::uint64_t>(std::floor(p[0] * inv) - lo[0]);

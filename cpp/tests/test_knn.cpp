@@ -13,12 +13,18 @@
 #include <vector>
 
 #include "catmanip/perception/knn.hpp"
+#include "catmanip/perception/resample.hpp"
+#include "catmanip/perception/voxel_grid.hpp"
 #include "test_helpers.hpp"
 
 namespace {
 
+using catmanip::perception::CancelCheck;
+using catmanip::perception::Cancelled;
 using catmanip::perception::KdTree;
 using catmanip::perception::knn;
+using catmanip::perception::knn_uses_brute_force;
+using catmanip::perception::KnnMethod;
 using catmanip::perception::knn_self;
 using catmanip::perception::KnnResult;
 using catmanip::test::Points;
@@ -162,6 +168,79 @@ TEST(Knn, DuplicatesAndTiesAreOrderedByIndex) {
   EXPECT_EQ(rx.indices(0, 0), 1);
   EXPECT_EQ(rx.indices(1, 0), 0);
   EXPECT_EQ(rx.indices(1, 1), 2);
+}
+
+TEST(Knn, BruteForceAndKdTreeGiveTheSameAnswersForEveryK) {
+  // Random points with exact duplicates, and a lattice (many equal distances); k from 1 to N, each method
+  // forced and the automatic choice, against the reference: identical indices and float distances.
+  Points dup = random_cloud(400, 21);
+  dup.bottomRows(40) = dup.topRows(40);
+  Points lattice(343, 3);
+  for (long i = 0; i < 343; ++i) lattice.row(i) << static_cast<float>(i % 7), static_cast<float>(i / 7 % 7),
+                                      static_cast<float>(i / 49);
+  for (const Points* pts : {&dup, &lattice}) {
+    const long n = pts->rows();
+    const Points queries = pts->topRows(60) + Points::Constant(60, 3, 0.5f);
+    for (const long kk : {1L, 7L, 63L, n / 4 - 1, n / 4, n / 2, n - 1, n}) {
+      const int k = static_cast<int>(kk);
+      SCOPED_TRACE("n " + std::to_string(n) + " k " + std::to_string(k));
+      const KnnResult self = brute_force(*pts, *pts, k, false);
+      const KnnResult query = brute_force(*pts, queries, k, false);
+      for (const KnnMethod m : {KnnMethod::kAuto, KnnMethod::kKdTree, KnnMethod::kBruteForce}) {
+        expect_same(knn_self(view(*pts), k, false, m), self);
+        expect_same(knn(view(*pts), view(queries), k, m), query);
+        if (k < n) expect_same(knn_self(view(*pts), k, true, m), brute_force(*pts, *pts, k, true));
+      }
+    }
+  }
+}
+
+TEST(Knn, AlgorithmChoiceFollowsTheMeasuredCrossover) {
+  // brute force from k*k >= 30*N: k >= 548 for N = 10000, the whole range for tiny N
+  EXPECT_FALSE(knn_uses_brute_force(10000, 20));
+  EXPECT_FALSE(knn_uses_brute_force(10000, 547));
+  EXPECT_TRUE(knn_uses_brute_force(10000, 548));
+  EXPECT_TRUE(knn_uses_brute_force(10000, 10000));
+  EXPECT_FALSE(knn_uses_brute_force(1000000, 20));
+  EXPECT_TRUE(knn_uses_brute_force(30, 30));
+  // The errors are the same whichever method runs.
+  const Points pts = random_cloud(50, 22);
+  for (const KnnMethod m : {KnnMethod::kKdTree, KnnMethod::kBruteForce}) {
+    EXPECT_THROW(knn_self(view(pts), 51, false, m), std::invalid_argument);
+    EXPECT_THROW(knn_self(view(pts), 50, true, m), std::invalid_argument);
+    EXPECT_THROW(knn(view(pts), view(pts), 0, m), std::invalid_argument);
+    Points bad = pts;
+    bad(3, 2) = catmanip::test::kNaN;
+    EXPECT_THROW(knn(view(pts), view(bad), 50, m), std::invalid_argument);
+    EXPECT_THROW(knn(view(bad), view(pts), 50, m), std::invalid_argument);
+  }
+}
+
+TEST(Cancel, LongCallsStopWhenAskedAndOnlyThen) {
+  const Points pts = random_cloud(20000, 23);
+  long calls = 0;
+  const CancelCheck never = [&] { return ++calls, false; };
+  const CancelCheck third = [&] { return ++calls >= 3; };
+  // Never cancelled: the same answer as without a check, which was asked now and then.
+  const KnnResult plain = knn_self(view(pts), 5);
+  expect_same(knn_self(view(pts), 5, false, KnnMethod::kAuto, never), plain);
+  EXPECT_GE(calls, 10);  // every 1024 queries
+  for (const KnnMethod m : {KnnMethod::kKdTree, KnnMethod::kBruteForce}) {
+    calls = 0;
+    EXPECT_THROW(knn_self(view(pts), 5, false, m, third), Cancelled);
+    EXPECT_EQ(calls, 3);
+    calls = 0;
+    EXPECT_THROW(knn(view(pts), view(pts), 5, m, third), Cancelled);
+    EXPECT_EQ(calls, 3);
+  }
+  calls = 0;
+  EXPECT_THROW(catmanip::perception::farthest_point_sampling(view(pts), 2000, third), Cancelled);
+  EXPECT_EQ(calls, 3);
+  Points many(3L << 20, 3);
+  for (long i = 0; i < many.rows(); ++i) many.row(i) = pts.row(i % pts.rows());
+  calls = 0;
+  EXPECT_THROW(catmanip::perception::voxel_grid(view(many), nullptr, 0.01, third), Cancelled);
+  EXPECT_EQ(calls, 3);
 }
 
 TEST(Knn, InvalidInputsThrow) {

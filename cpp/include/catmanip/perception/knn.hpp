@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// \file knn.hpp
-/// \brief Exact k-nearest neighbours with a kd-tree.
+/// \brief Exact k-nearest neighbours: a kd-tree for small k, brute force with a partial sort for large k.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
+#include "catmanip/perception/cancel.hpp"
 #include "catmanip/perception/types.hpp"
 
 namespace catmanip::perception {
@@ -25,12 +26,13 @@ class KdTree {
   /// \brief Number of points in the tree.
   long size() const { return static_cast<long>(perm_.size()); }
   /// \brief k nearest reference points of every query point (exact).
-  /// \throws std::invalid_argument when k < 1, k > size(), or a query is not finite.
-  KnnResult query(const PointsView& queries, int k) const;
+  /// \throws std::invalid_argument when k < 1, k > size(), or a query is not finite; Cancelled when
+  /// `cancel` (checked every 1024 queries) says so.
+  KnnResult query(const PointsView& queries, int k, const CancelCheck& cancel = {}) const;
   /// \brief k nearest neighbours of every reference point among the reference points. The point itself
   /// is included (distance 0; first unless an exact duplicate has a smaller index) unless exclude_self,
   /// in which case k <= size()-1 and only the point itself (not its duplicates) is left out.
-  KnnResult query_self(int k, bool exclude_self = false) const;
+  KnnResult query_self(int k, bool exclude_self = false, const CancelCheck& cancel = {}) const;
 
  private:
   struct Node {
@@ -48,9 +50,29 @@ class KdTree {
   int leaf_size_;
 };
 
-/// \brief Exact kNN of `queries` among `reference` (builds a KdTree).
-KnnResult knn(const PointsView& reference, const PointsView& queries, int k);
+/// \brief How knn() and knn_self() search. Both give identical results: the k smallest (squared distance,
+/// index) pairs, distances computed by the same float formula, ties by increasing index.
+enum class KnnMethod {
+  kAuto,        ///< knn_uses_brute_force() decides
+  kKdTree,      ///< KdTree: O(log N) per neighbour, but keeping k candidates costs O(k^2) per query
+  kBruteForce,  ///< every distance, then std::nth_element and a sort of the k nearest, O(N + k log k) per
+                ///< query (for k >= N/4 one stable radix sort of all N by distance, O(N))
+};
+
+/// \brief The choice of KnnMethod::kAuto for N reference points and k neighbours: brute force when
+/// k / N >= sqrt(30 / N), i.e. k*k >= 30*N, where keeping k candidates in the kd-tree search costs more
+/// than scanning all N points. Measured on one core with uniform random points, self queries: the two
+/// took the same time at k = 110, 185, 290 and 490 for N = 300, 1000, 3000 and 10000 (k*k/N = 40, 34,
+/// 28, 24); at k = N = 10000 brute force is about 80 times faster (benchmarks/bench_knn.py).
+bool knn_uses_brute_force(long n, long k);
+
+/// \brief Exact kNN of `queries` among `reference`.
+/// \throws std::invalid_argument for k outside [1, N], no or non-finite points; Cancelled when `cancel`
+///         (checked every few thousand queries, a few milliseconds of work apart) says so.
+KnnResult knn(const PointsView& reference, const PointsView& queries, int k, KnnMethod method = KnnMethod::kAuto,
+              const CancelCheck& cancel = {});
 /// \brief Exact kNN of each point among the same points (see KdTree::query_self).
-KnnResult knn_self(const PointsView& points, int k, bool exclude_self = false);
+KnnResult knn_self(const PointsView& points, int k, bool exclude_self = false, KnnMethod method = KnnMethod::kAuto,
+                   const CancelCheck& cancel = {});
 
 }  // namespace catmanip::perception

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "catmanip/perception/cancel.hpp"
 #include "catmanip/perception/types.hpp"
 
 namespace catmanip::perception {
@@ -18,8 +19,10 @@ inline constexpr long kMaxSamplePopulation = 1L << 31;
 /// \brief Farthest point sampling: starts at the point farthest from the centroid, then repeatedly adds
 /// the point farthest from the chosen ones. Returns `count` indices into `points`; when count > N, all N
 /// indices come first, followed by the FPS order repeated.
-/// \throws std::invalid_argument for N == 0, count outside [1, kMaxSampleCount] or non-finite points.
-std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count);
+/// \throws std::invalid_argument for N == 0, count outside [1, kMaxSampleCount] or non-finite points;
+///         Cancelled when `cancel` (checked every few million distances) says so.
+std::vector<std::int64_t> farthest_point_sampling(const PointsView& points, long count,
+                                                  const CancelCheck& cancel = {});
 
 /// \brief Seeded uniform sampling without replacement (with replacement for the part beyond N when
 /// count > N). Same seed, same indices, on every platform (mt19937_64 with rejection sampling).

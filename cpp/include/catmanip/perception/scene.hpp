@@ -42,10 +42,13 @@ struct SceneSegmentation {
 
 /// \brief Segments one frame. Organized clouds (height > 1) use the pixel-grid path, unorganized ones
 /// PCL Euclidean clustering. A frame without objects gives an empty list.
-/// \throws std::runtime_error when no support plane is found; std::invalid_argument for bad parameters.
-SceneSegmentation segment_scene(const OrganizedCloud& cloud, const SceneParams& params = {});
+/// \throws std::runtime_error when no support plane is found; std::invalid_argument for bad parameters;
+///         Cancelled when `cancel` (checked between the stages and inside the segmentation) says so.
+SceneSegmentation segment_scene(const OrganizedCloud& cloud, const SceneParams& params = {},
+                                const CancelCheck& cancel = {});
 /// \brief Same on a (height*width, 3) view; height 1 means unorganized.
-SceneSegmentation segment_scene(const PointsView& points, int width, int height, const SceneParams& params = {});
+SceneSegmentation segment_scene(const PointsView& points, int width, int height, const SceneParams& params = {},
+                                const CancelCheck& cancel = {});
 
 /// \brief JSON text of a segmentation: {"plane", "num_plane_inliers", "objects": [{"id", "num_points",
 /// "centroid", "T_camera_object", "extents", "eigenvalues", "bbox", "min_height", "max_height"}],

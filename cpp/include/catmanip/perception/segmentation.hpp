@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "catmanip/perception/cancel.hpp"
 #include "catmanip/perception/types.hpp"
 
 namespace catmanip::perception {
@@ -43,17 +44,19 @@ struct Segmentation {
 /// pixel.
 /// \param[in] cloud organized cloud (height*width points).
 /// \param[in] plane (a, b, c, d) with the normal pointing to the side the objects are on.
+/// \param[in] cancel checked every 2^16 candidate pixels; Cancelled is thrown when it says so.
 Segmentation segment_organized(const OrganizedCloud& cloud, const Plane& plane,
-                               const SegmentationParams& params = {});
+                               const SegmentationParams& params = {}, const CancelCheck& cancel = {});
 /// \brief Same on a (height*width, 3) view of an organized cloud.
 Segmentation segment_organized(const PointsView& points, int width, int height, const Plane& plane,
-                               const SegmentationParams& params = {});
+                               const SegmentationParams& params = {}, const CancelCheck& cancel = {});
 
 /// \brief Unorganized path: PCL Euclidean clustering (pcl::EuclideanClusterExtraction on a kd-tree) of
 /// the points above the plane. If `plane` is all zeros every finite point is a candidate. Objects are
 /// numbered by decreasing size.
 /// \param[in] points (N, 3) float32, metres.
+/// \param[in] cancel checked before and after PCL's clustering (which cannot be stopped inside).
 Segmentation euclidean_clusters(const PointsView& points, const Plane& plane,
-                                const SegmentationParams& params = {});
+                                const SegmentationParams& params = {}, const CancelCheck& cancel = {});
 
 }  // namespace catmanip::perception

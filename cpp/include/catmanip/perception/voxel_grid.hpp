@@ -3,6 +3,7 @@
 /// \brief Voxel-grid down-sampling (one centroid per occupied voxel).
 #pragma once
 
+#include "catmanip/perception/cancel.hpp"
 #include "catmanip/perception/types.hpp"
 
 namespace catmanip::perception {
@@ -19,8 +20,10 @@ struct VoxelGridResult {
 /// \param[in] points (N, 3) float32, metres.
 /// \param[in] colors nullptr, or (N, 3) uint8 RGB averaged per voxel.
 /// \param[in] leaf_size voxel edge, metres, > 0.
+/// \param[in] cancel checked every 2^20 points.
 /// \throws std::invalid_argument when leaf_size is not positive or too small for the cloud's extent
-///         (more than 2^20 voxels along one axis).
-VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, double leaf_size);
+///         (more than 2^20 voxels along one axis); Cancelled when `cancel` says so.
+VoxelGridResult voxel_grid(const PointsView& points, const ColorsView* colors, double leaf_size,
+                           const CancelCheck& cancel = {});
 
 }  // namespace catmanip::perception
