@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from catmanip import CatmanipError
+from catmanip import CatmanipError, InputError
 from catmanip import _native as native_module
 
 native = native_module.native
@@ -434,3 +434,194 @@ def test_cli_segment_pcd_with_an_unknown_first_line(tmp_path):
     )
     assert proc.returncode > 0, proc.returncode
     assert "FOO bar" in proc.stderr and "line 2" in proc.stderr, proc.stderr
+
+
+# --- numbers handed to the wrappers: extremes of every integer and float argument -------------------------
+
+_INTS = {
+    "max_iterations",
+    "seed",
+    "max_samples",
+    "min_points",
+    "max_points",
+    "max_pixel_gap",
+    "bridge_radius",
+}
+_INTS |= {"k", "count", "num_points"}
+_SEED64 = {"random_sampling", "resample fps", "resample random"}  # 64-bit seeds: 2**40 is one
+_EXTREMES: list[object] = [
+    2**40,
+    2**63,
+    2**64,
+    -(2**40),
+    -1,
+    0,
+    1,
+    True,
+    False,
+    5.7,
+    -0.0,
+    1e300,
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    np.int64(2**40),
+    np.float32("nan"),
+    np.uint8(3),
+    np.bool_(True),
+    "3",
+    None,
+    [1],
+    1j,
+]
+
+
+def _wrappers() -> dict[str, tuple[object, list[str]]]:
+    """Each wrapper bound to valid data, and the names of its number arguments."""
+    import catmanip.perception as P
+    from catmanip.io import DEFAULT_INTRINSICS
+
+    rng = np.random.default_rng(0)
+    flat = rng.normal(size=(300, 3)).astype(np.float32)
+    table = np.zeros((30, 40, 3), np.float32)
+    v, u = np.mgrid[0:30, 0:40]
+    table[..., 0], table[..., 1], table[..., 2] = (u - 20) * 0.01, (v - 15) * 0.01, 1.0
+    table[10:20, 10:20, 2] = 0.95  # a box on the table
+    depth = np.full((480, 640), 800, np.uint16)
+    plane = np.array([0.0, 0.0, -1.0, 1.0])
+    scene_fields = [f for f in P.SceneParams.__dataclass_fields__ if f != "plane_axis"]
+    return {
+        "depth_to_cloud": (
+            lambda **kw: P.depth_to_cloud(depth, DEFAULT_INTRINSICS, **kw),
+            ["min_depth", "max_depth"],
+        ),
+        "voxel_grid": (lambda leaf_size=0.05: P.voxel_grid(flat, leaf_size), ["leaf_size"]),
+        "fit_plane": (
+            lambda **kw: P.fit_plane(table, **kw),
+            [
+                "distance_threshold",
+                "max_iterations",
+                "seed",
+                "eps_angle",
+                "min_inlier_fraction",
+                "max_samples",
+            ],
+        ),
+        "fit_plane with axis": (
+            lambda **kw: P.fit_plane(table, axis=(0, 0, 1), **kw),
+            ["eps_angle"],
+        ),
+        "segment_objects": (
+            lambda **kw: P.segment_objects(table, plane, **kw),
+            [
+                "min_height",
+                "max_height",
+                "cluster_tolerance",
+                "min_points",
+                "max_points",
+                "max_extent",
+                "max_depth",
+                "max_pixel_gap",
+                "bridge_radius",
+            ],
+        ),
+        "euclidean_clusters": (
+            lambda **kw: P.euclidean_clusters(flat, **kw),
+            [
+                "min_height",
+                "max_height",
+                "cluster_tolerance",
+                "min_points",
+                "max_points",
+                "max_extent",
+                "max_depth",
+            ],
+        ),
+        "knn": (lambda k=5: P.knn(flat, k), ["k"]),
+        "pca_frame": (
+            lambda **kw: P.pca_frame(flat, **kw),
+            ["up_threshold", "skew_threshold", "view_threshold", "reference_threshold"],
+        ),
+        "farthest_point_sampling": (lambda count=10: P.farthest_point_sampling(flat, count), ["count"]),
+        "random_sampling": (
+            lambda num_points=300, count=10, seed=0: P.random_sampling(num_points, count, seed),
+            ["num_points", "count", "seed"],
+        ),
+        "resample fps": (lambda **kw: P.resample(flat, **{"count": 10, **kw}), ["count", "seed"]),
+        "resample random": (
+            lambda **kw: P.resample(flat, **{"count": 10, "method": "random", **kw}),
+            ["count", "seed"],
+        ),
+        "observe_scene": (lambda **kw: P.observe_scene(table, params=P.SceneParams(**kw)), scene_fields),
+    }
+
+
+def test_wrapper_numbers_are_checked():
+    """Every number argument of every wrapper, given each extreme (2**40, -1, bools, NaN, inf, 5.7, a
+    string, None, ...): the call returns or raises InputError, never a pybind TypeError, an OverflowError
+    or a silently truncated count; what is never valid (a bool, a string, NaN, a fraction for a count, an
+    integer beyond a C int) is an InputError that names the argument."""
+    leaks, silent = [], []
+    outcomes = {"ok": 0, "error": 0}
+    for wrapper, (fn, names) in _wrappers().items():
+        for name in names:
+            for value in _EXTREMES:
+                never_valid = (
+                    isinstance(value, bool | np.bool_ | str | list | complex)
+                    or value is None
+                    or (isinstance(value, float | np.floating) and np.isnan(value))
+                    or (name in _INTS and isinstance(value, float) and not float(value).is_integer())
+                    or (name in _INTS and isinstance(value, int | np.integer) and abs(int(value)) >= 2**40)
+                ) and not (
+                    wrapper in _SEED64
+                    and name == "seed"
+                    and isinstance(value, int | np.integer)
+                    and not isinstance(value, bool)
+                    and 0 <= int(value) < 2**64
+                )
+                try:
+                    fn(**{name: value})
+                except CatmanipError as err:
+                    outcomes["error"] += 1
+                    if never_valid and name not in str(err):
+                        silent.append(f"{wrapper}({name}={value!r}): message does not name it: {err}")
+                except Exception as err:  # any other exception is the finding
+                    leaks.append(f"{wrapper}({name}={value!r}): {type(err).__name__}: {err}")
+                else:
+                    outcomes["ok"] += 1
+                    if never_valid:
+                        silent.append(f"{wrapper}({name}={value!r}) was accepted")
+    assert not leaks, "\n".join(leaks[:30])
+    assert not silent, "\n".join(silent[:30])
+    assert outcomes["ok"] > 50 and outcomes["error"] > 500, outcomes
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_fuzz_wrappers_with_random_numbers(seed):
+    """Random combinations of the extremes over all of a wrapper's number arguments at once."""
+    rng = np.random.default_rng(seed)
+    leaks = []
+    for wrapper, (fn, names) in _wrappers().items():
+        for _ in range(25):
+            kwargs = {n: _EXTREMES[int(rng.integers(len(_EXTREMES)))] for n in names if rng.random() < 0.5}
+            try:
+                fn(**kwargs)
+            except CatmanipError:
+                pass
+            except Exception as err:  # any other exception is the finding
+                leaks.append(f"{wrapper}(**{kwargs!r}): {type(err).__name__}: {err}")
+    assert not leaks, "\n".join(leaks[:30])
+
+
+def test_pcd_paths_are_checked(tmp_path):
+    from catmanip.io import read_pcd, write_pcd
+
+    pts = np.zeros((2, 3), np.float32)
+    for bad in (123, None, b"x.pcd", "a\x00b.pcd", 1.5, True):
+        with pytest.raises(InputError, match="path"):
+            read_pcd(bad)
+        with pytest.raises(InputError, match="path"):
+            write_pcd(bad, pts)
+    for fmt in (None, 1, ["ascii"]):
+        with pytest.raises(InputError, match="format"):
+            write_pcd(tmp_path / "x.pcd", pts, format=fmt)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,13 +42,24 @@ class PointCloud:
         return int(self.points.shape[1])
 
 
+def _path(path: object) -> Path:
+    """``path`` as a Path, or InputError for what is not a file name (a number, bytes, a NUL character)."""
+    name = os.fspath(path) if isinstance(path, str | os.PathLike) else None
+    if not isinstance(name, str):
+        raise InputError(f"path: expected a file path (str or os.PathLike), got {type(path).__name__}")
+    if "\x00" in name:
+        raise InputError(f"path: expected a file path, got one with a NUL character: {name!r}")
+    return Path(name)
+
+
 def read_pcd(path: str | Path) -> PointCloud:
     """Reads a PCD file (ascii, binary or binary_compressed; x y z with optional rgb/rgba).
 
     Raises:
         DataFileError: missing, unreadable, truncated or malformed file.
+        InputError: ``path`` is not a file path.
     """
-    path = Path(path)
+    path = _path(path)
     if not path.is_file():
         raise DataFileError(f"PCD file '{path}' does not exist")
     try:
@@ -75,7 +87,8 @@ def write_pcd(
         colors: None or uint8 RGB with one row per point; written as XYZRGBA with alpha 255.
         format: One of ``ascii``, ``binary``, ``binary_compressed``.
     """
-    if format not in PCD_FORMATS:
+    path = _path(path)
+    if not isinstance(format, str) or format not in PCD_FORMATS:
         raise InputError(f"format: expected one of {PCD_FORMATS}, got {format!r}")
     try:
         native.write_pcd(str(path), points, colors, format)

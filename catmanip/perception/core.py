@@ -12,6 +12,10 @@ import numpy as np
 from catmanip._native import native
 from catmanip.exceptions import InputError
 from catmanip.io.camera import CameraIntrinsics
+from catmanip.perception._args import INT_MAX, integer, real
+
+#: Largest ``count`` the samplers accept (the core's kMaxSampleCount, 2^28).
+MAX_SAMPLE_COUNT = 2**28
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -22,7 +26,10 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 def _vector3(v: object, name: str) -> np.ndarray | None:
     if v is None:
         return None
-    a = np.asarray(v, dtype=np.float64)
+    try:
+        a = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a finite non-zero 3-vector, got {v!r}") from None
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) < 1e-12:
         raise InputError(f"{name}: expected a finite non-zero 3-vector, got {v!r}")
     return a
@@ -45,10 +52,12 @@ def depth_to_cloud(
     """
     if not isinstance(intrinsics, CameraIntrinsics):
         raise InputError(f"intrinsics: expected a CameraIntrinsics, got {type(intrinsics).__name__}")
+    min_depth = real(min_depth, "min_depth", low=0.0, unit="metres")
+    max_depth = real(max_depth, "max_depth", low=min_depth, low_open=True, finite=False, unit="metres")
     scale = intrinsics.depth_scale if isinstance(depth, np.ndarray) and depth.dtype == np.uint16 else 1.0
     k = intrinsics
     return native.depth_to_cloud(
-        depth, k.width, k.height, k.fx, k.fy, k.cx, k.cy, scale, float(min_depth), min(float(max_depth), 1e9)
+        depth, k.width, k.height, k.fx, k.fy, k.cx, k.cy, scale, min_depth, min(max_depth, 1e9)
     )
 
 
@@ -70,7 +79,9 @@ def voxel_grid(points: np.ndarray, leaf_size: float, colors: np.ndarray | None =
     Returns:
         Points and colours in the order in which each voxel's first point appears.
     """
-    pts, cols = native.voxel_grid(points, colors, float(leaf_size))
+    pts, cols = native.voxel_grid(
+        points, colors, real(leaf_size, "leaf_size", low=0.0, low_open=True, unit="metres")
+    )
     return VoxelGridResult(pts, cols)
 
 
@@ -110,15 +121,20 @@ def _plane_params(
     max_samples: int,
 ) -> native.PlaneFitParams:
     p = native.PlaneFitParams()
-    p.distance_threshold = float(distance_threshold)
-    p.max_iterations = int(max_iterations)
-    if not 0 <= int(seed) < 2**32:
-        raise InputError(f"seed: expected 0 <= seed < 2**32, got {seed}")
-    p.seed = int(seed)
+    p.distance_threshold = real(
+        distance_threshold, "distance_threshold", low=0.0, low_open=True, unit="metres"
+    )
+    p.max_iterations = integer(max_iterations, "max_iterations", 1, INT_MAX)
+    p.seed = integer(seed, "seed", 0, 2**32 - 1)
     p.axis = _vector3(axis, "axis")
-    p.eps_angle = float(eps_angle)
-    p.min_inlier_fraction = float(min_inlier_fraction)
-    p.max_samples = int(max_samples)
+    # the angle matters only with an axis (and is checked only then, as before)
+    p.eps_angle = (
+        real(eps_angle, "eps_angle", low=0.0, low_open=True, high=math.pi / 2, unit="radians")
+        if axis is not None
+        else real(eps_angle, "eps_angle", finite=False)
+    )
+    p.min_inlier_fraction = real(min_inlier_fraction, "min_inlier_fraction", low=0.0, high=1.0)
+    p.max_samples = integer(max_samples, "max_samples", 3, INT_MAX)
     return p
 
 
@@ -171,18 +187,17 @@ def _segmentation_params(
     bridge_radius: int = 6,
 ) -> native.SegmentationParams:
     p = native.SegmentationParams()
-    p.min_height = float(min_height)
-    p.max_height = float(max_height)
-    p.cluster_tolerance = float(cluster_tolerance)
-    for name, value in (("min_points", min_points), ("max_points", max_points)):
-        if not 0 < int(value) < 2**31:
-            raise InputError(f"{name}: expected a positive count below 2**31, got {value}")
-    p.min_points = int(min_points)
-    p.max_points = int(max_points)
-    p.max_extent = float(max_extent)
-    p.max_depth = float(max_depth)
-    p.max_pixel_gap = int(max_pixel_gap)
-    p.bridge_radius = int(bridge_radius)
+    p.min_height = real(min_height, "min_height", unit="metres")
+    p.max_height = real(
+        max_height, "max_height", low=p.min_height, low_open=True, unit="metres (above min_height)"
+    )
+    p.cluster_tolerance = real(cluster_tolerance, "cluster_tolerance", low=0.0, low_open=True, unit="metres")
+    p.min_points = integer(min_points, "min_points", 1, INT_MAX)
+    p.max_points = integer(max_points, "max_points", p.min_points, INT_MAX)
+    p.max_extent = real(max_extent, "max_extent", low=0.0, low_open=True, finite=False, unit="metres")
+    p.max_depth = real(max_depth, "max_depth", low=0.0, low_open=True, finite=False, unit="metres")
+    p.max_pixel_gap = integer(max_pixel_gap, "max_pixel_gap", 1, 4)
+    p.bridge_radius = integer(bridge_radius, "bridge_radius", 0, 16)
     return p
 
 
@@ -191,7 +206,10 @@ def _plane_array(plane: PlaneFit | np.ndarray | None) -> np.ndarray | None:
         return None
     if isinstance(plane, PlaneFit):
         return np.asarray(plane.coefficients, dtype=np.float64)
-    a = np.asarray(plane, dtype=np.float64)
+    try:
+        a = np.asarray(plane, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"plane: expected (a, b, c, d) of shape (4,), got {type(plane).__name__}") from None
     if a.shape != (4,):
         raise InputError(f"plane: expected (a, b, c, d) of shape (4,), got shape {a.shape}")
     return a
@@ -272,8 +290,9 @@ def euclidean_clusters(
         (N,) int32 labels (-1 = none) numbered by decreasing cluster size, and the number of clusters.
     """
     params = _segmentation_params(
-        min_height, max_height, cluster_tolerance, min_points, max_points, min(max_extent, 1e30), max_depth
+        min_height, max_height, cluster_tolerance, min_points, max_points, max_extent, max_depth
     )
+    params.max_extent = min(params.max_extent, 1e30)
     labels, count = native.euclidean_clusters(points, _plane_array(plane), params)
     return labels, int(count)
 
@@ -301,10 +320,9 @@ def knn(
         queries: (Q, 3) float32, finite, or None for the reference points themselves.
         exclude_self: Only without ``queries``: leave each point out of its own neighbours.
     """
-    if isinstance(k, bool) or not isinstance(k, int | np.integer):
-        raise InputError(f"k: expected an integer, got {k!r}")
-    if not -(2**31) < int(k) < 2**31:
-        raise InputError(f"k: expected 1 <= k <= number of points, got {k}")
+    k = integer(k, "k", 1, INT_MAX)  # at most the number of points, which the core checks
+    if not isinstance(exclude_self, bool | np.bool_):
+        raise InputError(f"exclude_self: expected True or False, got {exclude_self!r}")
     if queries is None:
         idx, d2 = native.knn_self(reference, int(k), bool(exclude_self))
     else:
@@ -354,7 +372,12 @@ def _pca_params(
     p = native.PcaParams()
     p.up = _vector3(up, "up")
     if reference_axes is not None:
-        R = np.asarray(reference_axes, dtype=np.float64)
+        try:
+            R = np.asarray(reference_axes, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"reference_axes: expected a (3, 3) rotation or a (4, 4) pose, got {type(reference_axes).__name__}"
+            ) from None
         if R.shape == (4, 4):
             R = R[:3, :3]
         if R.shape != (3, 3) or not np.all(np.isfinite(R)):
@@ -362,10 +385,10 @@ def _pca_params(
                 f"reference_axes: expected a (3, 3) rotation or a (4, 4) pose, got shape {R.shape}"
             )
         p.reference_axes = R
-    p.reference_threshold = float(reference_threshold)
-    p.skew_threshold = float(skew_threshold)
-    p.up_threshold = float(up_threshold)
-    p.view_threshold = float(view_threshold)
+    p.reference_threshold = real(reference_threshold, "reference_threshold", low=0.0, low_open=True, high=1.0)
+    p.skew_threshold = real(skew_threshold, "skew_threshold", low=0.0, low_open=True, finite=False)
+    p.up_threshold = real(up_threshold, "up_threshold", low=0.0, low_open=True, high=1.0)
+    p.view_threshold = real(view_threshold, "view_threshold", low=0.0, low_open=True, high=1.0)
     return p
 
 
@@ -427,15 +450,17 @@ def farthest_point_sampling(points: np.ndarray, count: int) -> np.ndarray:
     Returns:
         (count,) int64 indices into ``points``.
     """
-    return native.farthest_point_sampling(points, int(count))
+    return native.farthest_point_sampling(points, integer(count, "count", 1, MAX_SAMPLE_COUNT))
 
 
 def random_sampling(num_points: int, count: int, seed: int) -> np.ndarray:
     """Seeded uniform sampling of ``count`` indices from ``range(num_points)``, without replacement (with
     replacement only for the part beyond ``num_points``). Returns (count,) int64."""
-    if not 0 <= int(seed) < 2**64:
-        raise InputError(f"seed: expected 0 <= seed < 2**64, got {seed}")
-    return native.random_sampling(int(num_points), int(count), int(seed))
+    return native.random_sampling(
+        integer(num_points, "num_points", 1, 2**31),
+        integer(count, "count", 1, MAX_SAMPLE_COUNT),
+        integer(seed, "seed", 0, 2**64 - 1),
+    )
 
 
 def resample(
@@ -445,6 +470,7 @@ def resample(
 
     ``method`` is ``"fps"`` (farthest point sampling, deterministic) or ``"random"`` (seeded).
     """
+    seed = integer(seed, "seed", 0, 2**64 - 1)
     if method == "fps":
         idx = farthest_point_sampling(points, count)
     elif method == "random":
