@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import catmanip.perception as P
-from catmanip import InputError, PerceptionError
+from catmanip import CatmanipError, InputError, PerceptionError
 from catmanip._geometry import look_at
 from catmanip.io import DEFAULT_INTRINSICS, CameraIntrinsics, RGBDFrame
 from catmanip.testing import synthetic
@@ -596,6 +596,74 @@ def test_empty_clouds():
     assert res.points.shape == (0, 3)
     labels, count = P.euclidean_clusters(empty)
     assert labels.shape == (0,) and count == 0
+
+
+def _says_what_came(message: str) -> None:
+    """A message must not contradict itself: "expected 0 points, got 0", "expected (3, 3), got (3, 3)"."""
+    import re
+
+    same = re.search(r"expected (?:width\*height = )?(\S+) points, got (\S+)\b", message)
+    assert not (same and same.group(1) == same.group(2)), message
+
+
+def test_messages_do_not_contradict_themselves(tmp_path):
+    from catmanip.io import write_pcd
+
+    for empty in (np.zeros((0, 3), np.float32), np.zeros((0, 5, 3), np.float32)):
+        with pytest.raises(InputError, match="at least one point, got an empty one") as err:
+            P.observe_scene(empty)
+        _says_what_came(str(err.value))
+    with pytest.raises(CatmanipError, match="at least one point, got an empty one") as err:
+        write_pcd(tmp_path / "e.pcd", np.zeros((0, 3), np.float32))
+    _says_what_came(str(err.value))
+    with pytest.raises(InputError, match="at least 1x1 pixels, got 0x5") as err:
+        P.segment_objects(np.zeros((5, 0, 3), np.float32), np.array([0, 0, -1, 1.0]))
+    # NaN reference axes: the shape is right, the entries are not
+    pts = box_surface((0.2, 0.1, 0.05)).astype(np.float32)
+    pose = np.eye(4)
+    pose[0, 1] = np.inf
+    for bad in (np.full((3, 3), np.nan), pose):
+        with pytest.raises(InputError, match="finite entries, got NaN or inf") as err:
+            P.pca_frame(pts, reference_axes=bad)
+        assert "got shape" not in str(err.value)
+    with pytest.raises(InputError, match=r"got shape \(2, 3\)"):
+        P.pca_frame(pts, reference_axes=np.eye(3)[:2])
+
+
+def test_counts_are_never_truncated():
+    pts = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
+    with pytest.raises(InputError, match=r"count: expected an integer from 1 to 268435456, got 5.7"):
+        P.farthest_point_sampling(pts, 5.7)
+    with pytest.raises(InputError, match="count"):
+        P.resample(pts, 5.7)
+    with pytest.raises(InputError, match="count"):
+        P.random_sampling(50, 5.5, 0)
+    np.testing.assert_array_equal(P.farthest_point_sampling(pts, 5.0), P.farthest_point_sampling(pts, 5))
+
+
+def test_segment_objects_refuses_the_zero_plane():
+    """Both paths (organized and not) need a plane with a unit normal; (0, 0, 0, 0) used to mean "no plane"
+    to the unorganized one, every point a candidate."""
+    cloud = plane_cloud([0, 0, 1], -1.0, n=400)
+    for pts in (cloud, cloud.reshape(20, 20, 3)):
+        for plane in (np.zeros(4), np.array([0, 0, 0, 1.0]), np.array([np.nan, 0, 1, 0])):
+            with pytest.raises(InputError, match="unit normal"):
+                P.segment_objects(pts, plane)
+        with pytest.raises(InputError, match="got None"):
+            P.segment_objects(pts, None)
+    with pytest.raises(InputError, match="pass plane=None for no plane"):
+        P.euclidean_clusters(cloud, np.zeros(4))
+    labels, _ = P.euclidean_clusters(cloud, None, min_points=10, cluster_tolerance=0.2)  # all are candidates
+    assert (labels >= 0).any()
+
+
+def test_random_resampling_refuses_nan_points():
+    pts = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
+    pts[7] = np.nan
+    for method in ("random", "fps"):
+        with pytest.raises(InputError, match="finite"):
+            P.resample(pts, 10, method=method)
+    assert np.isfinite(P.resample(pts[8:], 10, method="random")).all()
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.3, 1.1])

@@ -201,9 +201,9 @@ def _segmentation_params(
     return p
 
 
-def _plane_array(plane: PlaneFit | np.ndarray | None) -> np.ndarray | None:
-    if plane is None:
-        return None
+def _plane_array(plane: PlaneFit | np.ndarray, none_is: str = "") -> np.ndarray:
+    """(4,) float64 coefficients with a finite unit normal; ``none_is`` names what None means where it is
+    allowed (in the message for a zero plane)."""
     if isinstance(plane, PlaneFit):
         return np.asarray(plane.coefficients, dtype=np.float64)
     try:
@@ -212,6 +212,11 @@ def _plane_array(plane: PlaneFit | np.ndarray | None) -> np.ndarray | None:
         raise InputError(f"plane: expected (a, b, c, d) of shape (4,), got {type(plane).__name__}") from None
     if a.shape != (4,):
         raise InputError(f"plane: expected (a, b, c, d) of shape (4,), got shape {a.shape}")
+    if not np.all(np.isfinite(a)) or abs(float(np.linalg.norm(a[:3])) - 1.0) > 1e-3:
+        hint = f"; pass plane=None for {none_is}" if none_is and not np.any(a[:3]) else ""
+        raise InputError(
+            f"plane: expected (a, b, c, d) with a finite unit normal (a, b, c), got {tuple(a.tolist())}{hint}"
+        )
     return a
 
 
@@ -264,6 +269,8 @@ def segment_objects(
         max_pixel_gap,
         bridge_radius,
     )
+    if plane is None:
+        raise InputError("plane: expected the support plane (a PlaneFit or (a, b, c, d)), got None")
     plane_arr = _plane_array(plane)
     if isinstance(points, np.ndarray) and points.ndim == 3:
         labels, count = native.segment_organized(points, plane_arr, params)
@@ -293,7 +300,8 @@ def euclidean_clusters(
         min_height, max_height, cluster_tolerance, min_points, max_points, max_extent, max_depth
     )
     params.max_extent = min(params.max_extent, 1e30)
-    labels, count = native.euclidean_clusters(points, _plane_array(plane), params)
+    plane_arr = None if plane is None else _plane_array(plane, none_is="no plane (every point a candidate)")
+    labels, count = native.euclidean_clusters(points, plane_arr, params)
     return labels, int(count)
 
 
@@ -380,10 +388,12 @@ def _pca_params(
             ) from None
         if R.shape == (4, 4):
             R = R[:3, :3]
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        if R.shape != (3, 3):
             raise InputError(
                 f"reference_axes: expected a (3, 3) rotation or a (4, 4) pose, got shape {R.shape}"
             )
+        if not np.all(np.isfinite(R)):
+            raise InputError(f"reference_axes: expected finite entries, got NaN or inf in {R.tolist()}")
         p.reference_axes = R
     p.reference_threshold = real(reference_threshold, "reference_threshold", low=0.0, low_open=True, high=1.0)
     p.skew_threshold = real(skew_threshold, "skew_threshold", low=0.0, low_open=True, finite=False)
@@ -483,6 +493,12 @@ def resample(
             raise InputError("points: expected a (N, 3) float32 array")
         if points.shape[0] == 0:
             raise InputError("points: expected at least 1 point, got 0")
+        bad = np.flatnonzero(~np.isfinite(points).all(axis=1))
+        if bad.size:
+            raise InputError(
+                f"points: expected finite points, got a non-finite value in row {int(bad[0])} "
+                f"({bad.size} such rows); drop NaN points first"
+            )
         idx = random_sampling(points.shape[0], count, seed)
     else:
         raise InputError(f"method: expected 'fps' or 'random', got {method!r}")

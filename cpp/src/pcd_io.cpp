@@ -475,7 +475,11 @@ void write_pcd(const std::string& path, const OrganizedCloud& cloud, const std::
                                 format + "'");
   }
   const long n = static_cast<long>(cloud.width) * cloud.height;
-  if (cloud.width < 1 || cloud.height < 1 || cloud.points.rows() != n) {
+  if (cloud.width < 1 || cloud.height < 1) {
+    throw std::invalid_argument("write_pcd: expected a cloud of at least one point, got an empty one (" +
+                                std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + ")");
+  }
+  if (cloud.points.rows() != n) {
     throw std::invalid_argument("write_pcd: expected width*height = " + std::to_string(n) + " points, got " +
                                 std::to_string(cloud.points.rows()));
   }

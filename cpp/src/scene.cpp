@@ -27,7 +27,11 @@ SceneSegmentation segment_scene(const PointsView& pts, int width, int height, co
                                 const CancelCheck& cancel) {
   const auto t_start = Clock::now();
   const long n = static_cast<long>(width) * height;
-  if (width < 1 || height < 1 || pts.rows() != n) {
+  if (width < 1 || height < 1) {
+    throw std::invalid_argument("segment_scene: expected a cloud of at least one point, got an empty one (" +
+                                std::to_string(width) + "x" + std::to_string(height) + ")");
+  }
+  if (pts.rows() != n) {
     throw std::invalid_argument("segment_scene: expected width*height = " + std::to_string(n) + " points, got " +
                                 std::to_string(pts.rows()));
   }

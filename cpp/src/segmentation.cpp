@@ -108,7 +108,11 @@ Segmentation segment_organized(const PointsView& pts, int width, int height, con
   validate(params);
   check_plane(plane, false);
   const long n = static_cast<long>(width) * height;
-  if (width < 1 || height < 1 || pts.rows() != n) {
+  if (width < 1 || height < 1) {
+    throw std::invalid_argument("segment_organized: expected an organized cloud of at least 1x1 pixels, got " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  }
+  if (pts.rows() != n) {
     throw std::invalid_argument("segment_organized: expected an organized cloud with width*height points, got " +
                                 std::to_string(pts.rows()) + " points for " + std::to_string(width) + "x" +
                                 std::to_string(height));
