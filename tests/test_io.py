@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -130,6 +131,35 @@ def test_png_errors(tmp_path):
         read_rgbd(tmp_path / "small.png", tmp_path / "camera.json")
     with pytest.raises(InputError, match="uint8 array of shape"):
         RGBDFrame(depth=np.zeros((48, 64), np.uint16), intrinsics=K, color=np.zeros((48, 64, 3), np.float32))
+
+
+def test_damaged_png_is_reported_once(tmp_path, capfd):
+    """A PNG with a damaged chunk, a missing IHDR or incomplete image data is refused with its path before
+    OpenCV reads it, so that neither libpng nor OpenCV prints its own lines on stderr."""
+    rng = np.random.default_rng(1)
+    depth = rng.integers(0, 65535, (48, 64), dtype=np.uint16)
+    write_depth_png(tmp_path / "d.png", depth)
+    valid = (tmp_path / "d.png").read_bytes()
+    flipped = bytearray(valid)
+    flipped[len(valid) // 2] ^= 0xFF
+    idat = valid.index(b"IDAT") - 4
+    damaged = {
+        "signature": (valid[:8], "no IEND"),
+        "flipped": (bytes(flipped), "IDAT chunk at byte 33 is damaged: its CRC does not match"),
+        "truncated": (valid[: len(valid) // 2], "IDAT chunk at byte 33 is incomplete"),
+        "no-ihdr": (valid[:8] + valid[idat:], "the first chunk is 'IDAT', not IHDR"),
+        "no-idat": (valid[:idat] + valid[-12:], "image data (IDAT) is missing or incomplete"),
+    }
+    capfd.readouterr()
+    for name, (data, why) in damaged.items():
+        path = tmp_path / f"{name}.png"
+        path.write_bytes(data)
+        for read in (read_depth_png, read_color_png):
+            with pytest.raises(DataFileError, match=re.escape(f"'{path}' is not a readable PNG")) as err:
+                read(path)
+            assert why in str(err.value)
+    assert capfd.readouterr().err == ""
+    np.testing.assert_array_equal(read_depth_png(tmp_path / "d.png"), depth)
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary", "binary_compressed"])

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import struct
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -62,9 +64,59 @@ def _describe(a: object) -> str:
     return type(a).__name__
 
 
+#: The first eight bytes of every PNG file.
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_png(path: Path, what: str) -> None:
+    """Raises DataFileError unless a file that starts as a PNG is a whole one: its chunks complete, their
+    CRCs right, IHDR first, the image data one complete zlib stream, IEND last.
+
+    libpng and OpenCV print their own complaints about a damaged PNG on stderr before ``imread`` returns
+    None; checked here first, a damaged file is reported once, by its path. A file that does not start with
+    the PNG signature is left to OpenCV as before.
+    """
+    data = path.read_bytes()
+    if not data.startswith(PNG_SIGNATURE):
+        return
+
+    def bad(why: str) -> DataFileError:
+        return DataFileError(f"{what} '{path}' is not a readable PNG ({why})")
+
+    pos, stream, first = len(PNG_SIGNATURE), zlib.decompressobj(), True
+    while True:
+        if pos + 12 > len(data):
+            raise bad(f"truncated at byte {len(data)}: no IEND chunk")
+        length, raw_kind = struct.unpack(">I4s", data[pos : pos + 8])
+        kind = raw_kind.decode("latin-1")
+        end = pos + 12 + length
+        if end > len(data):
+            raise bad(f"truncated at byte {len(data)}: the {kind} chunk at byte {pos} is incomplete")
+        body = data[pos + 8 : end - 4]
+        if zlib.crc32(raw_kind + body) != struct.unpack(">I", data[end - 4 : end])[0]:
+            raise bad(f"the {kind} chunk at byte {pos} is damaged: its CRC does not match")
+        if first and kind != "IHDR":
+            raise bad(f"the first chunk is {kind!r}, not IHDR")
+        first = False
+        if kind == "IDAT":
+            try:  # the pixels are discarded as they come (1 MB at a time): only the stream is checked
+                chunk = body
+                while chunk:
+                    stream.decompress(chunk, 1 << 20)
+                    chunk = stream.unconsumed_tail
+            except zlib.error as err:
+                raise bad(f"the image data is damaged ({err})") from None
+        if kind == "IEND":
+            break
+        pos = end
+    if not stream.eof:
+        raise bad("its image data (IDAT) is missing or incomplete")
+
+
 def _read(path: Path, flags: int, what: str) -> np.ndarray:
     if not path.is_file():
         raise DataFileError(f"{what} '{path}' does not exist")
+    _check_png(path, what)
     image = _cv2().imread(str(path), flags)
     if image is None:
         raise DataFileError(f"{what} '{path}' is not a readable PNG (truncated or of another format)")
