@@ -23,7 +23,7 @@ import numpy as np
 
 from catmanip._checks import check_transform
 from catmanip.decision import Decision, decisions_from_truth
-from catmanip.exceptions import InputError
+from catmanip.exceptions import DataFileError, InputError
 from catmanip.io.recording import open_recording
 from catmanip.io.truth import SceneTruth
 from catmanip.perception import SceneObservation, SceneParams, depth_to_cloud, observe_scene
@@ -153,7 +153,10 @@ def plan_recording(
         truth = rec.truth()
         names = match_truth_objects(obs, T_world_camera, truth, frame)
         agents = set(truth.agents)
-        decisions = decisions_from_truth(truth)
+        try:
+            decisions = decisions_from_truth(truth)
+        except DataFileError as err:  # the steps of the scene's truth.json: name the file
+            raise DataFileError(f"'{rec.path / 'truth.json'}': {err}") from None
         tool_kp = truth.object(decisions[1].tool).keypoints
         plan_kw.setdefault("symmetry", task_symmetry(decisions[0].task, tool_kp))
         frames = dict(truth.poses(frame))

@@ -164,7 +164,7 @@ def read_rgbd(
     intrinsics, _ = read_camera_json(camera_path)
     depth = read_depth_png(depth_path)
     color = read_color_png(color_path) if color_path is not None else None
-    intrinsics.check_image(depth.shape, f"depth image '{depth_path}'")
+    intrinsics.check_image(depth.shape, f"depth image '{depth_path}' with camera file '{camera_path}'")
     if color is not None and color.shape[:2] != depth.shape:
         raise InputError(
             f"colour image '{color_path}' is {color.shape[1]}x{color.shape[0]}, depth is "
