@@ -80,6 +80,30 @@ def test_cli_errors_are_clear(tmp_path, capsys):
         main(["nonsense"])
 
 
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["segment", "x.png", "--json="], "argument --json: expected a value, got an empty string"),
+        (["segment", "x.png", "--camera", " "], "argument --camera: expected a value, got an empty string"),
+        (["segment", ""], "argument INPUT: expected a value, got an empty string"),
+        (["plan", "--scene=", "--truth"], "argument --scene: expected a value, got an empty string"),
+        (["demo", "--out="], "argument --out: expected a value, got an empty string"),
+        (["segment", "x.pcd", "--seed=--"], "argument --seed: expected one argument"),
+        (["demo", "--min-points=--"], "argument --min-points: expected one argument"),
+    ],
+)
+def test_empty_values_and_a_lone_double_dash_are_refused(tmp_path, monkeypatch, capsys, args, expected):
+    """An empty value names nothing (it was read as 'not given', or as the current folder) and a value '--'
+    reached the command unconverted as [] (Python 3.11's argparse drops it): both are usage errors."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and expected in err
+    assert not any(tmp_path.iterdir())
+
+
 def test_python_dash_m_and_catmanip_segment_tool(milk_pcd, tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "catmanip", "segment", str(milk_pcd), "--max-depth", "1.4"],

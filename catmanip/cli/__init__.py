@@ -26,7 +26,7 @@ import re
 import sys
 import traceback
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from catmanip.cli import demo, generate, plan, segment
 from catmanip.exceptions import CatmanipError, CheckpointError, InputError
@@ -56,6 +56,18 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {_one_line(message)}; see '{self.prog} --help'\n")
+
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]) -> Any:
+        # An empty value names nothing (``--json ''``, often an unset shell variable): refused, instead of
+        # being read as "not given" or as the current folder. Python 3.11's argparse drops a value ``--``
+        # (``--seed=--``) and passes [] on unconverted: refused too.
+        if action.nargs not in (argparse.PARSER, argparse.REMAINDER):
+            name = "/".join(action.option_strings) or str(action.metavar or action.dest)
+            if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+                self.error(f"argument {name}: expected one argument")
+            if any(not value.strip() for value in arg_strings):
+                self.error(f"argument {name}: expected a value, got an empty string")
+        return super()._get_values(action, arg_strings)
 
 
 def build_parser() -> argparse.ArgumentParser:
