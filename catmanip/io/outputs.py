@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from catmanip._files import finish_atomic_write, ordinary_mode
 from catmanip.exceptions import OutputError
 
 try:
@@ -158,12 +159,6 @@ def is_protected(path: str | os.PathLike[str]) -> bool:
     return any(resolved == b or resolved in b.parents for b in bases)
 
 
-def _ordinary_mode() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 def _fsync_dir(folder: Path) -> None:
     with contextlib.suppress(OSError):
         fd = os.open(folder, os.O_RDONLY)
@@ -186,17 +181,7 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=_TMP_TAG + dest.suffix, dir=dest.parent)
     except OSError as err:
         raise OutputError(f"cannot write '{dest}': {_reason(err)}; check its folder") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _ordinary_mode())
-        os.replace(tmp, dest)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    finish_atomic_write(fd, tmp, dest, text)
     return dest
 
 
@@ -485,7 +470,7 @@ class OutputSet:
         """Finishes every output: the self-staging ones, then the files (flushed, renamed onto their names,
         given an ordinary file mode). Everything was written before the first rename."""
         self._check_open()
-        mode = _ordinary_mode()
+        mode = ordinary_mode()
         done: list[tuple[Path, Path | None]] = []  # (final, hard link to the file it replaced)
         try:
             for tmp, final in self._files:

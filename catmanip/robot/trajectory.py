@@ -9,7 +9,6 @@ preview import it without loading OMPL or toppra.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from catmanip._checks import check_json_numbers
+from catmanip._files import finish_atomic_write
 from catmanip.exceptions import DataFileError, InputError
 
 __all__ = ["MAX_FILE_DT", "JointTrajectory", "sample_times"]
@@ -43,19 +43,7 @@ def _atomic_write(path: str | os.PathLike[str], text: str) -> Path:
     if not dest.parent.is_dir():
         raise InputError(f"{dest}: the folder {dest.parent} does not exist; create it first")
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it an ordinary file's mode
-        os.replace(tmp, dest)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    finish_atomic_write(fd, tmp, dest, text)
     return dest
 
 
