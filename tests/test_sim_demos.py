@@ -228,3 +228,84 @@ def test_user_mesh_takes_a_task_role(tmp_path):
             used.append(truth.success)
             assert bottle.keypoints["opening"] == pytest.approx([0.0, 0.0, 0.2], abs=1e-6)
     assert used and all(used)  # it took the role at least once, and the demonstrations still succeed
+
+
+def _box_obj(path: Path, size: tuple[float, float, float]) -> None:
+    """A closed box of ``size`` (metres, x y z) as an OBJ file, outward faces."""
+    sx, sy, sz = size
+    v = [(x * sx, y * sy, z * sz) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    path.write_text(
+        "".join(f"v {a} {b} {c}\n" for a, b, c in v) + "".join(f"f {' '.join(map(str, f))}\n" for f in faces)
+    )
+
+
+@pytest.fixture
+def user_boxes(tmp_path) -> Path:
+    """OBJECTS.json of two user boxes: 13 x 11 x 9 cm (larger than every procedural box) and 6 x 5 x 4 cm
+    (larger than stacking's small boxes, smaller than its large ones)."""
+    _box_obj(tmp_path / "big.obj", (0.13, 0.11, 0.09))
+    _box_obj(tmp_path / "little.obj", (0.06, 0.05, 0.04))
+    spec = tmp_path / "objects.json"
+    spec.write_text(
+        json.dumps([{"path": "big.obj", "category": "box"}, {"path": "little.obj", "category": "box"}])
+    )
+    return spec
+
+
+def _volumes(objects) -> dict[str, float]:
+    return {o.name: o.params["sx"] * o.params["sy"] * o.params["sz"] for o in objects if o.category == "box"}
+
+
+def test_box_roles_follow_measured_sizes(user_boxes):
+    # A user box takes the small or the large slot at random; the roles follow the measured volumes by the
+    # task's rule, so the 13 x 11 x 9 cm box is never the small box and the 6 x 5 x 4 cm one is the large box
+    # only beside a smaller box.
+    from catmanip.sim.meshio import load_objects_json
+
+    extra = tuple(load_objects_json(user_boxes))
+    for task in ("stack_small_on_large", "stack_large_on_small", "paint"):
+        roles: set[tuple[str, str]] = set()
+        for seed in range(40):
+            setup = demos.sample_scene(task, "train", np.random.default_rng(seed), extra=extra)
+            boxes = [m for m in setup.models if m.category == "box"]
+            volume = {m.name: m.params["sx"] * m.params["sy"] * m.params["sz"] for m in boxes}
+            smallest, largest = min(volume, key=volume.get), max(volume, key=volume.get)
+            assert (setup.tool, setup.target) == tasks.choose_pair(
+                task, {m.name: (m.category, m.params) for m in setup.models}
+            )
+            if task == "stack_small_on_large":
+                assert (setup.tool, setup.target) == (smallest, largest) == ("box_small", "box_large")
+            elif task == "stack_large_on_small":
+                assert (setup.tool, setup.target) == (largest, smallest) == ("box_large", "box_small")
+            else:
+                assert setup.target == largest == "box"
+            roles |= {(m.name, Path(m.source).stem) for m in boxes}
+        if task.startswith("stack"):
+            # Both user boxes took roles, the 6 x 5 x 4 cm one as either; the 13 x 11 x 9 cm one only as large.
+            assert {("box_large", "big"), ("box_large", "little"), ("box_small", "little")} <= roles
+            assert ("box_small", "big") not in roles
+
+
+@pytest.mark.slow
+def test_generated_stacking_with_user_boxes_picks_by_size(user_boxes, tmp_path):
+    # Through catmanip generate --objects: in demonstrations and test scenes the tool of step 2 (the object
+    # grasped in step 1) is the smallest box by volume, the target the largest, and demonstrations succeed.
+    from catmanip.cli import main
+
+    used = 0
+    for split, count in (("train", 4), ("test", 6)):
+        out = tmp_path / split
+        argv = ["generate", "--task", "stack_small_on_large", "--split", split, "--count", str(count)]
+        assert main([*argv, "--seed", "3", "--out", str(out), "--objects", str(user_boxes), "--quiet"]) == 0
+        for item in sorted(out.glob("*_0*")):
+            truth = read_truth(item / "truth.json")
+            volume = _volumes(truth.objects)
+            step1, step2 = truth.steps
+            assert step1.target == step2.tool == min(volume, key=volume.get)
+            assert step2.target == max(volume, key=volume.get)
+            assert volume[step2.target] > 1.15 * volume[step2.tool]
+            if split == "train":
+                assert truth.success
+            used += any(o.source.endswith(".obj") for o in truth.objects if o.category == "box")
+    assert used >= 3  # the user boxes took roles

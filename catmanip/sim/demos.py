@@ -99,42 +99,105 @@ def as_role(model: ObjectModel, category: str) -> ObjectModel:
     return replace(model, category=category, params=params, keypoints=kp)
 
 
+#: Stacking and painting tell boxes apart by volume (:func:`catmanip.tasks.choose_pair`): the box a task
+#: picks as the smallest or the largest is at least this factor smaller or larger than every other box of
+#: the scene, so that measured sizes decide the roles without a near tie.
+VOLUME_RATIO = 1.15
+
+
+def _volume(model: ObjectModel) -> float:
+    p = model.params
+    return float(p.get("sx", 0.0) * p.get("sy", 0.0) * p.get("sz", 0.0))
+
+
+def roles_decidable(task: str, models: list[ObjectModel] | tuple[ObjectModel, ...]) -> bool:
+    """Whether the task's rule picks its boxes among ``models`` without a near tie of volumes.
+
+    Stacking: the smallest and the largest box are each :data:`VOLUME_RATIO` apart from the next one;
+    painting: the largest box from the next one (a single box always is); pouring picks no box by size.
+    """
+    volumes = sorted(_volume(m) for m in models if m.category == "box")
+    if task.startswith("stack"):
+        return len(volumes) >= 2 and (
+            volumes[1] >= VOLUME_RATIO * volumes[0] and volumes[-1] >= VOLUME_RATIO * volumes[-2]
+        )
+    if task == "paint" and len(volumes) >= 2:
+        return volumes[-1] >= VOLUME_RATIO * volumes[-2]
+    return True
+
+
+def name_by_role(task: str, models: list[ObjectModel]) -> tuple[list[ObjectModel], str, str]:
+    """The task-category ``models`` renamed after their measured roles, and the task's (tool, target).
+
+    Tool and target are :func:`catmanip.tasks.choose_pair`'s over these models (boxes compared by the
+    volume of ``sx, sy, sz``), whatever their order or where they came from (procedural or a user mesh).
+    Names: stacking's smallest box ``box_small`` and largest ``box_large``; painting's largest box ``box``;
+    the first brush, bottle or cup (the one the rule picks) its category's name; every other one
+    ``<category>_<k>`` (k = 1, 2, ... per category, in list order).
+
+    Returns:
+        (models in the same order, renamed), tool name, target name.
+    """
+    boxes = sorted((i for i, m in enumerate(models) if m.category == "box"), key=lambda i: _volume(models[i]))
+    fixed: dict[int, str] = {}
+    if task.startswith("stack") and len(boxes) >= 2:
+        fixed = {boxes[0]: "box_small", boxes[-1]: "box_large"}
+    elif boxes:
+        fixed = {boxes[-1]: "box"}
+    seen: dict[str, int] = {}
+    out = []
+    for i, m in enumerate(models):
+        if i in fixed:
+            name = fixed[i]
+        else:
+            k = seen.get(m.category, 1 if m.category == "box" else 0)
+            seen[m.category] = k + 1
+            name = m.category if k == 0 else f"{m.category}_{k}"
+        out.append(replace(m, name=name))
+    tool, target = tasks.choose_pair(task, {m.name: (m.category, dict(m.params)) for m in out})
+    return out, tool, target
+
+
 def task_models(
     task: str, split: str, rng: np.random.Generator, user: tuple[ObjectModel, ...] = ()
 ) -> tuple[list[ObjectModel], str, str]:
-    """The task's own objects for ``split``: (models, tool name, target name). A user mesh of a role's
-    category takes that role with probability 1/2 (see :func:`as_role`)."""
-    models, tool, target = _procedural_task_models(task, split, rng)
+    """The task's own objects for ``split``: (models, tool name, target name).
+
+    A user mesh of a role's category takes that role with probability 1/2 (see :func:`as_role`), each user
+    mesh at most once a scene, unless its measured size would make the task's rule undecidable (a box
+    within :data:`VOLUME_RATIO` of the other box of a stacking scene: see :func:`roles_decidable`). The
+    roles then follow the measured sizes by the task's rule (:func:`name_by_role`): a user box larger than
+    the other box is stacking's large box whichever slot it took.
+    """
+    models = _procedural_task_models(task, split, rng)
+    free = list(user)
     for i, m in enumerate(models):
-        mine = [u for u in user if u.category == m.category]
+        mine = [u for u in free if u.category == m.category]
         if mine and rng.random() < 0.5:
             pick = mine[int(rng.integers(len(mine)))]
-            models[i] = replace(as_role(pick, m.category), name=m.name)
-    return models, tool, target
+            trial = [*models[:i], replace(as_role(pick, m.category), name=m.name), *models[i + 1 :]]
+            if roles_decidable(task, trial):
+                models = trial
+                free.remove(pick)
+    return name_by_role(task, models)
 
 
-def _procedural_task_models(
-    task: str, split: str, rng: np.random.Generator
-) -> tuple[list[ObjectModel], str, str]:
+def _procedural_task_models(task: str, split: str, rng: np.random.Generator) -> list[ObjectModel]:
     tasks.spec(task)
     if task.startswith("stack"):
-        small = sample_object("box", split, rng, name="box_small", size_class="small")
-        large = sample_object("box", split, rng, name="box_large", size_class="large")
-        tool, target = (
-            ("box_small", "box_large") if task == "stack_small_on_large" else ("box_large", "box_small")
-        )
-        return [small, large], tool, target
+        return [
+            sample_object("box", split, rng, name="box_small", size_class="small"),
+            sample_object("box", split, rng, name="box_large", size_class="large"),
+        ]
     if task == "pour":
-        return (
-            [
-                sample_object("bottle", split, rng, name="bottle"),
-                sample_object("cup", split, rng, name="cup"),
-            ],
-            "bottle",
-            "cup",
-        )
-    box = sample_object("box", split, rng, name="box", size_class="large")
-    return [sample_object("brush", split, rng, name="brush"), box], "brush", "box"
+        return [
+            sample_object("bottle", split, rng, name="bottle"),
+            sample_object("cup", split, rng, name="cup"),
+        ]
+    box = sample_object(
+        "box", split, rng, name="box", size_class="large"
+    )  # drawn first, the brush listed first
+    return [sample_object("brush", split, rng, name="brush"), box]
 
 
 def sample_scene(
