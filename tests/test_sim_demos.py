@@ -309,3 +309,78 @@ def test_generated_stacking_with_user_boxes_picks_by_size(user_boxes, tmp_path):
                 assert truth.success
             used += any(o.source.endswith(".obj") for o in truth.objects if o.category == "box")
     assert used >= 3  # the user boxes took roles
+
+
+def _user_brush(folder: Path) -> Path:
+    """OBJECTS.json of a flat user brush: a 12 x 2.2 x 1.5 cm handle and a 5 x 4.5 x 2 cm head off its axis
+    (wider on +y), two closed boxes. It rests on both and settles tilted by about 0.01 degrees about x and y
+    (MuJoCo's soft contacts give way more under the heavier side)."""
+    parts = [(0.0, -0.010, 0.0, 0.12, 0.012, 0.015), (0.12, -0.020, 0.0, 0.17, 0.025, 0.020)]
+    lines, faces = [], []
+    for x0, y0, z0, x1, y1, z1 in parts:
+        base = len(lines)
+        lines += [f"v {x} {y} {z}" for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)]
+        for f in [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]:
+            faces.append("f " + " ".join(str(base + i) for i in f))
+    (folder / "flat_brush.obj").write_text("\n".join(lines + faces) + "\n")
+    spec = folder / "brush.json"
+    spec.write_text(json.dumps([{"path": "flat_brush.obj", "category": "brush", "color": [200, 30, 30]}]))
+    return spec
+
+
+def _rigidity(T) -> float:
+    R = np.asarray(T, float)[:3, :3]
+    return float(np.abs(R.T @ R - np.eye(3)).max())
+
+
+def test_grasp_of_a_tilted_brush_is_a_rotation(tmp_path):
+    # The reproduction: the flat user brush settles a little tilted, and its grasp (closing along the
+    # brush's y, approaching straight down) was |R^T R - I| = 8e-5 off a rotation, which set_mocap_pose and
+    # truth.json's readers refuse.
+    from catmanip._checks import check_transform
+    from catmanip.sim.meshio import load_objects_json
+    from catmanip.sim.world import World
+
+    brush = demos.as_role(load_objects_json(_user_brush(tmp_path))[0], "brush")
+    with World([brush], [np.eye(4)]) as world:
+        world.settle(max_time=1.0)
+        T_brush = world.object_poses()[brush.name]
+    assert _rigidity(T_brush) < 1e-12
+    assert abs(T_brush[2, 1]) > 2e-5  # tilted about its long axis: y is not horizontal
+    G = demos.grasp_pose("paint", brush, T_brush, np.eye(4))
+    check_transform(G, "grasp", tol=1e-9)
+    assert _rigidity(G) < 1e-12 and abs(np.linalg.det(G[:3, :3]) - 1) < 1e-12
+    np.testing.assert_allclose(G[:3, 2], [0.0, 0.0, -1.0], atol=1e-15)  # straight down
+    assert abs(G[2, 0]) < 1e-15 and G[:3, 0] @ T_brush[:3, 1] > np.cos(1e-3)  # closing across the handle
+
+
+@pytest.mark.slow
+def test_demos_and_scenes_with_a_tilted_user_brush_are_written_and_planned(tmp_path, iiwa):
+    # Through catmanip generate --objects: no demonstration is skipped, every pose of truth.json is a
+    # rotation to 1e-9, and a test scene with the user brush plans on its truth.
+    from catmanip.cli import main
+    from catmanip.pipeline import plan_recording
+
+    spec = _user_brush(tmp_path)
+    used = 0
+    for split in ("train", "test"):
+        out = tmp_path / split
+        argv = ["generate", "--task", "paint", "--split", split, "--count", "4", "--seed", "0"]
+        assert main([*argv, "--out", str(out), "--objects", str(spec), "--quiet"]) == 0
+        for item in sorted(out.glob("*_0*")):
+            raw = json.loads((item / "truth.json").read_text())
+            poses = [T for frame in raw["frames"] for T in frame.values()]
+            poses += [s["T_target_tool"] for s in raw["steps"]]
+            assert max(_rigidity(T) for T in poses) < 1e-9, item.name
+            brush = next(o for o in raw["objects"] if o["category"] == "brush")
+            if brush["source"].endswith("flat_brush.obj"):
+                used += 1
+                if split == "train":
+                    assert raw["success"]
+                else:
+                    ps = plan_recording(item, iiwa, seed=0)
+                    assert (ps.plan.tool, ps.plan.target) == (
+                        raw["steps"][1]["tool"],
+                        raw["steps"][1]["target"],
+                    )
+    assert used >= 2  # the user brush took the role in demonstrations and test scenes

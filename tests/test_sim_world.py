@@ -366,6 +366,26 @@ def test_dropped_box_settles_on_the_table() -> None:
     assert T[2, 2] > 0.9999  # upright
 
 
+def test_poses_read_from_physics_are_rotations() -> None:
+    # The integrator's quaternions drift from unit length; object_poses and kinematic_poses turn them into
+    # rotations all the same (the quaternion is normalised before it is converted).
+    from catmanip._checks import check_transform
+    from catmanip.sim.types import KinematicBody
+
+    b = box_model("b", (0.08, 0.06, 0.1))
+    hand = box_model("hand", (0.05, 0.05, 0.03), category="hand")
+    kin = KinematicBody("link", T_world_body=planar_pose(0.3, 0.2, 0.3))
+    with World([b, hand], [planar_pose(), planar_pose(z=0.3)], kinematic_bodies=[kin]) as world:
+        q = np.array([0.9, 0.2, -0.3, 0.1])  # |q| = 0.99: not a unit quaternion
+        world.data.qpos[3:7] = q
+        world.data.mocap_quat[:] = 1.3 * q
+        poses = {**world.object_poses(), **world.kinematic_poses()}
+    for name, T in poses.items():
+        check_transform(T, name, tol=1e-9)
+        assert np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)).max() < 1e-12, name
+        np.testing.assert_allclose(T[:3, :3], poses["b"][:3, :3], atol=1e-12)  # the same rotation for all
+
+
 def test_timestep_and_step() -> None:
     with World([box_model("b", (0.05, 0.05, 0.05))], [planar_pose(z=0.2)]) as world:
         assert world.model.opt.timestep == pytest.approx(0.002)

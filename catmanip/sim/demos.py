@@ -268,7 +268,11 @@ FINGERTIP_CLEARANCE = 0.004
 def grasp_pose(
     task: str, tool: ObjectModel, T_world_tool: np.ndarray, T_world_target: np.ndarray
 ) -> np.ndarray:
-    """The hand pose (grasp frame, see :mod:`catmanip.tasks`) that grasps ``tool`` for ``task``."""
+    """The hand pose (grasp frame, see :mod:`catmanip.tasks`) that grasps ``tool`` for ``task``.
+
+    Built from the tool's pose read back from physics (a rotation) and the world's vertical, each axis made
+    orthogonal to the approach, so that the result is a rigid transform even for a tool that settled tilted.
+    """
     R_tool = T_world_tool[:3, :3]
     if tool.category == "box":
         sx, sy, sz = (tool.params[k] for k in ("sx", "sy", "sz"))
@@ -293,8 +297,12 @@ def grasp_pose(
         handle = T_world_tool[:3, :3] @ np.asarray(tool.keypoints["handle"], float) + T_world_tool[:3, 3]
         # From the top; raised if needed so that the fingertips stay FINGERTIP_CLEARANCE above the table.
         handle[2] = max(handle[2], T_world_tool[2, 3] + FINGERTIP_REACH + FINGERTIP_CLEARANCE)
+        # Closing across the handle: the brush's y made horizontal. A brush at rest is tilted a little (a
+        # user mesh whose mass sits off its axis settles 0.01-0.02 degrees from flat), and its y axis taken
+        # as it is would not be orthogonal to the vertical approach: the grasp would be no rotation.
         z = np.array([0.0, 0.0, -1.0])
-        x = R_tool[:, 1]
+        y_tool = R_tool[:, 1]
+        x = np.array([y_tool[0], y_tool[1], 0.0]) / np.linalg.norm(y_tool[:2])
         return pose(np.column_stack([x, np.cross(z, x), z]), handle)
     raise InputError(f"grasp_pose: no grasp defined for a {tool.category!r}")
 

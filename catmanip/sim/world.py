@@ -402,7 +402,8 @@ class World:
             self.data.mocap_quat[k] = quat
 
     def kinematic_poses(self) -> dict[str, np.ndarray]:
-        """``{name: (4, 4) float64 T_world_body}`` of the kinematic bodies (their mocap poses)."""
+        """``{name: (4, 4) float64 T_world_body}`` of the kinematic bodies (their mocap poses; quaternions
+        normalised, as in :meth:`object_poses`)."""
         return {n: _pose(self.data.mocap_pos[k], self.data.mocap_quat[k]) for n, k in self._kin_mocap.items()}
 
     def kinematic_geom_ids(self) -> np.ndarray:
@@ -481,7 +482,9 @@ class World:
 
         Returns:
             ``{name: (4, 4) float64 T_world_object}`` in instance order, read from the state itself (not
-            from the kinematics of the previous step).
+            from the kinematics of the previous step). The state's quaternions, which the integrator lets
+            drift from unit length, are normalised before they become rotations: ``R`` is orthonormal to
+            rounding (``|R^T R - I|`` about 1e-15).
         """
         out = {}
         for i, m in enumerate(self.models):
