@@ -5,6 +5,7 @@ Demonstrations" does. Reads only colour, depth and intrinsics (never truth.json 
 quality report reads). Not to be confused with :mod:`catmanip.sim.demos`, the simulated demonstrator.
 """
 
+from catmanip.labelling.dataset import read_dataset, read_demo, write_demo
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.types import (
     SCHEMA_VERSION,
@@ -24,4 +25,7 @@ __all__ = [
     "LabellingParams",
     "TrackSummary",
     "open_demo",
+    "read_dataset",
+    "read_demo",
+    "write_demo",
 ]

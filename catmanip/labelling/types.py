@@ -11,11 +11,17 @@ where an object is held, as :mod:`catmanip.tasks` defines it.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from catmanip.exceptions import InputError
+
+#: The most points per object and the largest crop side :class:`LabellingParams` accepts.
+MAX_POINTS = 65536
+MAX_CROP_SIZE = 1024
 #: Version of the dataset folder layout and of the records' fields (:mod:`catmanip.labelling.dataset`).
 SCHEMA_VERSION = 1
 
@@ -158,20 +164,45 @@ class DemoLabels:
 
 @dataclass(frozen=True)
 class LabellingParams:
-    """Settings of :func:`catmanip.labelling.label_demo` (metres, points, pixels).
+    """Settings of :func:`catmanip.labelling.label_demo` (metres, points, pixels), checked when made.
 
     Attributes:
         points: Points per object in the records (farthest point sampling).
         crop_size: Side of the square colour crops in the records, pixels.
         min_height: Perception's height above the support plane below which points belong to it; lower
             than perception's 1 cm default so that a lying brush comes out whole.
-        seed: Seed of the support plane's RANSAC.
+        seed: Seed of the support plane's RANSAC (0..2**32 - 1).
+
+    Raises:
+        InputError: ``points`` outside 1..:data:`MAX_POINTS`, ``crop_size`` outside 1..:data:`MAX_CROP_SIZE`,
+            ``min_height`` not in [0, 0.1) metres, a seed out of range, or a value of another type.
     """
 
     points: int = 1024
     crop_size: int = 64
     min_height: float = 0.005
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name, low, high in (
+            ("points", 1, MAX_POINTS),
+            ("crop_size", 1, MAX_CROP_SIZE),
+            ("seed", 0, 2**32 - 1),
+        ):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, numbers.Integral)
+                or not low <= int(value) <= high
+            ):
+                raise InputError(
+                    f"LabellingParams.{name}: expected an integer in {low}..{high}, got {value!r}"
+                )
+            object.__setattr__(self, name, int(value))
+        h = self.min_height
+        if isinstance(h, bool) or not isinstance(h, numbers.Real) or not 0.0 <= float(h) < 0.1:
+            raise InputError(f"LabellingParams.min_height: expected metres in [0, 0.1), got {h!r}")
+        object.__setattr__(self, "min_height", float(h))
 
     def fingerprint(self) -> dict[str, Any]:
         """The settings that change the records (a re-run with the same fingerprint skips a demo)."""
