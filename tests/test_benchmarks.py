@@ -159,3 +159,20 @@ def test_bench_robot_quick() -> None:
     assert "catmanip 0 colliding samples, 0 limit violations" in text
     m = re.search(r"RESULT execution iiwa14 all: (\d+)/(\d+) reachable scenes succeeded", text)
     assert m and int(m.group(2)) >= 3 and int(m.group(1)) >= int(m.group(2)) - 1, text
+
+
+def test_bench_labelling_quick() -> None:
+    lines = _run("bench_labelling.py")
+    text = "\n".join(lines)
+    found = re.findall(
+        r"RESULT labels (\S+): (\d+)/(\d+) demos labelled, pair accuracy ([\d.]+) over (\d+) steps", text
+    )
+    assert len(found) == 4, text
+    assert all(int(total) == 1 for _, _, total, _, _ in found), text
+    for _, labelled, _, acc, steps in found:
+        assert int(steps) == 2 * int(labelled)
+        assert 0.0 <= float(acc) <= 1.0
+    m = re.search(r"label_demo / observe_scene on every frame = ([\d.]+)x", text)
+    assert m and positive(m.group(1)), text
+    m = re.search(r"RESULT workers: 1 worker ([\d.]+) s, 2 workers ([\d.]+) s, speed-up ([\d.]+)x", text)
+    assert m and float(m.group(1)) > 0 and float(m.group(2)) > 0, text

@@ -23,8 +23,8 @@
    there. A parallel-jaw grasp is the same after a half turn about its approach: of the two, step 1 keeps
    the one whose closing axis points most along the object frame's +x + y/2 + z/4 (a fixed generic
    direction), so that every demo labels the same grasp the same way.
-7. **Records**: the scene at each step's start (step 1: the first frame; step 2: the grasp frame), every
-   object seen resampled to ``points`` points (farthest point sampling) with a square colour crop.
+7. **Records**: the scene at each step's start (step 1: the first frame; step 2: the grasp frame; a tool
+   the grasping hand hides there is recorded as seen at rest, where it still is), every object seen resampled to ``points`` points (farthest point sampling) with a square colour crop.
 
 Only colour, depth and intrinsics are read (through :class:`~catmanip.labelling.DemoSource`).
 """
@@ -359,6 +359,10 @@ def label_demo(
                 continue
             vis = o.visible.get(frame, np.zeros(0, dtype=np.int64))
             sel = np.isin(o.pixels, vis)
+            if o is tool and sel.sum() < MIN_RECORD_PIXELS:
+                # The hand that grasps the tool hides it: the tool is recorded as last seen whole (at rest,
+                # the same place).
+                sel = np.ones(len(o.pixels), dtype=bool)
             entries.append((o.track_id, o.pixels[sel], o.points[sel], o.T_camera_object, o.extents, False))
         objs, ids = [], []
         for tid, pix, pts, T, ext, is_hand in entries:
