@@ -39,17 +39,16 @@ from scipy.spatial import cKDTree
 
 from catmanip.exceptions import CatmanipError, LabellingError
 from catmanip.io.images import RGBDFrame
-from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
+from catmanip.labelling.hand import agent_grasp_frame
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
     VACATED_FRACTION,
     FrameData,
     SceneTracker,
     inverse,
-    motion,
-    register,
     register_agent,
-    register_search,
+    rotation_grid,
+    track_rigid,
     transform,
     voxel_model,
 )
@@ -80,8 +79,8 @@ PAUSE_TRANSLATION = 0.003
 PAUSE_ROTATION = np.radians(1.5)
 #: Tracking works on at most this many points a frame (a regular subsample of the objects' pixels).
 MAX_TRACKING_POINTS = 1500
-#: Rotations tried while carrying, on top of the predictions (radians).
-CARRY_ANGLES: tuple[float, ...] = ()
+#: Rotations from which the carried hand and tool are registered at the end of step 2.
+ROTATIONS = rotation_grid(40, 12)
 #: Segments smaller than this (pixels) are dropped.
 MIN_SEGMENT_PIXELS = 150
 #: Objects with fewer pixels than this in a frame are left out of its record.
@@ -169,6 +168,7 @@ def label_demo(
     tracker: SceneTracker | None = None
     plane = None
     moving_points: list[np.ndarray] = []
+    moving_colors: list[np.ndarray] = []
     image_size = (0, 0)
     first_colors = None
     for index in range(num_frames):
@@ -200,6 +200,7 @@ def label_demo(
         assert tracker is not None
         tracker.step(index, fd, colors.reshape(-1, 3))
         moving_points.append(fd.points[tracker.moving[index]].astype(np.float64))
+        moving_colors.append(colors.reshape(-1, 3)[tracker.moving[index]])
         t3 = time.perf_counter()
         timings["read"] += t1 - t0
         timings["perception"] += t2 - t1
@@ -262,60 +263,53 @@ def label_demo(
         raise LabellingError(f"demo '{demo}', frame {grasp_frame}: the hand is not in view at the grasp")
     hand_model = voxel_model(transform(inverse(G0), hand_points0))
     G_reg, _ = register_agent(hand_model, hand_obs, plane.normal)
-    G_grasp = grasp_frame_with_axes(moving_points[grasp_frame], G_reg[:3, :3])
+    G_grasp = G_reg
     hand_motion = {f: np.eye(4) for f in range(grasp_frame)}
     hand_motion[grasp_frame] = G_grasp @ inverse(G0)
-    # The carry: hand and tool as one rigid body, from the grasp on.
-    tool_visible = tool.visible.get(grasp_frame, tool.pixels)
-    tool_sel = np.isin(tool.pixels, tool_visible)
-    carried0 = np.vstack([moving_points[grasp_frame], tool.points[tool_sel]])
+    # The carry: hand and tool as one rigid body (the hand's points at the grasp, the tool's at rest).
+    carried0 = np.vstack([moving_points[grasp_frame], tool.points])
+    carried_colors0 = np.vstack([moving_colors[grasp_frame], tool.colors])
     centre = carried0.mean(axis=0)
-    carried_model = voxel_model(carried0 - centre)
-    carried_tree = cKDTree(carried_model)
-    C = np.eye(4)
-    C[:3, 3] = centre
-    velocity = np.eye(4)
-    carry = {grasp_frame: C.copy()}  # T_camera_carriedmodel
+    carried_model, carried_colors = voxel_model(carried0 - centre, colors=carried_colors0)
+    C0 = np.eye(4)
+    C0[:3, 3] = centre
+    # 5. The end of step 2: the first pause of the moving part once the tool has been lifted.
     key = None
     lifted = False
-    still_run = None
+    start_height = float(plane.signed_distance(centre))
     for f in range(grasp_frame + 1, num_frames):
-        obs = _subsample(moving_points[f])
-        if len(obs) < 30:
-            break
-        C_new, _ = register_search(
-            carried_model, obs, [velocity @ C, C], tree=carried_tree, angles=CARRY_ANGLES
-        )
-        velocity = C_new @ inverse(C)
-        carry[f] = C_new.copy()
-        t_step, r_step = motion(C, C_new)
-        C = C_new
-        if motion(carry[grasp_frame], C)[0] > LIFT:
-            lifted = True
-        if not lifted:
+        pts = moving_points[f]
+        if len(pts) < 30:
             continue
-        if t_step < PAUSE_TRANSLATION and r_step < PAUSE_ROTATION:
-            still_run = f
-        elif still_run is not None:
-            key = still_run
+        if not lifted:
+            lifted = tool.vacated.get(f, 0.0) > 0.5 and (
+                float(np.nanmedian(plane.signed_distance(pts))) > start_height - 0.02
+            )
+            continue
+        if _still(tracker.moving[f - 1], tracker.moving[f], moving_points[f - 1], pts):
+            key = f
+        elif key is not None:
             break
-    if key is None:
-        key = still_run
     if key is None:
         raise LabellingError(
-            f"demo '{demo}', frame {grasp_frame + 1}: the tracker lost the tool (track {tool.track_id}) "
-            "after the grasp: no pause of the held object found"
+            f"demo '{demo}', frame {grasp_frame + 1}: no pause of the held tool (track {tool.track_id}) "
+            "after the lift: the end of step 2 was not found"
         )
+    followed = track_rigid(
+        carried_model,
+        carried_colors,
+        [_subsample(moving_points[f], colors=moving_colors[f]) for f in range(grasp_frame + 1, key + 1)],
+        C0,
+    )
+    carry = {grasp_frame: C0}
+    for f, (C, _) in zip(range(grasp_frame + 1, key + 1), followed, strict=True):
+        carry[f] = C
 
     def carried(f: int) -> np.ndarray:  # the carried body's motion from the grasp frame to frame f
         g = max(k for k in carry if k <= f)
         return carry[g] @ inverse(carry[grasp_frame])
 
     T_tool_key = carried(key) @ tool.T_camera_object
-    # Refine the tool alone on the points near it (the hand's points fall outside the radii).
-    tool_local = transform(inverse(tool.T_camera_object), tool.points)
-    near = moving_points[key]
-    T_tool_key, _ = register(cKDTree(tool_local), tool_local, near, T_tool_key, radii=(0.01, 0.006, 0.004))
     others = [o for o in objects if o not in hand_parts and o is not tool and o.first_frame <= key]
     if not others:
         raise LabellingError(f"demo '{demo}', frame {key}: no target: no object but the hand and the tool")
@@ -468,9 +462,13 @@ def _still(pix_a: np.ndarray, pix_b: np.ndarray, pts_a: np.ndarray, pts_b: np.nd
     return bool(len(dz) and np.median(dz) < 0.003)
 
 
-def _subsample(points: np.ndarray, count: int = MAX_TRACKING_POINTS) -> np.ndarray:
-    points = points[np.isfinite(points).all(axis=1)]
-    return points[:: max(1, -(-len(points) // count))]
+def _subsample(points: np.ndarray, count: int = MAX_TRACKING_POINTS, *, colors=None):
+    """Finite points, a regular subsample of at most ``count`` (with their colours when given)."""
+    ok = np.isfinite(points).all(axis=1)
+    step = max(1, -(-int(ok.sum()) // count))
+    if colors is None:
+        return points[ok][::step]
+    return points[ok][::step], colors[ok][::step]
 
 
 def _gap(a: np.ndarray, b: np.ndarray) -> float:

@@ -39,6 +39,11 @@ DEPTH_TOLERANCE = 0.012
 VACATED_FRACTION = 0.3
 #: A point within this distance of a model surface is an inlier (metres).
 INLIER_DISTANCE = 0.006
+#: While carried: rotations tried (radians) when the predictions explain less than this share of points.
+CARRY_ANGLES = tuple(np.radians([-40.0, -20.0, 20.0, 40.0]))
+SEARCH_BELOW = 0.7
+#: Largest chromaticity difference of two points of the same surface.
+CHROMA_GATE = 0.06
 #: Radii of ICP's correspondence search, coarse to fine (metres).
 ICP_RADII = (0.03, 0.015, 0.008, 0.005)
 ICP_ITERATIONS = 4
@@ -128,6 +133,57 @@ def register(
     return T, int(np.isfinite(d).sum())
 
 
+def model_normals(model: np.ndarray, k: int = 12) -> np.ndarray:
+    """(M, 3) unit normals of a model's points: the least-variance axis of each point's ``k`` neighbours."""
+    k = min(k, len(model))
+    _, idx = cKDTree(model).query(model, k=k)
+    nb = model[idx] - model[idx].mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", nb, nb)
+    _, vecs = np.linalg.eigh(cov)
+    return vecs[:, :, 0]
+
+
+def register_plane(
+    tree: cKDTree,
+    model: np.ndarray,
+    normals: np.ndarray,
+    observed: np.ndarray,
+    T_init: np.ndarray,
+    radii: tuple[float, ...] = ICP_RADII,
+    iterations: int = ICP_ITERATIONS,
+) -> tuple[np.ndarray, int]:
+    """Point-to-plane ICP (linearized, one small rotation per iteration): like :func:`register`, but each
+    pair costs its distance along the model point's normal, so that partial views slide into place
+    instead of being pulled by the sides the model lacks."""
+    T = T_init.copy()
+    if len(observed) < 6:
+        return T, 0
+    for radius in radii:
+        for _ in range(iterations):
+            local = transform(inverse(T), observed)
+            d, j = tree.query(local, distance_upper_bound=radius)
+            ok = np.isfinite(d)
+            if ok.sum() < 12:
+                break
+            p, q, n = local[ok], model[j[ok]], normals[j[ok]]
+            # find small (w, t) moving the observed points (model frame) onto the model's tangent planes
+            A = np.hstack([np.cross(p, n), n])
+            b = -np.einsum("ij,ij->i", p - q, n)
+            x, *_ = np.linalg.lstsq(A, b, rcond=None)
+            w, t = x[:3], x[3:]
+            angle = float(np.linalg.norm(w))
+            R = _axis_angle(w, angle) if angle > 1e-12 else np.eye(3)
+            D = np.eye(4)
+            D[:3, :3] = R
+            D[:3, 3] = t
+            # local' = D local  =>  observed = T D^-1 local'
+            T = T @ inverse(D)
+            if angle < 2e-3 and np.linalg.norm(t) < 2e-4:
+                break
+    d, _ = tree.query(transform(inverse(T), observed), distance_upper_bound=INLIER_DISTANCE)
+    return T, int(np.isfinite(d).sum())
+
+
 def _rotations_about(centre: np.ndarray, angles: tuple[float, ...]) -> list[np.ndarray]:
     out = []
     for axis in np.eye(3):
@@ -141,12 +197,16 @@ def _rotations_about(centre: np.ndarray, angles: tuple[float, ...]) -> list[np.n
     return out
 
 
-def voxel_model(points: np.ndarray, voxel: float = MODEL_VOXEL) -> np.ndarray:
-    """One point per occupied voxel of edge ``voxel`` (metres): a model for :func:`register`."""
-    points = points[np.isfinite(points).all(axis=1)]
-    keys = np.floor(points / voxel).astype(np.int64)
+def voxel_model(points: np.ndarray, voxel: float = MODEL_VOXEL, *, colors: np.ndarray | None = None):
+    """One point per occupied voxel of edge ``voxel`` (metres): a model for :func:`register` (and the
+    colours of those points when ``colors`` is given)."""
+    ok = np.isfinite(points).all(axis=1)
+    keys = np.floor(points[ok] / voxel).astype(np.int64)
     _, first = np.unique(keys, axis=0, return_index=True)
-    return points[np.sort(first)]
+    first = np.sort(first)
+    if colors is None:
+        return points[ok][first]
+    return points[ok][first], colors[ok][first]
 
 
 def register_search(
@@ -227,6 +287,157 @@ def register_agent(
         if inl > best_n:
             best_T, best_n = T, inl
     return best_T, best_n
+
+
+def rotation_grid(directions: int = 40, rolls: int = 12) -> list[np.ndarray]:
+    """Rotations spread over SO(3): their +z axes on a Fibonacci sphere of ``directions`` points, each with
+    ``rolls`` turns about it."""
+    out = []
+    golden = np.pi * (3.0 - np.sqrt(5.0))
+    for i in range(directions):
+        zc = 1.0 - 2.0 * (i + 0.5) / directions
+        r = np.sqrt(max(0.0, 1.0 - zc * zc))
+        z = np.array([r * np.cos(golden * i), r * np.sin(golden * i), zc])
+        x0 = np.cross([0.0, 0.0, 1.0], z) if abs(zc) < 0.9 else np.cross([0.0, 1.0, 0.0], z)
+        x0 /= np.linalg.norm(x0)
+        for k in range(rolls):
+            x = _axis_angle(z, 2.0 * np.pi * k / rolls) @ x0
+            out.append(np.column_stack([x, np.cross(z, x), z]))
+    return out
+
+
+def chroma(colors: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8 RGB to (N, 3) float chromaticity (r, g, b) / (r + g + b): colour without brightness, so
+    that a face turned away from the light keeps its colour."""
+    c = np.asarray(colors, dtype=np.float64) + 1.0
+    return c / c.sum(axis=1, keepdims=True)
+
+
+def register_global(
+    model: np.ndarray,
+    observed: np.ndarray,
+    rotations: list[np.ndarray],
+    *,
+    model_colors: np.ndarray | None = None,
+    colors: np.ndarray | None = None,
+    extra: list[np.ndarray] | None = None,
+    keep: int = 6,
+) -> tuple[np.ndarray, int]:
+    """Registration wherever the model turned: ICP from each rotation of ``rotations`` (about the model's
+    centroid, placed on the observed centroid) and from each pose of ``extra``; the ``keep`` best on a
+    subsample are refined on all points. With colours (uint8 RGB of the model's and the observed points),
+    starts are ranked by the inliers whose chromaticities agree (within :data:`CHROMA_GATE`), so that a
+    pose that lays the held object's points on the hand's loses. Returns the pose and its inliers."""
+    tree = cKDTree(model)
+    step = max(1, -(-len(observed) // 200))
+    coarse = observed[::step]
+    use_color = model_colors is not None and colors is not None
+    if use_color:
+        assert model_colors is not None and colors is not None
+        model_chroma = chroma(model_colors)
+        obs_chroma = chroma(colors)
+        coarse_chroma = obs_chroma[::step]
+
+    def score(T: np.ndarray, pts: np.ndarray, pts_chroma: np.ndarray | None) -> int:
+        d, j = tree.query(transform(inverse(T), pts), distance_upper_bound=INLIER_DISTANCE)
+        ok = np.isfinite(d)
+        if pts_chroma is not None:
+            jj = np.where(ok, j, 0)
+            ok &= np.linalg.norm(pts_chroma - model_chroma[jj], axis=1) < CHROMA_GATE
+        return int(ok.sum())
+
+    centre = observed.mean(axis=0)
+    model_centre = model.mean(axis=0)
+    starts = list(extra or [])
+    for R in rotations:
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = centre - R @ model_centre
+        starts.append(T)
+    scored = []
+    for T in starts:
+        T, _inl = register(tree, model, coarse, T, radii=(0.03, 0.012), iterations=3)
+        scored.append((score(T, coarse, coarse_chroma if use_color else None), T))
+    scored.sort(key=lambda e: -e[0])
+    best_T, best_n = scored[0][1], -1
+    for _, T in scored[:keep]:
+        T, _ = register(tree, model, observed, T, radii=(0.012, 0.006, 0.004), iterations=4)
+        n = score(T, observed, obs_chroma if use_color else None)
+        if n > best_n:
+            best_T, best_n = T, n
+    return best_T, best_n
+
+
+def track_rigid(
+    model: np.ndarray,
+    model_colors: np.ndarray,
+    frames: list[tuple[np.ndarray, np.ndarray]],
+    T_start: np.ndarray,
+) -> list[tuple[np.ndarray, int]]:
+    """Follows one rigid body through frames: point-to-plane ICP (:func:`register_plane`) from where its
+    last motion would take it and from where it was, and, when neither explains :data:`SEARCH_BELOW` of
+    the points, from rotations of the prediction (:data:`CARRY_ANGLES`); starts are ranked by the inliers
+    whose chromaticities agree. The model takes in each frame's points at the pose found (voxel
+    :data:`MODEL_VOXEL`), so that the sides it turns toward the camera are in it the next time.
+
+    Args:
+        model: (M, 3) points in the body's frame; model_colors: (M, 3) uint8.
+        frames: Per frame, its (N, 3) observed points (camera frame) and (N, 3) uint8 colours.
+        T_start: (4, 4) the body's pose before the first frame.
+
+    Returns:
+        Per frame, the pose found and its inliers.
+    """
+    T, velocity = T_start.copy(), np.eye(4)
+    out = []
+    for obs, cols in frames:
+        if len(obs) < 30:
+            out.append((T.copy(), 0))
+            velocity = np.eye(4)
+            continue
+        tree = cKDTree(model)
+        normals = model_normals(model)
+        model_chroma = chroma(model_colors)
+        obs_chroma = chroma(cols)
+        step = max(1, len(obs) // 200)
+        coarse, coarse_chroma = obs[::step], obs_chroma[::step]
+
+        def score(
+            P: np.ndarray,
+            pts: np.ndarray,
+            ch: np.ndarray,
+            tree: cKDTree = tree,
+            mc: np.ndarray = model_chroma,
+        ) -> int:
+            d, j = tree.query(transform(inverse(P), pts), distance_upper_bound=INLIER_DISTANCE)
+            ok = np.isfinite(d)
+            ok &= np.linalg.norm(ch - mc[np.where(ok, j, 0)], axis=1) < CHROMA_GATE
+            return int(ok.sum())
+
+        predicted = velocity @ T
+        scored = []
+        for start in (predicted, T):
+            P, _ = register_plane(tree, model, normals, coarse, start, radii=(0.03, 0.012), iterations=4)
+            scored.append((score(P, coarse, coarse_chroma), P))
+        if max(e[0] for e in scored) < SEARCH_BELOW * len(coarse):
+            for R in _rotations_about(obs.mean(axis=0), CARRY_ANGLES):
+                P, _ = register_plane(
+                    tree, model, normals, coarse, R @ predicted, radii=(0.03, 0.012), iterations=4
+                )
+                scored.append((score(P, coarse, coarse_chroma), P))
+        scored.sort(key=lambda e: -e[0])
+        best_T, best_n = T, -1
+        for _, P in scored[:3]:
+            P, _ = register_plane(tree, model, normals, obs, P, radii=(0.012, 0.006, 0.004), iterations=6)
+            n = score(P, obs, obs_chroma)
+            if n > best_n:
+                best_T, best_n = P, n
+        velocity, T = best_T @ inverse(T), best_T
+        out.append((T.copy(), best_n))
+        model, model_colors = voxel_model(
+            np.vstack([model, transform(inverse(T), obs)]), colors=np.vstack([model_colors, cols])
+        )
+    return out
 
 
 @dataclass
