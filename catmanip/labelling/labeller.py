@@ -46,7 +46,7 @@ from catmanip.labelling.tracking import (
     FrameData,
     SceneTracker,
     inverse,
-    register_agent,
+    motion,
     rotation_grid,
     track_rigid,
     transform,
@@ -249,23 +249,34 @@ def label_demo(
         raise LabellingError(
             f"demo '{demo}', frame {tool.moved_frame}: an object moved before the hand reached it"
         )
+    # The hand from its first frame to the object's move, followed as a rigid body (its grasp frame is
+    # the model's frame).
+    hand_model, hand_colors = voxel_model(
+        transform(inverse(G0), hand_points0), colors=np.vstack([o.colors for o in hand_parts])
+    )
+    last = min(tool.moved_frame + 1, num_frames - 1)
+    followed = track_rigid(
+        hand_model,
+        hand_colors,
+        [_subsample(moving_points[f], colors=moving_colors[f]) for f in range(first, last + 1)],
+        G0,
+    )
+    hand_frames_tracked = {f: G0 for f in range(first)}
+    for f, (G, _) in zip(range(first, last + 1), followed, strict=True):
+        hand_frames_tracked[f] = G
     # The grasp frame: the hand closes on the object and pauses before the lift: the last frame before
-    # the object's move in which the hand's pixels did not change (within the three frames before), else
-    # the frame before the move.
+    # the object's move in which the hand was still (within the three frames before), else the frame
+    # before the move.
     grasp_frame = tool.moved_frame - 1
-    for f in range(tool.moved_frame - 1, max(first, tool.moved_frame - 4), -1):
-        if _still(tracker.moving[f - 1], tracker.moving[f], moving_points[f - 1], moving_points[f]):
+    for f in range(min(tool.moved_frame, last), max(first, tool.moved_frame - 4), -1):
+        t_step, r_step = motion(hand_frames_tracked[f - 1], hand_frames_tracked[f])
+        if t_step < GRASP_STILL_TRANSLATION and r_step < GRASP_STILL_ROTATION:
             grasp_frame = f
             break
-    # The hand at the grasp: its first-frame points, in its grasp frame, registered wherever it turned.
-    hand_obs = _subsample(moving_points[grasp_frame])
-    if len(hand_obs) < 30:
+    if len(moving_points[grasp_frame]) < 30:
         raise LabellingError(f"demo '{demo}', frame {grasp_frame}: the hand is not in view at the grasp")
-    hand_model = voxel_model(transform(inverse(G0), hand_points0))
-    G_reg, _ = register_agent(hand_model, hand_obs, plane.normal)
-    G_grasp = G_reg
-    hand_motion = {f: np.eye(4) for f in range(grasp_frame)}
-    hand_motion[grasp_frame] = G_grasp @ inverse(G0)
+    G_grasp = hand_frames_tracked[grasp_frame]
+    hand_motion = {f: hand_frames_tracked[f] @ inverse(G0) for f in range(grasp_frame + 1)}
     # The carry: hand and tool as one rigid body (the hand's points at the grasp, the tool's at rest).
     carried0 = np.vstack([moving_points[grasp_frame], tool.points])
     carried_colors0 = np.vstack([moving_colors[grasp_frame], tool.colors])
