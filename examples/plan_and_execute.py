@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Plan a stacking task with the iiwa14 on a simulated test scene and execute it in MuJoCo.
+"""Plan a stacking task with the iiwa14 on a simulated test scene and execute it in MuJoCo: the smallest of
+the scene's four boxes onto the largest.
 
 The collision world comes from the segmented first frame (the table and a hull per observed object); the
 keyposes come from the scene's truth (until learned policies provide them). The plan is written as JSON and
@@ -26,7 +27,7 @@ from catmanip.viz.plan_preview import show_plan  # noqa: E402
 
 
 def main(out: Path) -> int:
-    write_item("stack_small_on_large", "test", 5, 0, out / "scene")
+    write_item("stack_small_on_large", "test", 7, 0, out / "scene")
     robot = load_iiwa14()
     planned = plan_recording(out / "scene", robot, seed=0)
     plan = planned.plan

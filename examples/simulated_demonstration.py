@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """Generate one pouring demonstration in the simulated world, read it back as a recording and segment its
-first frame: the hand, the bottle, the cup and the distractors are all objects.
+first frame: the hand, the bottle, the cup, a second bottle (a same-category object: the demonstrator pours
+from the one the task's rule picks) and the distractors are all objects.
 
 Usage: python examples/simulated_demonstration.py [OUT_DIR]
 """
@@ -20,7 +21,7 @@ from catmanip.perception import observe_scene  # noqa: E402
 from catmanip.sim.demos import write_item  # noqa: E402
 
 TASK = "pour"
-SEED = 7
+SEED = 8
 
 
 def main(out: Path) -> int:

@@ -325,6 +325,8 @@ def test_demo_and_segment_options(demo_frame, tmp_path):
         ("--workers", "-2"),
         ("--distractors", "9"),
         ("--distractors", "-1"),
+        ("--same-category", "5"),
+        ("--same-category", "-1"),
         ("--seed", "-1"),
         ("--seed", "1.5"),
     ],

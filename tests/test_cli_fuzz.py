@@ -403,10 +403,13 @@ def _cases(valid: Path, rng: random.Random) -> list[Case]:
         ("--seed", "nat"),
         ("--workers", "posint"),
         ("--distractors", "nat"),
+        ("--same-category", "nat"),
     ]:
         values = _bad_numbers(kind, rng)
         if option == "--distractors":
             values += ["9", "100"]
+        if option == "--same-category":
+            values += ["5", "100"]
         if option == "--seed":  # any integer >= 0 seeds numpy's generators
             values.remove(str(2**64))
         for value in values:

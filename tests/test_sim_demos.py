@@ -71,7 +71,8 @@ def test_demonstrations_vary_and_are_deterministic(tmp_path):
 
 @pytest.mark.parametrize("task", tasks.TASKS)
 def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
-    assert demos.write_item(task, "test", 2, 0, tmp_path / "s") is None
+    # The scenes this test was written on (no same-category objects; see the test below for them).
+    assert demos.write_item(task, "test", 2, 0, tmp_path / "s", same_category=0) is None
     rec = open_recording(tmp_path / "s")
     truth = rec.truth()
     assert rec.num_frames == 1 and truth.kind == "test_scene" and truth.agent == "gripper"
@@ -140,7 +141,7 @@ def test_user_meshes_join_scenes(tmp_path):
     spec.write_text(
         json.dumps([{"path": "cube.obj", "category": "block", "scale": 0.05, "color": [10, 20, 200]}])
     )
-    res = generate_dataset("pour", "test", 4, 1, tmp_path / "out", objects_json=spec)
+    res = generate_dataset("pour", "test", 4, 1, tmp_path / "out", objects_json=spec, same_category=0)
     assert all(r.ok for r in res)
     sources = [[o.source for o in read_truth(tmp_path / "out" / r.name).objects] for r in res]
     with_cube = [s for s in sources if any(x.endswith("cube.obj") for x in s)]
@@ -148,7 +149,9 @@ def test_user_meshes_join_scenes(tmp_path):
 
 
 def test_masks_match_objects_and_perception(tmp_path):
-    demos.write_item("stack_small_on_large", "test", 4, 0, tmp_path / "s", noise=False, num_distractors=3)
+    demos.write_item(
+        "stack_small_on_large", "test", 4, 0, tmp_path / "s", noise=False, num_distractors=3, same_category=0
+    )
     rec = open_recording(tmp_path / "s")
     truth, mask, frame = rec.truth(), rec.mask(0), rec.frame(0)
     assert mask.shape == (480, 640) and mask.dtype == np.uint16
@@ -384,3 +387,85 @@ def test_demos_and_scenes_with_a_tilted_user_brush_are_written_and_planned(tmp_p
                         raw["steps"][1]["target"],
                     )
     assert used >= 2  # the user brush took the role in demonstrations and test scenes
+
+
+def _own(task: str, models) -> list:
+    spec = tasks.spec(task)
+    return [m for m in models if m.category in (spec.tool_category, spec.target_category)]
+
+
+def _check_same_category_scene(task: str, setup, count: int | None) -> int:
+    """Checks a scene's same-category objects; returns their number."""
+    own = _own(task, setup.models)
+    extras = len(own) - 2
+    assert extras == count if count is not None else 0 <= extras <= 2
+    names = [m.name for m in setup.models]
+    assert len(set(names)) == len(names)
+    # The demonstrator picks by the task's rule among all of them, and the boxes' sizes decide it.
+    assert (setup.tool, setup.target) == tasks.choose_pair(
+        task, {m.name: (m.category, m.params) for m in own}
+    )
+    volumes = sorted(m.params["sx"] * m.params["sy"] * m.params["sz"] for m in own if m.category == "box")
+    if task.startswith("stack"):
+        assert volumes[1] >= 1.15 * volumes[0] and volumes[-1] >= 1.15 * volumes[-2]
+    elif task == "paint" and len(volumes) > 1:
+        assert volumes[-1] >= 1.15 * volumes[-2]
+    # Other sizes and colours than the task's own objects of their category.
+    for m in own[2:]:
+        for first in own[:2]:
+            if first.category == m.category:
+                assert first.params != m.params and first.color != m.color
+    return extras
+
+
+@pytest.mark.parametrize("task", tasks.TASKS)
+def test_same_category_objects_join_scenes(task):
+    seen = set()
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        seen.add(_check_same_category_scene(task, demos.sample_scene(task, "train", rng), None))
+    assert seen == {0, 1, 2}  # the default: 0 to 2 at random
+    for count in range(5):
+        # Paint's brushes take much room: four more objects on a test scene's table rarely fit.
+        for split in ("train", "test") if task != "paint" or count < 3 else ("train",):
+            setup = demos.sample_scene(task, split, np.random.default_rng(count), same_category=count)
+            _check_same_category_scene(task, setup, count)
+    categories = {
+        m.category
+        for seed in range(6)
+        for m in demos.sample_scene(task, "train", np.random.default_rng(seed), same_category=2).models[3:5]
+    }
+    spec = tasks.spec(task)
+    assert {spec.tool_category, spec.target_category} <= categories  # both of the task's categories
+
+
+def test_same_category_is_checked():
+    rng = np.random.default_rng(0)
+    for bad in (5, -1, True, 1.5, "2"):
+        with pytest.raises(InputError, match=r"same_category: expected"):
+            demos.sample_scene("pour", "train", rng, same_category=bad)
+    with pytest.raises(InputError, match=r"--same-category: expected 0\.\.4, got 7"):
+        generate_dataset("pour", "test", 1, 0, "unused", same_category=7)
+
+
+@pytest.mark.slow
+def test_scenes_with_same_category_objects_are_demonstrated_and_planned(tmp_path, iiwa):
+    # N = 2 in demonstrations and test scenes of every task: the hand grasps what the rule picks and the
+    # demonstration succeeds; the test scene plans on its truth (plan_recording, as catmanip plan --truth).
+    from catmanip.pipeline import plan_recording
+
+    for task in tasks.TASKS:
+        assert demos.write_item(task, "train", 5, 0, tmp_path / task / "demo", same_category=2) is True
+        assert demos.write_item(task, "test", 5, 0, tmp_path / task / "scene", same_category=2) is None
+        for item in ("demo", "scene"):
+            truth = read_truth(tmp_path / task / item)
+            own = [
+                o
+                for o in truth.objects
+                if o.category in (tasks.spec(task).tool_category, tasks.spec(task).target_category)
+            ]
+            assert len(own) == 4
+            pair = tasks.choose_pair(task, {o.name: (o.category, dict(o.params)) for o in own})
+            assert (truth.steps[0].target, truth.steps[1].tool, truth.steps[1].target) == (pair[0], *pair)
+        ps = plan_recording(tmp_path / task / "scene", iiwa, seed=0)
+        assert (ps.plan.tool, ps.plan.target) == pair

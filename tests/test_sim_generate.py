@@ -250,6 +250,10 @@ def test_unfinished_run_of_another_request_is_not_resumed(tmp_path):
         generate_dataset(TASK, SPLIT, 3, SEED + 1, out)
     with pytest.raises(OutputError, match="unfinished dataset of another request"):
         generate_dataset(TASK, SPLIT, 3, SEED, out, noise=False)
+    # The number of same-category objects decides the files too: the index records it (default: None).
+    assert json.loads((out / "index.json").read_text())["request"]["same_category"] is None
+    with pytest.raises(OutputError, match="unfinished dataset of another request"):
+        generate_dataset(TASK, SPLIT, 3, SEED, out, same_category=2)
     res = generate_dataset(TASK, SPLIT, 3, SEED + 1, out, overwrite=True)
     assert all(r.ok and not r.kept for r in res)
 

@@ -27,7 +27,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--overwrite", action="store_true", help="replace a dataset folder catmanip wrote (never other files)"
     )
-    p.add_argument("--distractors", type=int, default=None, help="distractors per scene, 0..8 (default 1-5)")
+    p.add_argument(
+        "--distractors",
+        type=int,
+        default=None,
+        help="distractors per scene, 0..8 (default 1-5, fewer with --same-category)",
+    )
+    p.add_argument(
+        "--same-category",
+        type=int,
+        default=None,
+        help="extra objects of the task's own categories per scene, 0..4 (default 0-2)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -56,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
             num_distractors=args.distractors,
             objects_json=args.objects,
             noise=not args.no_noise,
+            same_category=args.same_category,
         )
         results = _generate(args)
     except (KeyboardInterrupt, ImportError) as err:
@@ -115,6 +127,7 @@ def _generate(args: argparse.Namespace) -> list[ItemResult]:
             overwrite=args.overwrite,
             progress=progress,
             num_distractors=args.distractors,
+            same_category=args.same_category,
         )
 
 

@@ -17,6 +17,7 @@ colours and instance ids; the two steps with their tool, target, key frame and k
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -200,6 +201,66 @@ def _procedural_task_models(task: str, split: str, rng: np.random.Generator) -> 
     return [sample_object("brush", split, rng, name="brush"), box]
 
 
+#: Most same-category objects a scene takes, and the range drawn when the number is not given.
+MAX_SAME_CATEGORY = 4
+DEFAULT_SAME_CATEGORY = (0, 2)
+#: Draws of one same-category box before giving up on a size the task's rule can tell apart.
+_SAME_CATEGORY_TRIES = 50
+
+
+def check_same_category(value: object, what: str = "same_category") -> int:
+    """``value`` as a number of same-category objects (an integer in 0..:data:`MAX_SAME_CATEGORY`), or
+    :class:`InputError` naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"{what}: expected an integer in 0..{MAX_SAME_CATEGORY}, got {value!r}")
+    if not 0 <= int(value) <= MAX_SAME_CATEGORY:
+        raise InputError(f"{what}: expected 0..{MAX_SAME_CATEGORY}, got {int(value)}")
+    return int(value)
+
+
+def same_category_models(
+    task: str, split: str, rng: np.random.Generator, models: list[ObjectModel], count: int
+) -> tuple[list[ObjectModel], str, str]:
+    """``models`` (the task's objects) with ``count`` more objects of the task's own categories.
+
+    Each extra takes a category among the task's tool and target categories (boxes for stacking; a bottle
+    or a cup for pouring; a brush or a box for painting) and is sampled for ``split`` with its own size
+    and colour. An extra box is drawn from the boxes of no size class, and drawn again while it would make
+    the task's rule undecidable (within :data:`VOLUME_RATIO` of the smallest or largest box the rule picks:
+    :func:`roles_decidable`). The roles then follow the task's rule over all of them
+    (:func:`name_by_role`): the demonstrator picks stacking's smallest and largest box, painting's largest
+    box, and the first brush, bottle or cup listed (the task's own: the extras come after it).
+
+    Returns:
+        (models, renamed by role), tool name, target name.
+
+    Raises:
+        InputError: no box size the rule can tell apart in :data:`_SAME_CATEGORY_TRIES` draws (user boxes
+            that leave no room between them).
+    """
+    spec = tasks.spec(task)
+    categories = tuple(dict.fromkeys((spec.tool_category, spec.target_category)))
+    out = list(models)
+    for _ in range(count):
+        category = categories[int(rng.integers(len(categories)))] if len(categories) > 1 else categories[0]
+        out.append(_same_category_object(task, category, split, rng, out))
+    return name_by_role(task, out)
+
+
+def _same_category_object(
+    task: str, category: str, split: str, rng: np.random.Generator, models: list[ObjectModel]
+) -> ObjectModel:
+    """One more ``category`` object for a scene of ``models`` (a box the task's rule tells apart from them)."""
+    for _ in range(_SAME_CATEGORY_TRIES):
+        extra = sample_object(category, split, rng, name=f"{category}_extra")
+        if category != "box" or roles_decidable(task, [*models, extra]):
+            return extra
+    raise InputError(
+        f"{task}: no box size that the task's rule tells apart from the scene's boxes (volumes {VOLUME_RATIO}x "
+        f"apart) in {_SAME_CATEGORY_TRIES} draws; use fewer same-category objects (--same-category)"
+    )
+
+
 def sample_scene(
     task: str,
     split: str,
@@ -207,25 +268,85 @@ def sample_scene(
     *,
     extra: tuple[ObjectModel, ...] = (),
     num_distractors: int | None = None,
+    same_category: int | None = None,
     agent: str = "hand",
 ) -> SceneSetup:
-    """A random scene of ``task``: its objects, 1-5 distractors (plus ``extra`` user objects), the agent."""
-    from catmanip.sim.layout import sample_camera, sample_layout
+    """A random scene of ``task``: its objects, same-category objects, distractors, ``extra`` user objects
+    and the agent.
 
+    Args:
+        task: One of :data:`catmanip.tasks.TASKS`.
+        split: ``"train"`` or ``"test"``.
+        rng: The random generator.
+        extra: User objects: those of a task category take roles (:func:`task_models`), the others join
+            as distractors with probability 1/2 each.
+        num_distractors: Distractors (can, ball, bowl, cone), 0..8; default at random, 1 to 5 less the
+            same-category objects beyond the first (at least 1 to 2), so that the scene stays feasible.
+        same_category: Extra objects of the task's own categories (:func:`same_category_models`), 0..4;
+            default 0 to 2 at random. Tool and target are chosen among all of them by the task's rule.
+        agent: ``"hand"`` (demonstrations) or ``"gripper"`` (test scenes).
+
+    A scene that does not fit on the table, or that no camera draw sees whole, drops random distractors
+    (``num_distractors`` None) one by one down to one, then turns its extra paint brushes into boxes, last
+    first, before it gives up.
+
+    Raises:
+        InputError: a bad count, or a scene that cannot be laid out or seen whole.
+    """
+    if same_category is not None:
+        same_category = check_same_category(same_category)
     roles = tuple(m for m in extra if m.category in TASK_CATEGORIES)
     others = [m for m in extra if m.category not in TASK_CATEGORIES]
     models, tool, target = task_models(task, split, rng, roles)
-    n = int(rng.integers(1, 6)) if num_distractors is None else int(num_distractors)
+    if same_category is None:
+        same_category = int(rng.integers(DEFAULT_SAME_CATEGORY[0], DEFAULT_SAME_CATEGORY[1] + 1))
+    if same_category:
+        models, tool, target = same_category_models(task, split, rng, models, same_category)
+    n = int(rng.integers(1, max(3, 6 - same_category))) if num_distractors is None else int(num_distractors)
     if not 0 <= n <= 8:
         raise InputError(f"num_distractors: expected 0..8, got {n}")
+    distractors = []
     for i in range(n):
         category = DISTRACTOR_CATEGORIES[int(rng.integers(len(DISTRACTOR_CATEGORIES)))]
-        models.append(sample_object(category, split, rng, name=f"{category}_{i}"))
-    models.extend(m for m in others if rng.random() < 0.5)  # each joins with probability 1/2
+        distractors.append(sample_object(category, split, rng, name=f"{category}_{i}"))
+    joined = [m for m in others if rng.random() < 0.5]  # each joins with probability 1/2
     agent_model = sample_object("hand", split, rng, name=agent) if agent == "hand" else make_gripper(agent)
     rest = pose(np.diag([1.0, -1.0, -1.0]), np.array([0.32, -0.22, 0.22]))  # at the side, fingers down
-    # A layout and a camera that sees every object (and the agent's rest pose) with a margin: a few
-    # layouts, each with many camera draws, moving the camera back a little after each layout.
+    # A scene that does not fit on the table (or cannot be seen whole) loses its random distractors one by
+    # one, down to one; then an extra paint brush (the largest footprint there is: a second test brush
+    # leaves little room) becomes an extra box.
+    n_task = len(models) - same_category
+    while True:
+        placed = [*models, *distractors, *joined]
+        try:
+            poses, T_world_camera = _lay_out(placed, rest, rng)
+            break
+        except InputError:
+            brushes = [k for k in range(n_task, len(models)) if models[k].category == "brush"]
+            if num_distractors is None and len(distractors) > 1:
+                distractors.pop()
+            elif brushes:
+                kept = [m for k, m in enumerate(models) if k != brushes[-1]]
+                models[brushes[-1]] = _same_category_object(task, "box", split, rng, kept)
+                models, tool, target = name_by_role(task, models)
+            else:
+                raise
+    return SceneSetup(
+        tuple([agent_model, *placed]), tuple([rest, *poses]), T_world_camera, agent, tool, target
+    )
+
+
+def _lay_out(
+    models: list[ObjectModel], rest: np.ndarray, rng: np.random.Generator
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Resting poses of ``models`` and a camera that sees every object (and the agent's rest pose) with a
+    margin: a few layouts, each with many camera draws, moving the camera back a little after each layout.
+
+    Raises:
+        InputError: the objects do not fit on the table, or no camera draw sees them all.
+    """
+    from catmanip.sim.layout import sample_camera, sample_layout
+
     for attempt in range(6):
         poses = sample_layout(models, rng, table_size=LAYOUT_AREA, min_gap=MIN_GAP)
         centre = np.mean([T[:3, 3] for T in poses], axis=0)
@@ -235,14 +356,9 @@ def sample_scene(
         for _ in range(60):
             T_world_camera = sample_camera(rng, target=(centre[0], centre[1], 0.05), distance=distance)
             if _all_visible(T_world_camera, np.array(points)):
-                break
-        else:
-            continue
-        break
-    else:
-        raise InputError("no camera pose sees every object of the scene; use fewer objects (--distractors)")
-    return SceneSetup(
-        tuple([agent_model, *models]), tuple([rest, *poses]), T_world_camera, agent, tool, target
+                return poses, T_world_camera
+    raise InputError(
+        "no camera pose sees every object of the scene; use fewer objects (--distractors, --same-category)"
     )
 
 
@@ -377,8 +493,12 @@ def run_demo(
     noise: bool = True,
     extra: tuple[ObjectModel, ...] = (),
     num_distractors: int | None = None,
+    same_category: int | None = None,
 ) -> dict:
     """Samples a scene of ``task`` and performs it with the hand, recording frames into ``writer``.
+
+    ``extra``, ``num_distractors`` and ``same_category`` are :func:`sample_scene`'s; the hand grasps the
+    tool the task's rule picks among all objects of the task's categories.
 
     Returns:
         The truth dictionary (also written to ``truth.json`` by :func:`write_item`).
@@ -386,7 +506,9 @@ def run_demo(
     from catmanip.sim.world import World
 
     seeds = rng.spawn(3)
-    setup = sample_scene(task, split, seeds[0], extra=extra, num_distractors=num_distractors)
+    setup = sample_scene(
+        task, split, seeds[0], extra=extra, num_distractors=num_distractors, same_category=same_category
+    )
     jitter, noise_rng = seeds[1], (seeds[2] if noise else None)
     by_name = {m.name: m for m in setup.models}
     tool, target = by_name[setup.tool], by_name[setup.target]
@@ -487,12 +609,24 @@ def run_test_scene(
     noise: bool = True,
     extra: tuple[ObjectModel, ...] = (),
     num_distractors: int | None = None,
+    same_category: int | None = None,
 ) -> dict:
-    """A static scene of ``task`` with the robot's gripper and the ideal keyposes of both steps in truth."""
+    """A static scene of ``task`` with the robot's gripper and the ideal keyposes of both steps in truth.
+
+    ``extra``, ``num_distractors`` and ``same_category`` are :func:`sample_scene`'s.
+    """
     from catmanip.sim.world import World
 
     seeds = rng.spawn(3)
-    setup = sample_scene(task, split, seeds[0], extra=extra, agent="gripper", num_distractors=num_distractors)
+    setup = sample_scene(
+        task,
+        split,
+        seeds[0],
+        extra=extra,
+        agent="gripper",
+        num_distractors=num_distractors,
+        same_category=same_category,
+    )
     by_name = {m.name: m for m in setup.models}
     tool, target = by_name[setup.tool], by_name[setup.target]
     world = World(setup.models, setup.poses, T_world_camera=setup.T_world_camera)
@@ -544,10 +678,13 @@ def write_item(
     objects_json: str | Path | None = None,
     overwrite: bool = False,
     num_distractors: int | None = None,
+    same_category: int | None = None,
 ) -> bool | None:
     """Generates item ``index`` of a batch (seed sequence ``(seed, index)``) into ``folder``.
 
-    ``num_distractors`` fixes the number of distractors (0..8; default: 1 to 5 at random).
+    ``num_distractors`` fixes the number of distractors (0..8; default: 1 to 5 at random, fewer with
+    same-category objects), ``same_category`` the number of extra objects of the task's own categories
+    (0..4; default 0 to 2 at random): see :func:`sample_scene`.
 
     Train items are demonstrations (returns whether the demonstration met the task criterion); test items
     are static scenes (returns None).
@@ -563,7 +700,16 @@ def write_item(
     from catmanip.io.camera import write_camera_json
 
     with RecordingWriter(folder, intrinsics, overwrite=overwrite) as writer:  # an error leaves NAME.partial
-        truth = run(task, split, rng, writer, noise=noise, extra=extra, num_distractors=num_distractors)
+        truth = run(
+            task,
+            split,
+            rng,
+            writer,
+            noise=noise,
+            extra=extra,
+            num_distractors=num_distractors,
+            same_category=same_category,
+        )
         # camera.json gets the pose too (the writer was opened before the camera was sampled).
         write_camera_json(
             writer.partial / "camera.json", intrinsics, np.asarray(truth["camera"]["T_world_camera"])

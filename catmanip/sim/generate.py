@@ -86,6 +86,7 @@ class _Request:
     objects: str | None  # resolved path of OBJECTS.json
     objects_sha256: str | None
     distractors: int | None
+    same_category: int | None
 
     def head(self) -> dict[str, Any]:
         return {
@@ -101,6 +102,7 @@ class _Request:
             "objects": self.objects,
             "objects_sha256": self.objects_sha256,
             "distractors": self.distractors,
+            "same_category": self.same_category,
         }
 
     def describe(self) -> str:
@@ -127,6 +129,7 @@ def _request(
     noise: bool,
     num_distractors: int | None,
     objects_json: str | Path | None,
+    same_category: int | None = None,
 ) -> _Request:
     """Checks every option and loads OBJECTS.json (meshes included): nothing is written before this passed."""
     _check(task, split, count, workers)
@@ -134,6 +137,10 @@ def _request(
         raise InputError(f"--seed: expected an integer >= 0, got {seed!r}")
     if num_distractors is not None and not 0 <= num_distractors <= 8:
         raise InputError(f"--distractors: expected 0..8, got {num_distractors}")
+    if same_category is not None:
+        from catmanip.sim.demos import check_same_category
+
+        same_category = check_same_category(same_category, "--same-category")
     objects = digest = None
     if objects_json is not None:
         if not Path(objects_json).is_file():
@@ -143,7 +150,9 @@ def _request(
         load_objects_json(objects_json)  # raises DataFileError for a malformed file or mesh
         objects = str(Path(objects_json).resolve())
         digest = hashlib.sha256(Path(objects_json).read_bytes()).hexdigest()
-    return _Request(task, split, int(count), int(seed), bool(noise), objects, digest, num_distractors)
+    return _Request(
+        task, split, int(count), int(seed), bool(noise), objects, digest, num_distractors, same_category
+    )
 
 
 def _read_index(folder: Path) -> dict[str, Any] | None:
@@ -222,6 +231,7 @@ def check_request(
     num_distractors: int | None = None,
     objects_json: str | Path | None = None,
     noise: bool | None = None,
+    same_category: int | None = None,
 ) -> None:
     """Raises for a request :func:`generate_dataset` would refuse, before any work starts and without writing.
 
@@ -233,7 +243,9 @@ def check_request(
         InputError: A bad option, a missing or malformed OBJECTS.json (DataFileError), or an ``out`` that may
             not be written (OutputError).
     """
-    request = _request(task, split, count, workers, seed, noise is not False, num_distractors, objects_json)
+    request = _request(
+        task, split, count, workers, seed, noise is not False, num_distractors, objects_json, same_category
+    )
     folder = _dataset_folder(out, request).peek()
     _decide(folder, request if noise is not None else None, overwrite)
 
@@ -247,6 +259,7 @@ def _run_item(
     noise: bool,
     objects_json: str | None,
     num_distractors: int | None = None,
+    same_category: int | None = None,
 ) -> ItemResult:
     # Runs in a worker process: the simulator (and MuJoCo's GL backend) is imported here, not in the parent.
     from catmanip.sim import demos
@@ -262,6 +275,7 @@ def _run_item(
             noise=noise,
             objects_json=objects_json,
             num_distractors=num_distractors,
+            same_category=same_category,
         )
     except CatmanipError as err:
         return ItemResult(index, name, False, str(err))
@@ -391,6 +405,7 @@ def generate_dataset(
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
     num_distractors: int | None = None,
+    same_category: int | None = None,
 ) -> list[ItemResult]:
     """Generates ``count`` demonstrations (train) or test scenes (test) of ``task`` into ``out``.
 
@@ -410,7 +425,11 @@ def generate_dataset(
         objects_json: Optional OBJECTS.json of user meshes added to this split's object set.
         overwrite: Replace an existing dataset folder (only after every input was checked).
         progress: Called with (done, count) after each item (and once at the start of a resumed run).
-        num_distractors: Distractors per scene (0..8); default 1 to 5 at random.
+        num_distractors: Distractors per scene (0..8); default 1 to 5 at random (fewer with same-category
+            objects, see :func:`catmanip.sim.demos.sample_scene`).
+        same_category: Extra objects of the task's own categories per scene (0..4: boxes for stacking, bottles
+            or cups for pouring, brushes or boxes for painting, of other sizes and colours; the tool and target
+            follow the task's rule among all of them); default 0 to 2 at random.
 
     Returns:
         One :class:`ItemResult` per item, in index order.
@@ -422,7 +441,7 @@ def generate_dataset(
         KeyboardInterrupt: After Ctrl-C, once the pool is stopped, the unfinished items removed and the index
             written.
     """
-    request = _request(task, split, count, workers, seed, noise, num_distractors, objects_json)
+    request = _request(task, split, count, workers, seed, noise, num_distractors, objects_json, same_category)
     if workers == 1:  # the simulator is loaded before the folder is touched (Ctrl-C while it loads: no trace)
         from catmanip.sim import demos  # noqa: F401
         from catmanip.sim.gl import import_mujoco
@@ -442,7 +461,17 @@ def generate_dataset(
         if progress and results:
             progress(len(results), request.count)
         jobs = [
-            (task, split, request.seed, i, str(out), request.noise, request.objects, num_distractors)
+            (
+                task,
+                split,
+                request.seed,
+                i,
+                str(out),
+                request.noise,
+                request.objects,
+                request.distractors,
+                request.same_category,
+            )
             for i in todo
         ]
         try:
