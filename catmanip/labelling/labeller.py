@@ -42,7 +42,6 @@ from catmanip.io.images import RGBDFrame
 from catmanip.labelling.hand import agent_grasp_frame
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
-    VACATED_FRACTION,
     FrameData,
     SceneTracker,
     inverse,
@@ -67,6 +66,9 @@ HAND_MOTION = 0.02
 #: within this many frames of the first motion.
 FLOATING = 0.03
 HAND_PIECE_FRAMES = 3
+#: A grasped object is lifted: this share of its pixels vacated within LIFT_WINDOW frames of its first move.
+LIFTED_FRACTION = 0.8
+LIFT_WINDOW = 3
 #: An object has been grasped when it left its resting pose by this much (metres) for two frames.
 GRASP_MOTION = 0.01
 #: The hand is still at the grasp when it moves less than this between frames (metres, radians).
@@ -78,7 +80,7 @@ LIFT = 0.03
 PAUSE_TRANSLATION = 0.003
 PAUSE_ROTATION = np.radians(1.5)
 #: Tracking works on at most this many points a frame (a regular subsample of the objects' pixels).
-MAX_TRACKING_POINTS = 1500
+MAX_TRACKING_POINTS = 800
 #: Rotations from which the carried hand and tool are registered at the end of step 2.
 ROTATIONS = rotation_grid(40, 12)
 #: Segments smaller than this (pixels) are dropped.
@@ -232,17 +234,23 @@ def label_demo(
     hand_points0 = np.vstack([o.points for o in hand_parts])
     hand_pixels0 = np.concatenate([o.pixels for o in hand_parts])
     G0 = agent_grasp_frame(hand_points0, plane.normal)
-    # 4. The grasp: the first other object to leave its place, for two frames.
-    tool = None
+    # 4. The grasp: the first other object to leave its place and be lifted off it within a few frames
+    # (more than LIFTED_FRACTION of its pixels vacated: a box the fingers only push stays mostly in place).
+    tool, lift = None, None
     for o in sorted((o for o in moved if o not in hand_parts), key=lambda o: o.moved_frame or 0):
         f = o.moved_frame
         assert f is not None
-        if f + 1 < num_frames and o.vacated.get(f + 1, 0.0) > VACATED_FRACTION and f >= 1:
-            tool = o
+        lifted_at = [
+            g
+            for g in range(f, min(f + LIFT_WINDOW + 1, num_frames))
+            if o.vacated.get(g, 0.0) > LIFTED_FRACTION
+        ]
+        if f >= 1 and lifted_at:
+            tool, lift = o, lifted_at[0]
             break
-    if tool is None or tool.moved_frame is None:
+    if tool is None or tool.moved_frame is None or lift is None:
         raise LabellingError(
-            f"demo '{demo}': the hand never grasped an object (no resting object moved with it, over "
+            f"demo '{demo}': the hand never grasped an object (no resting object was lifted with it, over "
             f"{num_frames} frames)"
         )
     if tool.moved_frame - 1 < first:
@@ -254,7 +262,7 @@ def label_demo(
     hand_model, hand_colors = voxel_model(
         transform(inverse(G0), hand_points0), colors=np.vstack([o.colors for o in hand_parts])
     )
-    last = min(tool.moved_frame + 1, num_frames - 1)
+    last = min(lift + 1, num_frames - 1)
     followed = track_rigid(
         hand_model,
         hand_colors,
@@ -268,7 +276,7 @@ def label_demo(
     # the object's move in which the hand was still (within the three frames before), else the frame
     # before the move.
     grasp_frame = tool.moved_frame - 1
-    for f in range(min(tool.moved_frame, last), max(first, tool.moved_frame - 4), -1):
+    for f in range(min(lift, last), max(first, lift - 4), -1):
         t_step, r_step = motion(hand_frames_tracked[f - 1], hand_frames_tracked[f])
         if t_step < GRASP_STILL_TRANSLATION and r_step < GRASP_STILL_ROTATION:
             grasp_frame = f

@@ -390,14 +390,14 @@ def track_rigid(
     """
     T, velocity = T_start.copy(), np.eye(4)
     out = []
+    tree = cKDTree(model)
+    normals = model_normals(model)
+    model_chroma = chroma(model_colors)
     for obs, cols in frames:
         if len(obs) < 30:
             out.append((T.copy(), 0))
             velocity = np.eye(4)
             continue
-        tree = cKDTree(model)
-        normals = model_normals(model)
-        model_chroma = chroma(model_colors)
         obs_chroma = chroma(cols)
         step = max(1, len(obs) // 200)
         coarse, coarse_chroma = obs[::step], obs_chroma[::step]
@@ -434,9 +434,17 @@ def track_rigid(
                 best_T, best_n = P, n
         velocity, T = best_T @ inverse(T), best_T
         out.append((T.copy(), best_n))
-        model, model_colors = voxel_model(
-            np.vstack([model, transform(inverse(T), obs)]), colors=np.vstack([model_colors, cols])
-        )
+        # Grow the model with the points it does not explain yet.
+        local = transform(inverse(T), obs)
+        d, _ = tree.query(local, distance_upper_bound=MODEL_VOXEL)
+        new = ~np.isfinite(d)
+        if new.sum() >= 10:
+            model, model_colors = voxel_model(
+                np.vstack([model, local[new]]), colors=np.vstack([model_colors, cols[new]])
+            )
+            tree = cKDTree(model)
+            normals = model_normals(model)
+            model_chroma = chroma(model_colors)
     return out
 
 
