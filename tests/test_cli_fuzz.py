@@ -623,6 +623,42 @@ def _cases(valid: Path, rng: random.Random) -> list[Case]:
     add("generate:objects-bad+overwrite", [*gen, "--objects", "OBJECTS.json", "--out", "dataset", "--overwrite"],
         ["OBJECTS.json"], files={"OBJECTS.json": _json([1, 2, 3])}, copies=[("dataset", "dataset")])  # fmt: skip
 
+    # ---- label: refused before any demo is labelled or anything written
+    label = ["label", "scene", "--quiet"]
+    for argv, names in [
+        (["label"], ["DEMOS_DIR", "--out"]),
+        (["label", "scene"], ["--out"]),
+        ([*label, "--out", "out", "--task", "juggle"], ["--task", "juggle"]),
+        ([*label, "--out", "out", "--no-such"], ["--no-such"]),
+    ]:
+        add(f"label:{' '.join(argv[1:])}", argv, names, copies=scene)
+    for option in ("--workers", "--points"):
+        for value in rng.sample(_bad_numbers("posint", rng), 6) + (
+            ["65"] if option == "--workers" else ["70000"]
+        ):
+            add(
+                f"label:{option}={value}",
+                [*label, "--out", "out", f"{option}={value}"],
+                [option],
+                copies=scene,
+            )
+    for out, names in special_out + [(DECOY_DIR, [DECOY_DIR]), (".", ["--out"]), ("dataset", ["dataset"])]:
+        for overwrite in ([], ["--overwrite"]):
+            tag = "+overwrite" if overwrite else ""
+            add(f"label:--out={out}{tag}", [*label, "--out", out, *overwrite], ["--out", *names],
+                copies=[*scene, ("dataset", "dataset")])  # fmt: skip
+    for path, names in [
+        ("missing", ["missing"]),
+        (a_file, [a_file]),
+        (DECOY_DIR, [DECOY_DIR, "thesis.tex"]),
+        ("/dev/null", ["/dev/null"]),
+        ("dataset", ["dataset", "test scenes"]),
+        (".", ["DEMOS_DIR"]),
+        ("", ["DEMOS_DIR"]),
+    ]:
+        add(f"label:DEMOS_DIR={path}", ["label", path, "--out", "out", "--quiet"], ["DEMOS_DIR", *names],
+            copies=[("dataset", "dataset")])  # fmt: skip
+
     # ---- plan: scenes and their files
     for path, names in [
         ("missing", ["missing"]),

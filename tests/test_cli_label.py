@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""catmanip.labelling.batch: which demos a folder holds, the checks before any work, the dataset folder a run
-writes (skips recorded with their reasons, the index after every demo, the quality report), running again
-(kept, relabelled when the settings changed, resumed after an interruption, overwrite) and the worker pool."""
+"""catmanip.labelling.batch and ``catmanip label``: which demos a folder holds, the checks before any work,
+the dataset folder a run writes (skips recorded with their reasons, the index after every demo, the quality
+report), running again (kept, relabelled when the settings changed, resumed after Ctrl-C, --overwrite), the
+worker pool, and the exit statuses (0 when a demo was labelled, 1 when none could be, 2 for bad input)."""
 
 from __future__ import annotations
 
@@ -518,3 +519,164 @@ def test_png_pairs_and_pcds_label_as_their_recording(demos, labelled, tmp_path):
             assert np.array_equal(a.T_target_tool, b.T_target_tool)
             for p, q in zip(a.objects, b.objects, strict=True):
                 assert np.array_equal(p.points, q.points) and np.array_equal(p.crop, q.crop)
+
+
+# ------------------------------------------------------------------------------------------ the command line
+
+
+def _main(args: list[object], capsys) -> subprocess.CompletedProcess:
+    """``catmanip ARGS`` in this process (``catmanip.cli.main``), as a finished process."""
+    from catmanip.cli import main
+
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exit_:  # argparse's usage errors
+        code = int(exit_.code or 0)
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, out, err)
+
+
+def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys):
+    demo = _tiny_recording(tmp_path / "demo")
+    (tmp_path / "a_file").write_text("x")
+    gen = tmp_path / "gen"
+    _tiny_recording(gen / "scene_0000")
+    _generate_index(gen, "pour", ["scene_0000"], split="test")
+    out = tmp_path / "out"
+    for args, code, names in [
+        (["label", demo, "--out", out, "--workers", "0"], 2, ["--workers", "0"]),
+        (["label", demo, "--out", out, "--workers", "65"], 2, ["--workers", "65"]),
+        (["label", demo, "--out", out, "--points", "0"], 2, ["--points", "0"]),
+        (["label", demo, "--out", out, "--points", "100000"], 2, ["--points"]),
+        (["label", demo, "--out", out, "--task", "juggle"], 2, ["--task", "juggle"]),
+        (["label", demo], 2, ["--out"]),
+        (["label", "--out", out], 2, ["DEMOS_DIR"]),
+        (["label", tmp_path / "missing", "--out", out], 2, ["DEMOS_DIR", "missing"]),
+        (["label", tmp_path / "a_file", "--out", out], 2, ["DEMOS_DIR", "a_file"]),
+        (["label", gen, "--out", out], 2, ["DEMOS_DIR", "gen", "test scenes"]),
+        (["label", demo, "--out", tmp_path / "a_file"], 2, ["--out", "a_file"]),
+        (["label", demo, "--out", tmp_path / "a_file" / "sub"], 2, ["--out", "a_file"]),
+        (["label", demo, "--out", demo], 2, ["--out", "demo", "did not write"]),
+        (["label", demo, "--out", "/proc/catmanip-label"], 2, ["--out", "/proc"]),
+    ]:
+        one_line_error(_main(args, capsys), code, *names)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "demo", "gen"]
+    one_line_error(catmanip("label", demo, "--out", out, "--workers", "0", cwd=tmp_path), 2, "--workers")
+
+
+@needs_labeller
+def test_cli_writes_what_label_folder_writes_and_prints_the_tables(demos, labelled, tmp_path):
+    out = tmp_path / "labels"
+    proc = catmanip("label", demos, "--out", out, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    for name in ("demo_0000.npz", "label_quality.json"):
+        assert (out / name).read_bytes() == (labelled[0] / name).read_bytes()
+    assert ds.read_index(out)["demos"] == ds.read_index(labelled[0])["demos"]
+    reason = ds.read_index(out)["demos"][1]["reason"]
+    assert proc.stderr.strip() == f"skipped demo_0001: {reason}"
+    assert (
+        f"{out}: 1 of 2 demos labelled, 1 skipped" in proc.stdout
+        and "      1  unreadable frame" in proc.stdout
+    )
+    assert any(line.split() == ["pour", "1", "2"] for line in proc.stdout.splitlines())
+    assert (
+        "label quality against truth.json" in proc.stdout
+        and f"wrote {out / 'label_quality.json'}" in proc.stdout
+    )
+    again = catmanip("label", demos, "--out", out, "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert "1 of 2 demos labelled (1 kept from an earlier run), 1 skipped" in again.stdout
+
+
+@needs_labeller
+def test_nothing_labelled_is_exit_1_and_overwrite_replaces_only_the_dataset(demos, labelled, tmp_path):
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    shutil.copytree(demos / "demo_0001", broken / "demo_0001")
+    (broken / "notes").mkdir()
+    out = tmp_path / "labels"
+    proc = catmanip("label", broken, "--out", out, "--quiet", "--task", "pour")
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.startswith("skipped demo_0001: demo 'demo_0001', frame 5")
+    assert "0 of 1 demos labelled, 1 skipped" in proc.stdout and "ignored 1: notes" in proc.stdout
+    assert [e["status"] for e in ds.read_index(out)["demos"]] == ["skipped"]
+    assert read_dataset(out) == [] and not (out / "label_quality.json").exists()
+    # --overwrite over a labelled dataset: what it held goes (demo_0000's records too), the user's file stays.
+    out = _copy(labelled, tmp_path / "copy")
+    (out / "my_notes.txt").write_text("the user's")
+    proc = catmanip("label", broken, "--out", out, "--quiet", "--task", "pour", "--overwrite")
+    assert proc.returncode == 1, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["index.json", "my_notes.txt"]
+    assert [e["demo"] for e in ds.read_index(out)["demos"]] == ["demo_0001"]
+    assert (out / "my_notes.txt").read_text() == "the user's"
+
+
+@needs_labeller
+@pytest.mark.slow  # a pool of workers in a child process, interrupted and resumed
+def test_ctrl_c_stops_the_pool_and_the_same_command_resumes(demos, tmp_path):
+    import os
+    import signal
+    import time
+
+    many = tmp_path / "many"
+    many.mkdir()
+    for k in range(4):
+        shutil.copytree(demos / "demo_0000", many / f"take_{k}")
+    out = tmp_path / "labels"
+    argv = [
+        sys.executable,
+        "-m",
+        "catmanip",
+        "label",
+        str(many),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while (dataset_progress(out) or (0, 0))[0] < 1:  # the first demo is done
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "timed out"
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the workers too
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    done, total = dataset_progress(out) or (0, 0)
+    assert total == 4
+    if done < 4:  # the pool may have finished everything between the signal and its arrival
+        assert proc.returncode == 130, stderr
+        lines = stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("catmanip label: interrupted; "), stderr
+        assert (
+            f"{done} of 4 demos are done in '{out}'" in lines[0] and "run the same command again" in lines[0]
+        )
+        index = ds.read_index(out)
+        assert (
+            index["complete"] is False and sum(e["status"] == "pending" for e in index["demos"]) == 4 - done
+        )
+        assert not any(p.name.startswith(".") and p.name.endswith(".tmp") for p in out.iterdir())
+    deadline = time.monotonic() + 10
+    while True:  # no worker is left behind
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < deadline, "worker processes outlived the interrupted run"
+        time.sleep(0.1)
+    again = subprocess.run(argv, capture_output=True, text=True, check=False, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"4 of 4 demos labelled ({done} kept from an earlier run), 0 skipped" in again.stdout
+    first = ds.read_demo(out / "take_0.npz")
+    for k in (1, 2, 3):  # the same demo four times: the same records, whichever worker made them
+        for a, b in zip(ds.read_demo(out / f"take_{k}.npz"), first, strict=True):
+            assert np.array_equal(a.T_target_tool, b.T_target_tool)
+            assert all(np.array_equal(p.points, q.points) for p, q in zip(a.objects, b.objects, strict=True))

@@ -283,7 +283,7 @@ def _read_old(folder: ds.OutputFolder) -> dict[str, dict[str, Any]]:
     except DataFileError as err:
         raise OutputError(
             f"{folder.option}: '{folder.path}' holds a labelled dataset that cannot be resumed ({err}); "
-            f"overwrite it to label it again, or choose another {folder.option}"
+            f"pass --overwrite to label it again, or choose another {folder.option}"
         ) from None
     return {e["demo"]: e for e in index["demos"]}
 
