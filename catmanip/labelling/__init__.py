@@ -6,6 +6,7 @@ quality report reads). Not to be confused with :mod:`catmanip.sim.demos`, the si
 """
 
 from catmanip.labelling.dataset import read_dataset, read_demo, write_demo
+from catmanip.labelling.labeller import label_demo
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.types import (
     SCHEMA_VERSION,
@@ -24,6 +25,7 @@ __all__ = [
     "LabelledStep",
     "LabellingParams",
     "TrackSummary",
+    "label_demo",
     "open_demo",
     "read_dataset",
     "read_demo",
