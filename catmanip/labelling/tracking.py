@@ -42,6 +42,12 @@ INLIER_DISTANCE = 0.006
 #: While carried: rotations tried (radians) when the predictions explain less than this share of points.
 CARRY_ANGLES = tuple(np.radians([-40.0, -20.0, 20.0, 40.0]))
 SEARCH_BELOW = 0.7
+#: Correspondence radii (metres) of the coarse registrations that compare starts.
+COARSE_RADII = (0.05, 0.03, 0.012)
+#: A frame's points join the model only when the pose found explains at least this share of them.
+GROW_ABOVE = 0.0
+#: Weight of the point-to-point pull in :func:`register_plane` (against 1 for point-to-plane).
+POINT_WEIGHT = 0.0
 #: Largest chromaticity difference of two points of the same surface.
 CHROMA_GATE = 0.06
 #: Radii of ICP's correspondence search, coarse to fine (metres).
@@ -166,9 +172,24 @@ def register_plane(
             if ok.sum() < 12:
                 break
             p, q, n = local[ok], model[j[ok]], normals[j[ok]]
-            # find small (w, t) moving the observed points (model frame) onto the model's tangent planes
-            A = np.hstack([np.cross(p, n), n])
-            b = -np.einsum("ij,ij->i", p - q, n)
+            # Find the small motion (w, t) moving the observed points (model frame) onto the model's
+            # tangent planes, with a weak pull toward the points themselves (POINT_WEIGHT) so that a view
+            # of mostly one flat face cannot slide along it.
+            A1 = np.hstack([np.cross(p, n), n])
+            b1 = -np.einsum("ij,ij->i", p - q, n)
+            m = len(p)
+            A2 = np.zeros((3 * m, 6))
+            A2[0::3, 1], A2[0::3, 2] = p[:, 2], -p[:, 1]
+            A2[1::3, 0], A2[1::3, 2] = -p[:, 2], p[:, 0]
+            A2[2::3, 0], A2[2::3, 1] = p[:, 1], -p[:, 0]
+            A2[0::3, 3] = A2[1::3, 4] = A2[2::3, 5] = 1.0
+            b2 = -(p - q).reshape(-1)
+            if POINT_WEIGHT > 0.0:
+                wpt = np.sqrt(POINT_WEIGHT)
+                A = np.vstack([A1, wpt * A2])
+                b = np.concatenate([b1, wpt * b2])
+            else:
+                A, b = A1, b1
             x, *_ = np.linalg.lstsq(A, b, rcond=None)
             w, t = x[:3], x[3:]
             angle = float(np.linalg.norm(w))
@@ -368,6 +389,9 @@ def register_global(
     return best_T, best_n
 
 
+_TRACE: list | None = None
+
+
 def track_rigid(
     model: np.ndarray,
     model_colors: np.ndarray,
@@ -393,6 +417,7 @@ def track_rigid(
     tree = cKDTree(model)
     normals = model_normals(model)
     model_chroma = chroma(model_colors)
+    seen_last = model
     for obs, cols in frames:
         if len(obs) < 30:
             out.append((T.copy(), 0))
@@ -415,9 +440,13 @@ def track_rigid(
             return int(ok.sum())
 
         predicted = velocity @ T
+        # Also from the prediction moved so that the model's points seen last time land on this frame's
+        # centroid (a fast lift or carry outruns the prediction).
+        shifted = predicted.copy()
+        shifted[:3, 3] += obs.mean(axis=0) - transform(predicted, seen_last).mean(axis=0)
         scored = []
-        for start in (predicted, T):
-            P, _ = register_plane(tree, model, normals, coarse, start, radii=(0.03, 0.012), iterations=4)
+        for start in (predicted, T, shifted):
+            P, _ = register_plane(tree, model, normals, coarse, start, radii=COARSE_RADII, iterations=4)
             scored.append((score(P, coarse, coarse_chroma), P))
         if max(e[0] for e in scored) < SEARCH_BELOW * len(coarse):
             for R in _rotations_about(obs.mean(axis=0), CARRY_ANGLES):
@@ -433,12 +462,15 @@ def track_rigid(
             if n > best_n:
                 best_T, best_n = P, n
         velocity, T = best_T @ inverse(T), best_T
+        seen_last = transform(inverse(T), obs)
+        if _TRACE is not None:
+            _TRACE.append((len(obs), best_n, len(scored), [e[0] for e in scored[:4]], len(model)))
         out.append((T.copy(), best_n))
         # Grow the model with the points it does not explain yet.
         local = transform(inverse(T), obs)
         d, _ = tree.query(local, distance_upper_bound=MODEL_VOXEL)
         new = ~np.isfinite(d)
-        if new.sum() >= 10:
+        if new.sum() >= 10 and best_n >= GROW_ABOVE * len(obs):
             model, model_colors = voxel_model(
                 np.vstack([model, local[new]]), colors=np.vstack([model_colors, cols[new]])
             )
