@@ -42,11 +42,11 @@ from catmanip.io.images import RGBDFrame
 from catmanip.labelling.hand import agent_grasp_frame
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
+    VACATED_FRACTION,
     FrameData,
     SceneTracker,
     inverse,
     motion,
-    rotation_grid,
     track_rigid,
     transform,
     voxel_model,
@@ -62,9 +62,8 @@ from catmanip.perception import depth_to_cloud, farthest_point_sampling, fit_pla
 
 #: The hand is the first track to move farther than this from where it was first seen (metres).
 HAND_MOTION = 0.02
-#: Pieces of the hand: objects that float this high above the table in the first frame (metres) and move
-#: within this many frames of the first motion.
-FLOATING = 0.03
+#: Pieces of the hand: objects that float above the table in the first frame (see
+#: :data:`catmanip.labelling.tracking.FLOATING`) and move within this many frames of the first motion.
 HAND_PIECE_FRAMES = 3
 #: A grasped object is lifted: this share of its pixels vacated within LIFT_WINDOW frames of its first move.
 LIFTED_FRACTION = 0.8
@@ -81,8 +80,6 @@ PAUSE_TRANSLATION = 0.003
 PAUSE_ROTATION = np.radians(1.5)
 #: Tracking works on at most this many points a frame (a regular subsample of the objects' pixels).
 MAX_TRACKING_POINTS = 800
-#: Rotations from which the carried hand and tool are registered at the end of step 2.
-ROTATIONS = rotation_grid(40, 12)
 #: Segments smaller than this (pixels) are dropped.
 MIN_SEGMENT_PIXELS = 150
 #: Objects with fewer pixels than this in a frame are left out of its record.
@@ -181,7 +178,7 @@ def label_demo(
             cloud, colors = _cloud(demo, index, raw)
             if plane is None:
                 plane = fit_plane(cloud, max_iterations=1000, seed=params.seed)
-                tracker = SceneTracker(plane.normal)
+                tracker = SceneTracker(plane.coefficients)
                 image_size = (cloud.shape[1], cloud.shape[0])
                 first_colors = colors.reshape(-1, 3)
             elif (cloud.shape[1], cloud.shape[0]) != image_size:
@@ -225,10 +222,7 @@ def label_demo(
         o
         for o in moved
         if o.moved_frame is not None
-        and (
-            o.moved_frame == first
-            or (o.moved_frame <= first + HAND_PIECE_FRAMES and _floating(o, plane.coefficients))
-        )
+        and (o.moved_frame == first or (o.moved_frame <= first + HAND_PIECE_FRAMES and o.floating))
     ]
     hand_id = min(o.track_id for o in hand_parts)
     hand_points0 = np.vstack([o.points for o in hand_parts])
@@ -236,27 +230,26 @@ def label_demo(
     G0 = agent_grasp_frame(hand_points0, plane.normal)
     # 4. The grasp: the first other object to leave its place and be lifted off it within a few frames
     # (more than LIFTED_FRACTION of its pixels vacated: a box the fingers only push stays mostly in place).
-    tool, lift = None, None
+    tool, lift, move = None, None, None
     for o in sorted((o for o in moved if o not in hand_parts), key=lambda o: o.moved_frame or 0):
         f = o.moved_frame
         assert f is not None
-        lifted_at = [
-            g
-            for g in range(f, min(f + LIFT_WINDOW + 1, num_frames))
-            if o.vacated.get(g, 0.0) > LIFTED_FRACTION
-        ]
-        if f >= 1 and lifted_at:
-            tool, lift = o, lifted_at[0]
+        lifted_at = [g for g in range(f, num_frames) if o.vacated.get(g, 0.0) > LIFTED_FRACTION]
+        if f < 1 or not lifted_at:
+            continue
+        start = lifted_at[0]
+        while start - 1 >= f and o.vacated.get(start - 1, 0.0) > VACATED_FRACTION:
+            start -= 1  # the move that ends in the lift began here
+        if lifted_at[0] - start <= LIFT_WINDOW:
+            tool, lift, move = o, lifted_at[0], start
             break
-    if tool is None or tool.moved_frame is None or lift is None:
+    if tool is None or move is None or lift is None:
         raise LabellingError(
             f"demo '{demo}': the hand never grasped an object (no resting object was lifted with it, over "
             f"{num_frames} frames)"
         )
-    if tool.moved_frame - 1 < first:
-        raise LabellingError(
-            f"demo '{demo}', frame {tool.moved_frame}: an object moved before the hand reached it"
-        )
+    if move - 1 < first:
+        raise LabellingError(f"demo '{demo}', frame {move}: an object moved before the hand reached it")
     # The hand from its first frame to the object's move, followed as a rigid body (its grasp frame is
     # the model's frame).
     hand_model, hand_colors = voxel_model(
@@ -275,7 +268,7 @@ def label_demo(
     # The grasp frame: the hand closes on the object and pauses before the lift: the last frame before
     # the object's move in which the hand was still (within the three frames before), else the frame
     # before the move.
-    grasp_frame = tool.moved_frame - 1
+    grasp_frame = move - 1
     for f in range(min(lift, last), max(first, lift - 4), -1):
         t_step, r_step = motion(hand_frames_tracked[f - 1], hand_frames_tracked[f])
         if t_step < GRASP_STILL_TRANSLATION and r_step < GRASP_STILL_ROTATION:
@@ -459,12 +452,6 @@ def label_demo(
         release_frame=release,
         timings_ms=timings,
     )
-
-
-def _floating(obj, coefficients: np.ndarray) -> bool:
-    """Whether an object's lowest point was above the support plane by more than :data:`FLOATING`."""
-    heights = obj.points @ coefficients[:3] + coefficients[3]
-    return bool(np.percentile(heights, 2.0) > FLOATING)
 
 
 def _still(pix_a: np.ndarray, pix_b: np.ndarray, pts_a: np.ndarray, pts_b: np.ndarray) -> bool:

@@ -37,6 +37,8 @@ from catmanip.perception import pca_frame
 DEPTH_TOLERANCE = 0.012
 #: An object has moved when more than this fraction of its pixels are vacated.
 VACATED_FRACTION = 0.3
+#: An object whose lowest points are this far above the support plane floats (metres).
+FLOATING = 0.03
 #: A point within this distance of a model surface is an inlier (metres).
 INLIER_DISTANCE = 0.006
 #: While carried: rotations tried (radians) when the predictions explain less than this share of points.
@@ -493,7 +495,10 @@ class RestingObject:
         colors: (K, 3) uint8 their colours.
         T_camera_object: (4, 4) its PCA frame then (signs by the support normal).
         extents: (3,) its size along the PCA axes.
-        moved_frame: The first frame it had moved in (more than :data:`VACATED_FRACTION` vacated), or None.
+        moved_frame: The first frame it had moved in (more than :data:`VACATED_FRACTION` vacated; for a
+            floating object, changed), or None.
+        floating: Whether its lowest points were more than :data:`FLOATING` above the support plane when
+            first seen (nothing rests in the air: the demonstrator's hand).
     """
 
     track_id: int
@@ -505,6 +510,7 @@ class RestingObject:
     T_camera_object: np.ndarray
     extents: np.ndarray
     moved_frame: int | None = None
+    floating: bool = False
     visible: dict[int, np.ndarray] = field(default_factory=dict)
     vacated: dict[int, float] = field(default_factory=dict)
 
@@ -528,11 +534,12 @@ class SceneTracker:
     """Tracks a demonstration's resting objects and its moving part frame by frame (module docstring).
 
     Args:
-        plane_normal: (3,) unit support normal toward the camera.
+        plane: (4,) the support plane's coefficients (unit normal toward the camera).
     """
 
-    def __init__(self, plane_normal: np.ndarray) -> None:
-        self.plane_normal = np.asarray(plane_normal, dtype=np.float64)
+    def __init__(self, plane: np.ndarray) -> None:
+        self.plane = np.asarray(plane, dtype=np.float64)
+        self.plane_normal = self.plane[:3]
         self.objects: list[RestingObject] = []
         self.moving: dict[int, np.ndarray] = {}
         self._pending: dict[int, tuple[int, np.ndarray]] = {}
@@ -550,6 +557,7 @@ class SceneTracker:
             colors=colors[pixels],
             T_camera_object=np.asarray(pca.T_camera_object, dtype=np.float64),
             extents=np.asarray(pca.extents, dtype=np.float64),
+            floating=bool(np.percentile(pts @ self.plane[:3] + self.plane[3], 2.0) > FLOATING),
         )
         obj.visible[frame] = pixels
         obj.vacated[frame] = 0.0
@@ -581,6 +589,19 @@ class SceneTracker:
             # Of the pixels not covered by something in front: the share that shows what is behind.
             frac = float(vacated.sum()) / max(1, int(vacated.sum() + same.sum()))
             obj.vacated[frame] = frac
+            if obj.floating:
+                # Nothing holds up a floating object but the demonstrator: it is (part of) the hand, which
+                # moves when its pixels change either way (it may come toward the camera and cover itself),
+                # and is the moving part from then on.
+                changed = 1.0 - float(same.sum()) / max(1, int(valid.sum()))
+                if obj.moved_frame is None and changed > VACATED_FRACTION:
+                    obj.moved_frame = frame
+                if obj.moved_frame is None:
+                    obj.visible[frame] = obj.pixels[same]
+                    explained[obj.pixels[same]] = True
+                else:
+                    obj.visible[frame] = np.zeros(0, dtype=np.int64)
+                continue
             if obj.moved_frame is None and frac > VACATED_FRACTION:
                 obj.moved_frame = frame
             if obj.moved_frame is None or frac <= VACATED_FRACTION:
