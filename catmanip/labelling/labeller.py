@@ -65,7 +65,8 @@ HAND_MOTION = 0.02
 #: Pieces of the hand: objects that float above the table in the first frame (see
 #: :data:`catmanip.labelling.tracking.FLOATING`) and move within this many frames of the first motion.
 HAND_PIECE_FRAMES = 3
-#: A grasped object is lifted: this share of its pixels vacated within LIFT_WINDOW frames of its first move.
+#: A grasped object is lifted: this share of its pixels vacated (two frames in a row) within LIFT_WINDOW
+#: frames of the start of its move.
 LIFTED_FRACTION = 0.8
 LIFT_WINDOW = 3
 #: An object has been grasped when it left its resting pose by this much (metres) for two frames.
@@ -78,6 +79,11 @@ LIFT = 0.03
 #: Motion per frame below which the tool and the hand pause (metres, radians).
 PAUSE_TRANSLATION = 0.003
 PAUSE_ROTATION = np.radians(1.5)
+#: A pause is at least this many still frames in a row (the moving part's pixels unchanged from the frame
+#: before): a move that ends where the next begins is not one.
+PAUSE_FRAMES = 2
+#: The moving part is still when its pixels overlap by this much (intersection over union) between frames.
+STILL_IOU = 0.8
 #: Tracking works on at most this many points a frame (a regular subsample of the objects' pixels).
 MAX_TRACKING_POINTS = 800
 #: Segments smaller than this (pixels) are dropped.
@@ -234,7 +240,11 @@ def label_demo(
     for o in sorted((o for o in moved if o not in hand_parts), key=lambda o: o.moved_frame or 0):
         f = o.moved_frame
         assert f is not None
-        lifted_at = [g for g in range(f, num_frames) if o.vacated.get(g, 0.0) > LIFTED_FRACTION]
+        lifted_at = [
+            g
+            for g in range(f, num_frames - 1)
+            if min(o.vacated.get(g, 0.0), o.vacated.get(g + 1, 0.0)) > LIFTED_FRACTION
+        ]
         if f < 1 or not lifted_at:
             continue
         start = lifted_at[0]
@@ -288,6 +298,7 @@ def label_demo(
     # 5. The end of step 2: the first pause of the moving part once the tool has been lifted.
     key = None
     lifted = False
+    run = 0
     start_height = float(plane.signed_distance(centre))
     for f in range(grasp_frame + 1, num_frames):
         pts = moving_points[f]
@@ -299,9 +310,13 @@ def label_demo(
             )
             continue
         if _still(tracker.moving[f - 1], tracker.moving[f], moving_points[f - 1], pts):
-            key = f
+            run += 1
+            if run >= PAUSE_FRAMES:
+                key = f
         elif key is not None:
             break
+        else:
+            run = 0
     if key is None:
         raise LabellingError(
             f"demo '{demo}', frame {grasp_frame + 1}: no pause of the held tool (track {tool.track_id}) "
@@ -455,13 +470,13 @@ def label_demo(
 
 
 def _still(pix_a: np.ndarray, pix_b: np.ndarray, pts_a: np.ndarray, pts_b: np.ndarray) -> bool:
-    """Whether the moving part did not move between two frames: the same pixels (IoU > 0.9) at the same
+    """Whether the moving part did not move between two frames: the same pixels (IoU above STILL_IOU) at the same
     depths (median change under 3 mm)."""
     if len(pix_a) == 0 or len(pix_b) == 0:
         return False
     common, ia, ib = np.intersect1d(pix_a, pix_b, return_indices=True)
     iou = len(common) / (len(pix_a) + len(pix_b) - len(common))
-    if iou < 0.9:
+    if iou < STILL_IOU:
         return False
     dz = np.abs(pts_a[ia, 2] - pts_b[ib, 2])
     dz = dz[np.isfinite(dz)]

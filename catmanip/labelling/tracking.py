@@ -37,6 +37,9 @@ from catmanip.perception import pca_frame
 DEPTH_TOLERANCE = 0.012
 #: An object has moved when more than this fraction of its pixels are vacated.
 VACATED_FRACTION = 0.3
+#: Uncovered pixels (and share of an object's pixels) needed to tell whether it left its place.
+MIN_UNCOVERED = 30
+MIN_UNCOVERED_FRACTION = 0.1
 #: An object whose lowest points are this far above the support plane floats (metres).
 FLOATING = 0.03
 #: A point within this distance of a model surface is an inlier (metres).
@@ -586,8 +589,13 @@ class SceneTracker:
             valid = np.isfinite(now)
             same = valid & (np.abs(now - obj.depth) < DEPTH_TOLERANCE) & fd.objects[obj.pixels]
             vacated = valid & (now > obj.depth + DEPTH_TOLERANCE)
-            # Of the pixels not covered by something in front: the share that shows what is behind.
-            frac = float(vacated.sum()) / max(1, int(vacated.sum() + same.sum()))
+            # Of the pixels not covered by something in front: the share that shows what is behind (the
+            # last frame's share while too few are uncovered to tell: a hand in front of the object).
+            uncovered = int(vacated.sum() + same.sum())
+            if uncovered >= max(MIN_UNCOVERED, MIN_UNCOVERED_FRACTION * len(obj.pixels)):
+                frac = float(vacated.sum()) / uncovered
+            else:
+                frac = obj.vacated.get(frame - 1, 0.0)
             obj.vacated[frame] = frac
             if obj.floating:
                 # Nothing holds up a floating object but the demonstrator: it is (part of) the hand, which
