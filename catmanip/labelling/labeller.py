@@ -68,7 +68,7 @@ HAND_PIECE_FRAMES = 3
 #: A grasped object is lifted: this share of its pixels vacated (two frames in a row) within LIFT_WINDOW
 #: frames of the start of its move.
 LIFTED_FRACTION = 0.8
-LIFT_WINDOW = 3
+LIFT_WINDOW = 6
 #: An object has been grasped when it left its resting pose by this much (metres) for two frames.
 GRASP_MOTION = 0.01
 #: The hand is still at the grasp when it moves less than this between frames (metres, radians).
@@ -234,7 +234,7 @@ def label_demo(
     hand_points0 = np.vstack([o.points for o in hand_parts])
     hand_pixels0 = np.concatenate([o.pixels for o in hand_parts])
     G0 = agent_grasp_frame(hand_points0, plane.normal)
-    # 4. The grasp: the first other object to leave its place and be lifted off it within a few frames
+    # 4. The grasp: the first other object lifted off its place within a few frames of leaving it
     # (more than LIFTED_FRACTION of its pixels vacated: a box the fingers only push stays mostly in place).
     tool, lift, move = None, None, None
     for o in sorted((o for o in moved if o not in hand_parts), key=lambda o: o.moved_frame or 0):
@@ -250,9 +250,8 @@ def label_demo(
         start = lifted_at[0]
         while start - 1 >= f and o.vacated.get(start - 1, 0.0) > VACATED_FRACTION:
             start -= 1  # the move that ends in the lift began here
-        if lifted_at[0] - start <= LIFT_WINDOW:
-            tool, lift, move = o, lifted_at[0], start
-            break
+        if lifted_at[0] - start <= LIFT_WINDOW and (lift is None or lifted_at[0] < lift):
+            tool, lift, move = o, lifted_at[0], start  # the first object lifted
     if tool is None or move is None or lift is None:
         raise LabellingError(
             f"demo '{demo}': the hand never grasped an object (no resting object was lifted with it, over "
