@@ -4,18 +4,25 @@
 1. **Segment.** The support plane is fitted once, on the first frame (the camera of a demonstration does
    not move), and every frame is segmented against it (:func:`catmanip.perception.segment_objects`) with a
    lower ``min_height`` than perception's default, so that a lying brush comes out whole.
-2. **Track** the segments as rigid bodies (:mod:`catmanip.labelling.tracking`).
-3. **The hand** is the first track to move (by more than :data:`HAND_MOTION`): the demonstrator's hand
-   reaches before anything else moves. Its frame is the grasp frame estimated from its points when first
-   seen (:func:`catmanip.labelling.hand.agent_grasp_frame`), carried by its tracked motion.
-4. **The grasp** is the first frame in which another track has left its resting pose (by more than
-   :data:`GRASP_MOTION`, for at least two frames): the object moves with the hand. Step 1 ends at the frame
-   before (the hand closed on the object, which has not moved yet): the *grasp frame*.
-5. **The end of step 2** is the last frame of the first pause after the lift: the first run of frames,
-   once the tool is more than :data:`LIFT` from its resting pose, in which the tool and the hand both
-   move less than :data:`PAUSE_TRANSLATION` and :data:`PAUSE_ROTATION` a frame; it ends where either moves
-   again (a stacked box is let go and the hand leaves; a held bottle or brush is taken back). Without such
-   a pause, the held frame where the tool comes closest to another object.
+2. **Track** (:mod:`catmanip.labelling.tracking`): resting objects keep their first pixels and depths (a
+   pixel shows its object, something in front of it, or what was behind); what none explains is the
+   moving part.
+3. **The hand** is the object floating above the table that moves first, with its pieces (objects floating
+   that move within :data:`HAND_PIECE_FRAMES` frames): the demonstrator's hand reaches before anything else
+   moves. Its frame is the grasp frame estimated from its points when first seen
+   (:func:`catmanip.labelling.hand.agent_grasp_frame`), carried by its motion, followed from frame to frame
+   as a rigid body (:func:`catmanip.labelling.tracking.track_rigid`).
+4. **The grasp.** The grasped object is the first one lifted off its place: more than
+   :data:`LIFTED_FRACTION` of its pixels vacated two frames in a row, within :data:`LIFT_WINDOW` frames of
+   the start of its move (a bottle the fingers tilt first still counts). Step 1 ends at the *grasp frame*:
+   the hand's last still frame (moving under :data:`GRASP_STILL_TRANSLATION` and
+   :data:`GRASP_STILL_ROTATION`) in the four frames before the lift, where it closed on the object.
+5. **The end of step 2.** From the grasp on, the hand and the object it holds are followed as one rigid
+   body. Once the object has left its place and the moving part is back at the height it had at the grasp,
+   the end of step 2 is the last frame of the first pause: :data:`PAUSE_FRAMES` frames or more in a row in
+   which the moving part's pixels overlap the frame before's by :data:`STILL_IOU` at the same depths (a
+   stacked box is let go and the hand leaves; a held bottle or brush is taken back). A demo without such a
+   pause is not labelled.
 6. **Labels, as the paper says.** Step 1: the tool is the hand (the track with the most significant motion
    while no object is grasped), the target the grasped object, the keypose the hand's grasp frame in the
    object's frame at the grasp frame. Step 2: the tool is the grasped object, the target the object closest
@@ -24,7 +31,8 @@
    the one whose closing axis points most along the object frame's +x + y/2 + z/4 (a fixed generic
    direction), so that every demo labels the same grasp the same way.
 7. **Records**: the scene at each step's start (step 1: the first frame; step 2: the grasp frame; a tool
-   the grasping hand hides there is recorded as seen at rest, where it still is), every object seen resampled to ``points`` points (farthest point sampling) with a square colour crop.
+   the grasping hand hides there is recorded as seen at rest, where it still is), every object seen
+   resampled to ``points`` points (farthest point sampling) with a square colour crop.
 
 Only colour, depth and intrinsics are read (through :class:`~catmanip.labelling.DemoSource`).
 """
@@ -60,8 +68,6 @@ from catmanip.labelling.types import (
 )
 from catmanip.perception import depth_to_cloud, farthest_point_sampling, fit_plane, segment_objects
 
-#: The hand is the first track to move farther than this from where it was first seen (metres).
-HAND_MOTION = 0.02
 #: Pieces of the hand: objects that float above the table in the first frame (see
 #: :data:`catmanip.labelling.tracking.FLOATING`) and move within this many frames of the first motion.
 HAND_PIECE_FRAMES = 3
@@ -69,16 +75,9 @@ HAND_PIECE_FRAMES = 3
 #: frames of the start of its move.
 LIFTED_FRACTION = 0.8
 LIFT_WINDOW = 6
-#: An object has been grasped when it left its resting pose by this much (metres) for two frames.
-GRASP_MOTION = 0.01
 #: The hand is still at the grasp when it moves less than this between frames (metres, radians).
 GRASP_STILL_TRANSLATION = 0.005
 GRASP_STILL_ROTATION = np.radians(3.0)
-#: Step 2's pause is looked for once the tool is this far from its resting pose (metres).
-LIFT = 0.03
-#: Motion per frame below which the tool and the hand pause (metres, radians).
-PAUSE_TRANSLATION = 0.003
-PAUSE_ROTATION = np.radians(1.5)
 #: A pause is at least this many still frames in a row (the moving part's pixels unchanged from the frame
 #: before): a move that ends where the next begins is not one.
 PAUSE_FRAMES = 2

@@ -13,11 +13,13 @@ the object it carries move; everything else rests. Tracking uses that:
 - **What moves is the rest.** The object pixels of a frame that no resting object explains form the
   moving part: the hand (which splits into pieces or merges with what it touches, unlike a segment), and
   after the grasp the hand with the object it holds.
-- **The hand** is what moves first: the objects of the first frame that move in the first frame anything
-  moves (a hand's palm and fingers may come out as two segments: pieces that move together are one).
-- **Rigid registration** (:func:`register`, point-to-point ICP from many starting rotations) gives the
-  moving bodies' poses where labels need them: the hand at the grasp, the hand and the held object as one
-  rigid body while it is carried (:class:`Carry`).
+- **The hand** floats: an object whose lowest points are more than :data:`FLOATING` above the table when
+  first seen rests on nothing but the demonstrator. It moves when its pixels change either way (a hand
+  coming toward the camera covers itself) and is part of the moving part from then on; its pieces (a palm
+  and fingers that came out as two segments) move together.
+- **Rigid following** (:func:`track_rigid`: point-to-plane ICP with a model that grows as new sides
+  turn toward the camera, starts ranked by inliers of agreeing chromaticity) gives the moving bodies'
+  poses: the hand from its first frame to the grasp, then the hand and the object it holds as one body.
 
 A segment that appears later away from the moving part (an object uncovered) becomes a new resting object
 once it has been seen in two frames in a row.
