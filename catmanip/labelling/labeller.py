@@ -71,6 +71,8 @@ from catmanip.perception import depth_to_cloud, farthest_point_sampling, fit_pla
 #: Pieces of the hand: objects that float above the table in the first frame (see
 #: :data:`catmanip.labelling.tracking.FLOATING`) and move within this many frames of the first motion.
 HAND_PIECE_FRAMES = 3
+#: A floating piece closer than this to the hand (metres) is part of it.
+HAND_PIECE_GAP = 0.08
 #: A grasped object is lifted: this share of its pixels vacated (two frames in a row) within LIFT_WINDOW
 #: frames of the start of its move.
 LIFTED_FRACTION = 0.8
@@ -219,16 +221,23 @@ def label_demo(
         raise LabellingError(
             f"demo '{demo}': no moving object (nothing left its place over {num_frames} frames)"
         )
-    # 3. The hand: what moves first (its pieces together).
+    # 3. The hand: what moves first (its pieces together). Among the objects that move in the first
+    # frames, the largest floating one is the hand; the others that float and touch it (within
+    # HAND_PIECE_GAP) are its pieces (a palm and its fingers may come out as two segments). A small object
+    # seen only by its top also floats, but stands apart from the hand.
     first = min(o.moved_frame for o in moved if o.moved_frame is not None)
-    # Pieces of the hand: what moves first, and what floated above the table in the first frame and
-    # moves within the next frames (a palm and its fingers may come out as two segments).
-    hand_parts = [
-        o
-        for o in moved
-        if o.moved_frame is not None
-        and (o.moved_frame == first or (o.moved_frame <= first + HAND_PIECE_FRAMES and o.floating))
-    ]
+    early = [o for o in moved if o.moved_frame is not None and o.moved_frame <= first + HAND_PIECE_FRAMES]
+    floating = [o for o in early if o.floating]
+    if floating:
+        main = max(floating, key=lambda o: len(o.pixels))
+        main_tree = cKDTree(main.points)
+        hand_parts = [main] + [
+            o
+            for o in floating
+            if o is not main and float(np.min(main_tree.query(o.points, k=1)[0])) < HAND_PIECE_GAP
+        ]
+    else:
+        hand_parts = [o for o in moved if o.moved_frame == first]
     hand_id = min(o.track_id for o in hand_parts)
     hand_points0 = np.vstack([o.points for o in hand_parts])
     hand_pixels0 = np.concatenate([o.pixels for o in hand_parts])
