@@ -68,22 +68,23 @@ def _describe(a: object) -> str:
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def _check_png(path: Path, what: str) -> None:
-    """Raises DataFileError unless a file that starts as a PNG is a whole one: its chunks complete, their
-    CRCs right, IHDR first, the image data one complete zlib stream, IEND last.
+def _check_png(data: bytes, path: Path, what: str) -> None:
+    """Raises DataFileError unless ``data`` (a file's bytes), where it starts as a PNG, is a whole one: its
+    chunks complete, their CRCs right, IHDR first, image data (IDAT) present, IEND last.
 
-    libpng and OpenCV print their own complaints about a damaged PNG on stderr before ``imread`` returns
-    None; checked here first, a damaged file is reported once, by its path. A file that does not start with
-    the PNG signature is left to OpenCV as before.
+    libpng and OpenCV print their own complaints about a damaged PNG on stderr before ``imdecode`` returns
+    None; checked here first, a damaged file is reported once, by its path. The CRCs catch a damaged byte
+    anywhere; the compressed image data is not inflated here (that would decode every frame twice): data
+    that is damaged under correct CRCs is left to libpng, and still ends as a DataFileError. Data that does
+    not start with the PNG signature is left to OpenCV as before.
     """
-    data = path.read_bytes()
     if not data.startswith(PNG_SIGNATURE):
         return
 
     def bad(why: str) -> DataFileError:
         return DataFileError(f"{what} '{path}' is not a readable PNG ({why})")
 
-    pos, stream, first = len(PNG_SIGNATURE), zlib.decompressobj(), True
+    pos, first, idat = len(PNG_SIGNATURE), True, False
     while True:
         if pos + 12 > len(data):
             raise bad(f"truncated at byte {len(data)}: no IEND chunk")
@@ -92,32 +93,27 @@ def _check_png(path: Path, what: str) -> None:
         end = pos + 12 + length
         if end > len(data):
             raise bad(f"truncated at byte {len(data)}: the {kind} chunk at byte {pos} is incomplete")
-        body = data[pos + 8 : end - 4]
-        if zlib.crc32(raw_kind + body) != struct.unpack(">I", data[end - 4 : end])[0]:
+        crc = zlib.crc32(memoryview(data)[pos + 4 : end - 4])
+        if crc != struct.unpack(">I", data[end - 4 : end])[0]:
             raise bad(f"the {kind} chunk at byte {pos} is damaged: its CRC does not match")
         if first and kind != "IHDR":
             raise bad(f"the first chunk is {kind!r}, not IHDR")
         first = False
-        if kind == "IDAT":
-            try:  # the pixels are discarded as they come (1 MB at a time): only the stream is checked
-                chunk = body
-                while chunk:
-                    stream.decompress(chunk, 1 << 20)
-                    chunk = stream.unconsumed_tail
-            except zlib.error as err:
-                raise bad(f"the image data is damaged ({err})") from None
+        idat |= kind == "IDAT"
         if kind == "IEND":
             break
         pos = end
-    if not stream.eof:
+    if not idat:
         raise bad("its image data (IDAT) is missing or incomplete")
 
 
 def _read(path: Path, flags: int, what: str) -> np.ndarray:
     if not path.is_file():
         raise DataFileError(f"{what} '{path}' does not exist")
-    _check_png(path, what)
-    image = _cv2().imread(str(path), flags)
+    data = path.read_bytes()
+    _check_png(data, path, what)
+    cv2 = _cv2()
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags) if data else None
     if image is None:
         raise DataFileError(f"{what} '{path}' is not a readable PNG (truncated or of another format)")
     return image
