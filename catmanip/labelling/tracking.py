@@ -51,10 +51,6 @@ CARRY_ANGLES = tuple(np.radians([-40.0, -20.0, 20.0, 40.0]))
 SEARCH_BELOW = 0.7
 #: Correspondence radii (metres) of the coarse registrations that compare starts.
 COARSE_RADII = (0.05, 0.03, 0.012)
-#: A frame's points join the model only when the pose found explains at least this share of them.
-GROW_ABOVE = 0.0
-#: Weight of the point-to-point pull in :func:`register_plane` (against 1 for point-to-plane).
-POINT_WEIGHT = 0.0
 #: Largest chromaticity difference of two points of the same surface.
 CHROMA_GATE = 0.06
 #: Radii of ICP's correspondence search, coarse to fine (metres).
@@ -167,49 +163,46 @@ def register_plane(
 ) -> tuple[np.ndarray, int]:
     """Point-to-plane ICP (linearized, one small rotation per iteration): like :func:`register`, but each
     pair costs its distance along the model point's normal, so that partial views slide into place
-    instead of being pulled by the sides the model lacks."""
+    instead of being pulled by the sides the model lacks.
+
+    Each iteration solves the 6x6 normal equations of the linearized problem by least squares (directions
+    the points leave free, such as sliding along a single flat face, get no motion).
+    """
     T = T_init.copy()
     if len(observed) < 6:
         return T, 0
     for radius in radii:
         for _ in range(iterations):
-            local = transform(inverse(T), observed)
+            R, t = T[:3, :3], T[:3, 3]
+            local = (observed - t) @ R
             d, j = tree.query(local, distance_upper_bound=radius)
-            ok = np.isfinite(d)
-            if ok.sum() < 12:
+            ok = d < np.inf
+            if np.count_nonzero(ok) < 12:
                 break
-            p, q, n = local[ok], model[j[ok]], normals[j[ok]]
-            # Find the small motion (w, t) moving the observed points (model frame) onto the model's
-            # tangent planes, with a weak pull toward the points themselves (POINT_WEIGHT) so that a view
-            # of mostly one flat face cannot slide along it.
-            A1 = np.hstack([np.cross(p, n), n])
-            b1 = -np.einsum("ij,ij->i", p - q, n)
-            m = len(p)
-            A2 = np.zeros((3 * m, 6))
-            A2[0::3, 1], A2[0::3, 2] = p[:, 2], -p[:, 1]
-            A2[1::3, 0], A2[1::3, 2] = -p[:, 2], p[:, 0]
-            A2[2::3, 0], A2[2::3, 1] = p[:, 1], -p[:, 0]
-            A2[0::3, 3] = A2[1::3, 4] = A2[2::3, 5] = 1.0
-            b2 = -(p - q).reshape(-1)
-            if POINT_WEIGHT > 0.0:
-                wpt = np.sqrt(POINT_WEIGHT)
-                A = np.vstack([A1, wpt * A2])
-                b = np.concatenate([b1, wpt * b2])
-            else:
-                A, b = A1, b1
-            x, *_ = np.linalg.lstsq(A, b, rcond=None)
-            w, t = x[:3], x[3:]
+            p = local[ok]
+            jj = j[ok]
+            n = normals[jj]
+            # The small motion (w, t) of the observed points (model frame) onto the model's tangent planes:
+            # rows [p x n, n], right-hand side -(p - q) . n.
+            A = np.empty((len(p), 6))
+            A[:, 0] = p[:, 1] * n[:, 2] - p[:, 2] * n[:, 1]
+            A[:, 1] = p[:, 2] * n[:, 0] - p[:, 0] * n[:, 2]
+            A[:, 2] = p[:, 0] * n[:, 1] - p[:, 1] * n[:, 0]
+            A[:, 3:] = n
+            b = -np.einsum("ij,ij->i", p - model[jj], n)
+            x = np.linalg.lstsq(A.T @ A, A.T @ b, rcond=1e-10)[0]
+            w, dt = x[:3], x[3:]
             angle = float(np.linalg.norm(w))
-            R = _axis_angle(w, angle) if angle > 1e-12 else np.eye(3)
-            D = np.eye(4)
-            D[:3, :3] = R
-            D[:3, 3] = t
-            # local' = D local  =>  observed = T D^-1 local'
-            T = T @ inverse(D)
-            if angle < 2e-3 and np.linalg.norm(t) < 2e-4:
+            Rd = _axis_angle(w, angle) if angle > 1e-12 else np.eye(3)
+            # local' = Rd local + dt  =>  observed = T D^-1 local'
+            T_new = np.eye(4)
+            T_new[:3, :3] = R @ Rd.T
+            T_new[:3, 3] = t - T_new[:3, :3] @ dt
+            T = T_new
+            if angle < 2e-3 and float(np.linalg.norm(dt)) < 2e-4:
                 break
-    d, _ = tree.query(transform(inverse(T), observed), distance_upper_bound=INLIER_DISTANCE)
-    return T, int(np.isfinite(d).sum())
+    d, _ = tree.query((observed - T[:3, 3]) @ T[:3, :3], distance_upper_bound=INLIER_DISTANCE)
+    return T, int(np.count_nonzero(d < np.inf))
 
 
 def _rotations_about(centre: np.ndarray, angles: tuple[float, ...]) -> list[np.ndarray]:
@@ -398,6 +391,14 @@ def register_global(
 
 _TRACE: list | None = None
 
+#: Two poses closer than this (metres, radians) are the same start for :func:`track_rigid`.
+SAME_POSE = (0.001, np.radians(0.5))
+
+
+def _same_pose(A: np.ndarray, B: np.ndarray) -> bool:
+    t, r = motion(A, B)
+    return t < SAME_POSE[0] and r < SAME_POSE[1]
+
 
 def track_rigid(
     model: np.ndarray,
@@ -452,7 +453,11 @@ def track_rigid(
         shifted = predicted.copy()
         shifted[:3, 3] += obs.mean(axis=0) - transform(predicted, seen_last).mean(axis=0)
         scored = []
+        starts: list[np.ndarray] = []
         for start in (predicted, T, shifted):
+            if all(not _same_pose(start, Q) for Q in starts):
+                starts.append(start)
+        for start in starts:
             P, _ = register_plane(tree, model, normals, coarse, start, radii=COARSE_RADII, iterations=4)
             scored.append((score(P, coarse, coarse_chroma), P))
         if max(e[0] for e in scored) < SEARCH_BELOW * len(coarse):
@@ -462,8 +467,16 @@ def track_rigid(
                 )
                 scored.append((score(P, coarse, coarse_chroma), P))
         scored.sort(key=lambda e: -e[0])
+        # The three best distinct starts are refined on all points (starts that converged to the same
+        # pose, within SAME_POSE, are refined once).
+        distinct: list[np.ndarray] = []
+        for _, P in scored:
+            if all(not _same_pose(P, Q) for Q in distinct):
+                distinct.append(P)
+            if len(distinct) == 3:
+                break
         best_T, best_n = T, -1
-        for _, P in scored[:3]:
+        for P in distinct:
             P, _ = register_plane(tree, model, normals, obs, P, radii=(0.012, 0.006, 0.004), iterations=6)
             n = score(P, obs, obs_chroma)
             if n > best_n:
@@ -477,7 +490,7 @@ def track_rigid(
         local = transform(inverse(T), obs)
         d, _ = tree.query(local, distance_upper_bound=MODEL_VOXEL)
         new = ~np.isfinite(d)
-        if new.sum() >= 10 and best_n >= GROW_ABOVE * len(obs):
+        if new.sum() >= 10:
             model, model_colors = voxel_model(
                 np.vstack([model, local[new]]), colors=np.vstack([model_colors, cols[new]])
             )
