@@ -142,10 +142,14 @@ def register(
     return T, int(np.isfinite(d).sum())
 
 
-def model_normals(model: np.ndarray, k: int = 12) -> np.ndarray:
-    """(M, 3) unit normals of a model's points: the least-variance axis of each point's ``k`` neighbours."""
+def model_normals(
+    model: np.ndarray, k: int = 12, *, tree: cKDTree | None = None, start: int = 0
+) -> np.ndarray:
+    """(M - start, 3) unit normals of a model's points from index ``start`` on: the least-variance axis of
+    each point's ``k`` neighbours among all of them (``tree``: a kd-tree of ``model``, built if None)."""
     k = min(k, len(model))
-    _, idx = cKDTree(model).query(model, k=k)
+    tree = tree if tree is not None else cKDTree(model)
+    _, idx = tree.query(model[start:], k=k)
     nb = model[idx] - model[idx].mean(axis=1, keepdims=True)
     cov = np.einsum("nki,nkj->nij", nb, nb)
     _, vecs = np.linalg.eigh(cov)
@@ -491,11 +495,17 @@ def track_rigid(
         d, _ = tree.query(local, distance_upper_bound=MODEL_VOXEL)
         new = ~np.isfinite(d)
         if new.sum() >= 10:
-            model, model_colors = voxel_model(
+            grown, model_colors = voxel_model(
                 np.vstack([model, local[new]]), colors=np.vstack([model_colors, cols[new]])
             )
-            tree = cKDTree(model)
-            normals = model_normals(model)
+            tree = cKDTree(grown)
+            # The voxel model keeps the points it had, in their order, and appends the new ones: the
+            # normals of the points it had are kept.
+            if np.array_equal(grown[: len(model)], model):
+                normals = np.vstack([normals, model_normals(grown, tree=tree, start=len(model))])
+            else:
+                normals = model_normals(grown, tree=tree)
+            model = grown
             model_chroma = chroma(model_colors)
     return out
 
