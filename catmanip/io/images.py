@@ -134,7 +134,7 @@ def read_color_png(path: str | Path) -> np.ndarray:
     """Reads an 8-bit colour PNG as a (H, W, 3) uint8 RGB array."""
     path = Path(path)
     image = _read(path, _cv2().IMREAD_COLOR, "colour image")
-    return np.ascontiguousarray(image[:, :, ::-1])
+    return _cv2().cvtColor(image, _cv2().COLOR_BGR2RGB)
 
 
 def write_depth_png(path: str | Path, depth: np.ndarray) -> None:
