@@ -57,19 +57,17 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import multiprocessing
 import numbers
 import re
-import signal
-import threading
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from catmanip._pool import results_as_finished
 from catmanip.exceptions import CatmanipError, DataFileError, InputError, OutputError
 from catmanip.io.outputs import remove_entries, write_text_atomic
 from catmanip.labelling import dataset as ds
@@ -355,48 +353,6 @@ def _label_one(name: str, path: str, task: str | None, params: LabellingParams, 
     return entry
 
 
-def _label_one_args(args: tuple) -> dict[str, Any]:
-    return _label_one(*args)
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored while worker processes start (they inherit it); only the main thread may set it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
-def _results(jobs: list[tuple], workers: int) -> Iterator[Iterator[dict[str, Any]]]:
-    """The demos' entries as they finish, in this process or in a pool of ``workers`` processes that ignore
-    SIGINT: Ctrl-C reaches this process only, which terminates the pool before the KeyboardInterrupt goes
-    on."""
-    if workers == 1 or len(jobs) <= 1:
-        yield (_label_one(*a) for a in jobs)
-        return
-    ctx = multiprocessing.get_context("spawn")  # a fresh interpreter per worker: no state inherited
-    with _sigint_ignored():
-        pool = ctx.Pool(processes=min(workers, len(jobs)), initializer=_ignore_sigint)
-    try:
-        yield pool.imap_unordered(_label_one_args, jobs)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
-
-
 # -- the run ----------------------------------------------------------------------------------------------
 
 
@@ -512,7 +468,7 @@ def label_folder(
         jobs = [(d.name, str(d.path), d.task, params, str(path)) for d in todo]
         done = len(kept)
         try:
-            with _results(jobs, workers) as finished:
+            with results_as_finished(_label_one, jobs, workers) as finished:
                 for entry in finished:
                     name = entry["demo"]
                     if entry["status"] != "labelled":  # an older npz of the demo is not its records any more

@@ -23,19 +23,16 @@ The folder is written the way :mod:`catmanip.io.outputs` writes every output:
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
-import multiprocessing
 import numbers
 import re
-import signal
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from catmanip._pool import results_as_finished
 from catmanip.exceptions import CatmanipError, InputError, OutputError
 from catmanip.io.outputs import OutputFolder, folder_digest, remove_entries, write_text_atomic
 from catmanip.io.recording import PARTIAL_SUFFIX
@@ -282,51 +279,6 @@ def _run_item(
     return ItemResult(index, name, True, success=success)
 
 
-def _run_item_args(args: tuple) -> ItemResult:
-    return _run_item(*args)
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored while worker processes start (they inherit it through exec); only the main thread may."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
-def _results(jobs: list[tuple], workers: int) -> Iterator[Iterator[ItemResult]]:
-    """The items' results as they finish, in this process or in a pool of ``workers`` processes.
-
-    The workers ignore SIGINT: Ctrl-C reaches this process only, which then stops the pool (its workers are
-    terminated, their unfinished items left to the caller to clear) before the KeyboardInterrupt goes on.
-    """
-    if workers == 1 or len(jobs) <= 1:
-        yield (_run_item(*a) for a in jobs)
-        return
-    # spawn: a fresh interpreter per worker, so that each picks its own GL context.
-    ctx = multiprocessing.get_context("spawn")
-    with _sigint_ignored():
-        pool = ctx.Pool(processes=min(workers, len(jobs)), initializer=_ignore_sigint)
-    try:
-        yield pool.imap_unordered(_run_item_args, jobs)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
-
-
 def _index(request: _Request, results: dict[int, ItemResult], digests: dict[int, str]) -> dict[str, Any]:
     """index.json: the plain list of items once every item is done, else the record of an unfinished run."""
     names = [item_name(request.split, i) for i in range(request.count)]
@@ -475,7 +427,7 @@ def generate_dataset(
             for i in todo
         ]
         try:
-            with _results(jobs, workers) as finished:
+            with results_as_finished(_run_item, jobs, workers) as finished:
                 for r in finished:
                     if r.ok:
                         digests[r.index] = folder_digest(out / r.name)
