@@ -428,6 +428,37 @@ def test_weld_carries_object_with_mocap_hand_and_release_drops_it() -> None:
     assert abs(final[0, 3] - 0.15) < 0.01
 
 
+def test_rigid_weld_holds_a_fast_hand_s_object_exactly() -> None:
+    """A hand moving 2 m/s: the soft weld lets the object trail by a centimetre (it catches up once the hand
+    stops), a rigid weld keeps it where the hand holds it at every step; release frees it as before."""
+    trails = {}
+    for rigid in (False, True):
+        b = box_model("b", (0.06, 0.06, 0.1), mass=0.2)
+        hand = box_model("hand", (0.05, 0.05, 0.03), category="hand", mass=0.5, color=(220, 200, 180))
+        with World([b, hand], [planar_pose(), planar_pose(0.0, 0.0, 0.1)]) as world:
+            assert world.settle()
+            before = world.object_poses()
+            T_rel = np.linalg.inv(before["hand"]) @ before["b"]
+            world.weld("hand", "b", rigid=rigid)
+            worst = 0.0
+            for k in range(60):  # 4 mm a 2 ms step, up and along x, turning
+                world.set_mocap_pose(
+                    "hand", planar_pose(0.004 * (k + 1), 0.0, 0.1 + 0.002 * (k + 1), yaw=0.01 * k)
+                )
+                world.step(1)
+                now = world.object_poses()
+                worst = max(
+                    worst, float(np.linalg.norm((np.linalg.inv(now["hand"]) @ now["b"] - T_rel)[:3, 3]))
+                )
+            trails[rigid] = worst
+            world.release("hand", "b")
+            assert world.welded() == []
+            assert world.settle(max_time=2.0)
+            assert world.object_poses()["b"][2, 3] < 0.035  # fell onto the table (upright or on a side)
+    assert trails[False] > 5e-3  # the soft constraint alone trails a fast hand
+    assert trails[True] < 1e-6
+
+
 # ------------------------------------------------------------------------------------------------ sampling
 
 

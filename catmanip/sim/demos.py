@@ -526,7 +526,7 @@ def run_demo(
         pre = translated(G, -0.10 * approach + np.array([0.0, 0.0, 0.05]))
         rec.move(pre, 7)
         rec.move(G, 4)
-        world.weld(setup.agent, tool.name)
+        world.weld(setup.agent, tool.name, rigid=True)  # a hand holds firmly, however fast it moves
         poses = world.object_poses()
         T_hand_tool = np.linalg.inv(poses[setup.agent]) @ poses[tool.name]
         grasp_frame = rec.hold(1)

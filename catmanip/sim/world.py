@@ -290,6 +290,7 @@ class World:
         self._welds: dict[tuple[str, str], int] = {
             (a, o): name2id(mj.mjtObj.mjOBJ_EQUALITY, f"weld:{a}:{o}") for a, o in self._weld_pairs
         }
+        self._rigid: dict[str, tuple[str, np.ndarray]] = {}
         self._kin_mocap: dict[str, int] = {}
         for kb in self.kinematic_bodies:
             b = name2id(mj.mjtObj.mjOBJ_BODY, kb.name)
@@ -423,8 +424,16 @@ class World:
         """Advances the physics by ``n`` timesteps (2 ms each)."""
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
             raise InputError(f"n: expected a non-negative integer, got {n!r}")
-        if n:
-            import_mujoco().mj_step(self.model, self.data, nstep=int(n))
+        if not n:
+            return
+        mj = import_mujoco()
+        if not self._rigid:
+            mj.mj_step(self.model, self.data, nstep=int(n))
+            return
+        for _ in range(int(n)):
+            mj.mj_step(self.model, self.data)
+            self._carry_rigid()
+        mj.mj_forward(self.model, self.data)
 
     @property
     def time(self) -> float:
@@ -508,7 +517,7 @@ class World:
         self.data.mocap_pos[k] = T[:3, 3]
         self.data.mocap_quat[k] = quat_from_matrix(T[:3, :3])
 
-    def weld(self, hand_name: str, object_name: str) -> None:
+    def weld(self, hand_name: str, object_name: str, *, rigid: bool = False) -> None:
         """Rigidly attaches an object to an agent, keeping their current relative pose.
 
         Activates the equality constraint ``weld:<hand>:<object>`` (compiled inactive for every agent /
@@ -518,9 +527,15 @@ class World:
         objects remain. The constraint is soft (4 ms time constant); a carried object keeps its relative
         pose to within about 0.01 mm when the agent moves 1 mm per 4 ms.
 
+        With ``rigid``, the object is moved with the agent at every timestep besides (its pose set to the
+        agent's times the relative pose, its velocity zeroed): a firm hand's grip, which the soft constraint
+        alone is not for a fast hand (it trails about 1.5 cm behind a hand moving 2 m/s, and catches up
+        when the hand stops).
+
         Args:
             hand_name: An agent (``"hand"`` / ``"gripper"`` category) or a weldable kinematic body.
             object_name: A free object.
+            rigid: Carry the object with the agent exactly (see above).
         """
         self._check_welder(hand_name)
         self._check_name(object_name, agent=False)
@@ -538,7 +553,24 @@ class World:
         self.data.eq_active[e] = 1
         for g in self._collision_geoms[object_name]:
             self.model.geom_conaffinity[g] = 1
+        if rigid:
+            self._rigid[object_name] = (hand_name, T_rel)
         mj.mj_forward(self.model, self.data)
+
+    def _agent_pose(self, name: str) -> np.ndarray:
+        if name in self._mocap and self._is_agent[self.names.index(name)]:
+            k = self._mocap[name]
+            return _pose(self.data.mocap_pos[k], self.data.mocap_quat[k])
+        return self.kinematic_poses()[name]
+
+    def _carry_rigid(self) -> None:
+        """Puts every rigidly welded object where its agent holds it, at rest relative to it."""
+        for obj, (agent, T_rel) in self._rigid.items():
+            T = self._agent_pose(agent) @ T_rel
+            a, v = self._qpos[obj], self._dof[obj]
+            self.data.qpos[a : a + 3] = T[:3, 3]
+            self.data.qpos[a + 3 : a + 7] = quat_from_matrix(T[:3, :3])
+            self.data.qvel[v : v + 6] = 0.0
 
     def release(self, hand_name: str, object_name: str | None = None) -> None:
         """Deactivates the weld of ``object_name`` (all objects when None) to ``hand_name``."""
@@ -548,6 +580,8 @@ class World:
         for (agent, obj), e in self._welds.items():
             if agent == hand_name and (object_name is None or obj == object_name):
                 self.data.eq_active[e] = 0
+                if self._rigid.get(obj, ("",))[0] == hand_name:
+                    del self._rigid[obj]
                 if not any(self.data.eq_active[e2] for (_, o2), e2 in self._welds.items() if o2 == obj):
                     for g in self._collision_geoms[obj]:
                         self.model.geom_conaffinity[g] = 3
