@@ -47,7 +47,7 @@ from scipy.spatial import cKDTree
 
 from catmanip.exceptions import CatmanipError, LabellingError
 from catmanip.io.images import RGBDFrame
-from catmanip.labelling.hand import agent_grasp_frame
+from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
     VACATED_FRACTION,
@@ -294,6 +294,15 @@ def label_demo(
     if len(moving_points[grasp_frame]) < 30:
         raise LabellingError(f"demo '{demo}', frame {grasp_frame}: the hand is not in view at the grasp")
     G_grasp = hand_frames_tracked[grasp_frame]
+    # A hand cut by the image's border (it enters the view) has its grasp centre placed from the points
+    # it lacks: the centre is found again, on the axes carried by tracking, in the first frame up to the
+    # grasp in which the hand is whole in view.
+    if _on_border(hand_pixels0, image_size):
+        for f in range(first, grasp_frame + 1):
+            if len(moving_points[f]) >= 30 and not _on_border(tracker.moving[f], image_size):
+                G_f = grasp_frame_with_axes(moving_points[f], hand_frames_tracked[f][:3, :3])
+                G_grasp = hand_frames_tracked[grasp_frame] @ inverse(hand_frames_tracked[f]) @ G_f
+                break
     hand_motion = {f: hand_frames_tracked[f] @ inverse(G0) for f in range(grasp_frame + 1)}
     # The carry: hand and tool as one rigid body (the hand's points at the grasp, the tool's at rest).
     carried0 = np.vstack([moving_points[grasp_frame], tool.points])
@@ -497,6 +506,20 @@ def _subsample(points: np.ndarray, count: int = MAX_TRACKING_POINTS, *, colors=N
     if colors is None:
         return points[ok][::step]
     return points[ok][::step], colors[ok][::step]
+
+
+#: Pixels from the image's edge within which a segment counts as cut by the border.
+BORDER_PIXELS = 2
+
+
+def _on_border(pixels: np.ndarray, image_size: tuple[int, int]) -> bool:
+    """Whether row-major ``pixels`` of an image of ``image_size`` (width, height) touch its border."""
+    width, height = image_size
+    if len(pixels) == 0:
+        return False
+    rows, cols = np.divmod(np.asarray(pixels, dtype=np.int64), width)
+    b = BORDER_PIXELS
+    return bool(rows.min() < b or cols.min() < b or rows.max() >= height - b or cols.max() >= width - b)
 
 
 def _gap(a: np.ndarray, b: np.ndarray) -> float:

@@ -39,6 +39,14 @@ from catmanip.perception import pca_frame
 DEPTH_TOLERANCE = 0.012
 #: An object has moved when more than this fraction of its pixels are vacated.
 VACATED_FRACTION = 0.3
+#: A floating object (the hand) has moved when more than this fraction of its pixels changed: nothing
+#: but the demonstrator holds it up, so a change is a motion, not a resting object's flicker.
+FLOATING_CHANGED = 0.1
+#: :func:`track_rigid` also tries point-to-point ICP (from the centroid-shifted start, and on all points
+#: from the best start) and takes its pose when it explains this many times the points of the best
+#: point-to-plane pose: on a hand's palm, the normals of thin fingers and edges can hold point-to-plane in
+#: a pose 2 cm off that point-to-point leaves.
+P2P_MARGIN = 1.05
 #: Uncovered pixels (and share of an object's pixels) needed to tell whether it left its place.
 MIN_UNCOVERED = 30
 MIN_UNCOVERED_FRACTION = 0.1
@@ -464,6 +472,8 @@ def track_rigid(
         for start in starts:
             P, _ = register_plane(tree, model, normals, coarse, start, radii=COARSE_RADII, iterations=4)
             scored.append((score(P, coarse, coarse_chroma), P))
+        P, _ = register(tree, model, coarse, shifted, radii=COARSE_RADII, iterations=6)
+        scored.append((score(P, coarse, coarse_chroma), P))
         if max(e[0] for e in scored) < SEARCH_BELOW * len(coarse):
             for R in _rotations_about(obs.mean(axis=0), CARRY_ANGLES):
                 P, _ = register_plane(
@@ -480,11 +490,15 @@ def track_rigid(
             if len(distinct) == 3:
                 break
         best_T, best_n = T, -1
-        for P in distinct:
-            P, _ = register_plane(tree, model, normals, obs, P, radii=(0.012, 0.006, 0.004), iterations=6)
+        for P0 in distinct:
+            P, _ = register_plane(tree, model, normals, obs, P0, radii=(0.012, 0.006, 0.004), iterations=6)
             n = score(P, obs, obs_chroma)
             if n > best_n:
                 best_T, best_n = P, n
+        P, _ = register(tree, model, obs, distinct[0], radii=(0.012, 0.006, 0.004), iterations=6)
+        n = score(P, obs, obs_chroma)
+        if n > P2P_MARGIN * best_n:
+            best_T, best_n = P, n
         velocity, T = best_T @ inverse(T), best_T
         seen_last = transform(inverse(T), obs)
         if _TRACE is not None:
@@ -627,7 +641,7 @@ class SceneTracker:
                 # moves when its pixels change either way (it may come toward the camera and cover itself),
                 # and is the moving part from then on.
                 changed = 1.0 - float(same.sum()) / max(1, int(valid.sum()))
-                if obj.moved_frame is None and changed > VACATED_FRACTION:
+                if obj.moved_frame is None and changed > FLOATING_CHANGED:
                     obj.moved_frame = frame
                 if obj.moved_frame is None:
                     obj.visible[frame] = obj.pixels[same]
