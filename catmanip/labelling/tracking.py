@@ -18,8 +18,9 @@ the object it carries move; everything else rests. Tracking uses that:
   coming toward the camera covers itself) and is part of the moving part from then on; its pieces (a palm
   and fingers that came out as two segments) move together.
 - **Rigid following** (:func:`track_rigid`: point-to-plane ICP with a model that grows as new sides
-  turn toward the camera, starts ranked by inliers of agreeing chromaticity) gives the moving bodies'
-  poses: the hand from its first frame to the grasp, then the hand and the object it holds as one body.
+  turn toward the camera, starts ranked by inliers of agreeing chromaticity, point-to-point ICP taken
+  where it explains clearly more points) gives the moving bodies' poses: the hand from its first frame to
+  the grasp, then the hand and the object it holds as one body.
 
 A segment that appears later away from the moving part (an object uncovered) becomes a new resting object
 once it has been seen in two frames in a row.
