@@ -1,0 +1,258 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Scenes as the networks read them: labelled steps (:class:`catmanip.labelling.LabelledStep`) or observed
+scenes turned into tensors, and batches of scenes with any number of objects each.
+
+Each object enters as its points in its own frame (``inv(T_camera_object)``: centred and on its PCA axes,
+in units of :data:`POINT_SCALE` metres), the first ``points`` of its farthest-point-sampled points (the
+records keep the sampling's order, so the first n are a farthest-point sample of n), its colour crop
+scaled to [0, 1], and its frame in the camera. A batch concatenates the objects of its scenes; every
+object's features are computed once and the pairs index into them.
+
+Keyposes are 7 numbers: the tool's position in the target's frame in units of :data:`POSITION_SCALE`
+metres (so that a centimetre weighs in the loss about as much as five degrees), and its rotation as a unit
+quaternion (w, x, y, z) with w >= 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from catmanip.exceptions import InputError
+
+#: Object points enter the DGCNN in units of this many metres (10 cm): coordinates of order one.
+POINT_SCALE = 0.1
+#: Keypose positions are learnt in units of this many metres.
+POSITION_SCALE = 0.1
+
+
+def quat_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w >= 0, of a (3, 3) rotation."""
+    m = np.asarray(R, dtype=np.float64)
+    tr = np.trace(m)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.empty(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def rotation_from_quat(q: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of a quaternion (w, x, y, z), normalised first."""
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def keypose_vector(T: np.ndarray) -> np.ndarray:
+    """(7,) float32 of a (4, 4) keypose: position / POSITION_SCALE, then the quaternion."""
+    T = np.asarray(T, dtype=np.float64)
+    return np.concatenate([T[:3, 3] / POSITION_SCALE, quat_from_rotation(T[:3, :3])]).astype(np.float32)
+
+
+def keypose_matrix(v: np.ndarray) -> np.ndarray:
+    """(4, 4) float64 keypose of a (7,) vector (inverse of :func:`keypose_vector`)."""
+    v = np.asarray(v, dtype=np.float64)
+    T = np.eye(4)
+    T[:3, :3] = rotation_from_quat(v[3:])
+    T[:3, 3] = v[:3] * POSITION_SCALE
+    return T
+
+
+@dataclass(frozen=True, eq=False)
+class SceneTensors:
+    """One scene's objects, ready for the networks.
+
+    Attributes:
+        points: (M, n, 3) float32 each object's points in its own frame / POINT_SCALE.
+        crops: (M, 3, S, S) float32 colour crops in [0, 1].
+        frames: (M, 4, 4) float32 the objects' frames in the camera (translation / POINT_SCALE).
+        hand: Index of the hand (gripper) among the objects.
+        tool: Index of the labelled tool, or -1 (an unlabelled scene).
+        target: Index of the labelled target, or -1.
+        keypose: (7,) float32 labelled keypose (see the module docstring), zeros when unlabelled.
+    """
+
+    points: Tensor
+    crops: Tensor
+    frames: Tensor
+    hand: int
+    tool: int = -1
+    target: int = -1
+    keypose: Tensor | None = None
+
+    @property
+    def num_objects(self) -> int:
+        return int(self.points.shape[0])
+
+
+def scene_tensors(
+    points: Sequence[np.ndarray],
+    crops: Sequence[np.ndarray],
+    frames: Sequence[np.ndarray],
+    hand: int,
+    *,
+    num_points: int,
+    tool: int = -1,
+    target: int = -1,
+    T_target_tool: np.ndarray | None = None,
+    what: str = "scene",
+) -> SceneTensors:
+    """A scene's tensors from per-object (N_i, 3) camera-frame points (N_i >= num_points, farthest-point
+    order), (S, S, 3) uint8 crops and (4, 4) frames."""
+    m = len(points)
+    if m < 2:
+        raise InputError(f"{what}: expected at least two objects (a pair), got {m}")
+    if not (len(crops) == len(frames) == m):
+        raise InputError(f"{what}: {m} point sets, {len(crops)} crops and {len(frames)} frames")
+    if not 0 <= hand < m:
+        raise InputError(f"{what}: the hand's index {hand} is not among the {m} objects")
+    local = np.empty((m, num_points, 3), dtype=np.float32)
+    fr = np.empty((m, 4, 4), dtype=np.float32)
+    for k, (p, T) in enumerate(zip(points, frames, strict=True)):
+        p = np.asarray(p)
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < num_points:
+            raise InputError(
+                f"{what}: object {k}: expected at least {num_points} (N, 3) points, got shape {p.shape}; "
+                "label with --points of at least the network's points"
+            )
+        p = p[:num_points].astype(np.float64)
+        if not np.all(np.isfinite(p)):
+            raise InputError(f"{what}: object {k}: its points hold NaN or infinite values")
+        T = np.asarray(T, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise InputError(f"{what}: object {k}: expected a finite (4, 4) frame, got shape {T.shape}")
+        local[k] = ((p - T[:3, 3]) @ T[:3, :3]) / POINT_SCALE
+        fr[k] = T
+        fr[k, :3, 3] /= POINT_SCALE
+    c = np.stack([np.asarray(x) for x in crops])
+    if c.ndim != 4 or c.shape[-1] != 3 or c.dtype != np.uint8:
+        raise InputError(f"{what}: expected (S, S, 3) uint8 crops, got {c.dtype} {c.shape[1:]}")
+    key = None
+    if T_target_tool is not None:
+        key = torch.from_numpy(keypose_vector(T_target_tool))
+    return SceneTensors(
+        points=torch.from_numpy(local),
+        crops=torch.from_numpy(np.ascontiguousarray(c.transpose(0, 3, 1, 2))).float() / 255.0,
+        frames=torch.from_numpy(fr),
+        hand=int(hand),
+        tool=int(tool),
+        target=int(target),
+        keypose=key,
+    )
+
+
+def step_tensors(step, num_points: int) -> SceneTensors:
+    """The tensors of a labelled step (:class:`catmanip.labelling.LabelledStep`)."""
+    objs = step.objects
+    return scene_tensors(
+        [o.points for o in objs],
+        [o.crop for o in objs],
+        [o.T_camera_object for o in objs],
+        step.hand,
+        num_points=num_points,
+        tool=step.tool,
+        target=step.target,
+        T_target_tool=step.T_target_tool,
+        what=f"demo '{step.demo}' step {step.step}",
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Batch:
+    """Scenes concatenated: their objects in one tensor each, and per scene its candidate pairs.
+
+    Attributes:
+        points, crops, frames: The objects of all scenes (concatenated in scene order).
+        pair_tool, pair_target: (P,) global object indices of every candidate pair of every scene.
+        pair_scene: (P,) the scene of each pair.
+        label_pair: (B,) each scene's labelled pair, an index into all pairs (-1 unlabelled).
+        keypose: (B, 7) labelled keyposes.
+        offsets: (B + 1,) the first object of each scene, and the total.
+    """
+
+    points: Tensor
+    crops: Tensor
+    frames: Tensor
+    pair_tool: Tensor
+    pair_target: Tensor
+    pair_scene: Tensor
+    label_pair: Tensor
+    keypose: Tensor
+    offsets: Tensor
+
+    @property
+    def num_scenes(self) -> int:
+        return int(self.label_pair.shape[0])
+
+
+def candidate_pairs(scene: SceneTensors, step: int) -> list[tuple[int, int]]:
+    """The (tool, target) candidates of a scene: step 1 the hand with every other object; step 2 every
+    ordered pair of two other objects (the hand holds the tool and is neither)."""
+    others = [k for k in range(scene.num_objects) if k != scene.hand]
+    if step == 1:
+        return [(scene.hand, j) for j in others]
+    return [(i, j) for i in others for j in others if i != j]
+
+
+def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
+    """One batch of scenes of the same step."""
+    if not scenes:
+        raise InputError("make_batch: no scenes")
+    pts: list[Tensor] = []
+    crops: list[Tensor] = []
+    frames: list[Tensor] = []
+    keys: list[Tensor] = []
+    pt: list[int] = []
+    pg: list[int] = []
+    ps: list[int] = []
+    label: list[int] = []
+    offsets = [0]
+    for b, s in enumerate(scenes):
+        base = offsets[-1]
+        pairs = candidate_pairs(s, step)
+        if not pairs:
+            raise InputError(f"scene {b}: no candidate pair (objects: {s.num_objects})")
+        first = len(pt)
+        lab = -1
+        for n, (i, j) in enumerate(pairs):
+            pt.append(base + i)
+            pg.append(base + j)
+            ps.append(b)
+            if (i, j) == (s.tool, s.target):
+                lab = first + n
+        label.append(lab)
+        keys.append(s.keypose if s.keypose is not None else torch.zeros(7))
+        pts.append(s.points)
+        crops.append(s.crops)
+        frames.append(s.frames)
+        offsets.append(base + s.num_objects)
+    return Batch(
+        points=torch.cat(pts),
+        crops=torch.cat(crops),
+        frames=torch.cat(frames),
+        pair_tool=torch.tensor(pt),
+        pair_target=torch.tensor(pg),
+        pair_scene=torch.tensor(ps),
+        label_pair=torch.tensor(label),
+        keypose=torch.stack(keys),
+        offsets=torch.tensor(offsets),
+    )

@@ -1,0 +1,67 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The proposed method's network for one step of a task: object encoder, pair scorer (high-level policy)
+and keypose head (intermediate policy), and its loss.
+
+The scorer's outputs are normalised over all candidate pairs of a scene (a softmax per scene), and trained
+by the likelihood of the labelled pair; the keypose head is trained on the labelled pair's descriptors with
+:func:`~catmanip.learn.networks.keypose_loss`.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from catmanip.learn.data import Batch
+from catmanip.learn.networks import (
+    KeyposeHead,
+    NetworkConfig,
+    ObjectEncoder,
+    PairScorer,
+    keypose_loss,
+    pair_descriptors,
+)
+
+
+def scene_log_softmax(logits: Tensor, scene: Tensor, num_scenes: int) -> Tensor:
+    """Log-probabilities of pairs, normalised within each scene (``scene`` (P,) gives each pair's)."""
+    top = torch.full((num_scenes,), -torch.inf, dtype=logits.dtype).scatter_reduce(
+        0, scene, logits.detach(), reduce="amax"
+    )
+    z = torch.exp(logits - top[scene])
+    total = torch.zeros(num_scenes, dtype=logits.dtype).index_add(0, scene, z)
+    return logits - top[scene] - torch.log(total[scene])
+
+
+class StepModel(nn.Module):
+    """The proposed method for one step: pair scores and keyposes of a :class:`~catmanip.learn.data.Batch`."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.encoder = ObjectEncoder(config)
+        self.scorer = PairScorer(config)
+        self.keypose = KeyposeHead(config)
+
+    def features(self, batch: Batch) -> Tensor:
+        """(M, F) every object's features, once."""
+        return self.encoder(batch.points, batch.crops)
+
+    def forward(self, batch: Batch) -> tuple[Tensor, Tensor]:
+        """Per pair of the batch: (P,) log-probabilities within its scene and (P, 7) keyposes."""
+        feats = self.features(batch)
+        tool_d, target_d = pair_descriptors(feats, batch.frames, batch.pair_tool, batch.pair_target)
+        logp = scene_log_softmax(self.scorer(tool_d, target_d), batch.pair_scene, batch.num_scenes)
+        return logp, self.keypose(tool_d, target_d)
+
+    def loss(self, batch: Batch) -> tuple[Tensor, dict[str, float]]:
+        """Negative log-likelihood of the labelled pairs plus the keypose loss on them."""
+        if bool((batch.label_pair < 0).any()):
+            raise ValueError("StepModel.loss: a scene of the batch has no labelled pair among its candidates")
+        feats = self.features(batch)
+        tool_d, target_d = pair_descriptors(feats, batch.frames, batch.pair_tool, batch.pair_target)
+        logp = scene_log_softmax(self.scorer(tool_d, target_d), batch.pair_scene, batch.num_scenes)
+        nll = -logp[batch.label_pair].mean()
+        lab = batch.label_pair
+        key = keypose_loss(self.keypose(tool_d[lab], target_d[lab]), batch.keypose)
+        return nll + key, {"pair_nll": float(nll.detach()), "keypose": float(key.detach())}

@@ -1,0 +1,187 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The networks of the paper's policies (section "Architecture"), sized by :class:`NetworkConfig`.
+
+- :class:`RGBEncoder`: a small CNN trained from scratch on an object's colour crop (the paper used
+  Fast-RCNN features, which need pretrained weights that cannot be downloaded here), ``rgb_dim`` features
+  (1024 by default, as the paper's).
+- :class:`ObjectEncoder`: an object's descriptor ``[Phi_I(I), Phi_P(P)]``, the RGB features and the
+  :class:`~catmanip.learn.dgcnn.DGCNN` shape features (512), computed once per object of a scene.
+- :func:`pair_transform`: ``T_{j->i}``, object j's frame in object i's, as 12 numbers (the rotation's nine,
+  row by row, then the translation).
+- :class:`PairTrunk`: the shared trunk of both policies: separate fully connected encoders (256, 128) of the
+  tool candidate's descriptor ``Phi_{j->i}`` and the target candidate's ``Phi_{i->j}``, concatenated, and a
+  hidden layer of 128 (ReLU after every layer). :class:`PairScorer` (the high-level policy) puts a scalar on
+  it, :class:`KeyposeHead` (the intermediate policy) a 64-unit layer and the keypose (position and a unit
+  quaternion, w first) of the tool in the target's frame.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from catmanip.learn.dgcnn import DEFAULT_WIDTHS, DGCNN
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Sizes of the networks (the paper's unless said).
+
+    Attributes:
+        points: Points per object fed to the DGCNN (the dataset's points are subsampled to it).
+        k: Neighbours of the DGCNN's graphs.
+        widths: EdgeConv widths.
+        shape_dim: DGCNN descriptor size (paper: 512).
+        rgb_dim: RGB feature size (paper: 1024, from Fast-RCNN; here a CNN trained from scratch).
+        crop_size: Side of the colour crops (pixels).
+        encoder: Widths of the descriptor encoders (paper: 256, 128).
+        hidden: Hidden layer after the concatenation (paper: 128).
+        keypose_hidden: The keypose head's layer (paper: 64).
+    """
+
+    points: int = 256
+    k: int = 16
+    widths: tuple[int, ...] = DEFAULT_WIDTHS
+    shape_dim: int = 512
+    rgb_dim: int = 1024
+    crop_size: int = 64
+    encoder: tuple[int, int] = (256, 128)
+    hidden: int = 128
+    keypose_hidden: int = 64
+    use_shape: bool = True
+    use_rgb: bool = True
+
+    @property
+    def descriptor_dim(self) -> int:
+        """Size of a pair descriptor ``Phi_{j->i}`` (1548 with the paper's sizes)."""
+        return (self.rgb_dim if self.use_rgb else 0) + (self.shape_dim if self.use_shape else 0) + 12
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["widths"] = list(self.widths)
+        d["encoder"] = list(self.encoder)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> NetworkConfig:
+        d = dict(d)
+        d["widths"] = tuple(d["widths"])
+        d["encoder"] = tuple(d["encoder"])
+        return cls(**d)
+
+
+class RGBEncoder(nn.Module):
+    """(M, 3, S, S) float crops in [0, 1] -> (M, out_dim) features: four strided 3x3 convolutions (32, 64,
+    128, 256 channels, ReLU), a global average, a linear layer."""
+
+    def __init__(self, out_dim: int = 1024) -> None:
+        super().__init__()
+        chans = (3, 32, 64, 128, 256)
+        layers: list[nn.Module] = []
+        for a, b in itertools.pairwise(chans):
+            layers += [nn.Conv2d(a, b, 3, stride=2, padding=1), nn.ReLU()]
+        self.features = nn.Sequential(*layers)
+        self.out = nn.Linear(chans[-1], out_dim)
+
+    def forward(self, crops: Tensor) -> Tensor:
+        return self.out(self.features(crops).mean(dim=(2, 3)))
+
+
+class ObjectEncoder(nn.Module):
+    """Objects (points in their own frames, colour crops) -> (M, rgb_dim + shape_dim) descriptors."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.rgb = RGBEncoder(config.rgb_dim) if config.use_rgb else None
+        self.shape = (
+            DGCNN(k=config.k, widths=config.widths, out_dim=config.shape_dim) if config.use_shape else None
+        )
+
+    def forward(self, points: Tensor, crops: Tensor) -> Tensor:
+        parts = []
+        if self.rgb is not None:
+            parts.append(self.rgb(crops))
+        if self.shape is not None:
+            parts.append(self.shape(points))
+        return torch.cat(parts, dim=-1)
+
+
+def pair_transform(frames: Tensor, i: Tensor, j: Tensor) -> Tensor:
+    """(P, 12): ``T_{j->i} = inv(T_i) @ T_j`` of the pairs (``frames`` (M, 4, 4) camera-frame poses; ``i``,
+    ``j`` (P,) object indices), its rotation row by row then its translation."""
+    Ri, ti = frames[i, :3, :3], frames[i, :3, 3]
+    Rj, tj = frames[j, :3, :3], frames[j, :3, 3]
+    R = Ri.transpose(1, 2) @ Rj
+    t = (Ri.transpose(1, 2) @ (tj - ti).unsqueeze(-1)).squeeze(-1)
+    return torch.cat([R.reshape(-1, 9), t], dim=-1)
+
+
+def _mlp(sizes: list[int]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for a, b in itertools.pairwise(sizes):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+class PairTrunk(nn.Module):
+    """Tool-candidate and target-candidate descriptors -> (P, hidden) pair features."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        d = config.descriptor_dim
+        self.tool = _mlp([d, *config.encoder])
+        self.target = _mlp([d, *config.encoder])
+        self.hidden = _mlp([2 * config.encoder[-1], config.hidden])
+
+    def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
+        return self.hidden(torch.cat([self.tool(tool_desc), self.target(target_desc)], dim=-1))
+
+
+def pair_descriptors(features: Tensor, frames: Tensor, tool: Tensor, target: Tensor) -> tuple[Tensor, Tensor]:
+    """``Phi_{tool->target}`` and ``Phi_{target->tool}`` of pairs: each object's features (computed once,
+    ``features`` (M, F)) with the pair's transform."""
+    tool_desc = torch.cat([features[tool], pair_transform(frames, target, tool)], dim=-1)
+    target_desc = torch.cat([features[target], pair_transform(frames, tool, target)], dim=-1)
+    return tool_desc, target_desc
+
+
+class PairScorer(nn.Module):
+    """The high-level policy's score of (tool, target) pairs: the trunk and one linear unit."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.trunk = PairTrunk(config)
+        self.out = nn.Linear(config.hidden, 1)
+
+    def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
+        return self.out(self.trunk(tool_desc, target_desc)).squeeze(-1)
+
+
+class KeyposeHead(nn.Module):
+    """The intermediate policy: the trunk, a 64-unit layer, then (P, 7): the tool's position in the target's
+    frame (metres) and a unit quaternion (w, x, y, z) of its rotation."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.trunk = PairTrunk(config)
+        self.hidden = _mlp([config.hidden, config.keypose_hidden])
+        self.out = nn.Linear(config.keypose_hidden, 7)
+
+    def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
+        y = self.out(self.hidden(self.trunk(tool_desc, target_desc)))
+        q = y[:, 3:]
+        return torch.cat([y[:, :3], q / q.norm(dim=-1, keepdim=True).clamp_min(1e-8)], dim=-1)
+
+
+def keypose_loss(pred: Tensor, target: Tensor) -> Tensor:
+    """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
+    q and -q (the same rotation) counted."""
+    pos = (pred[:, :3] - target[:, :3]).square().sum(dim=-1)
+    qa = (pred[:, 3:] - target[:, 3:]).square().sum(dim=-1)
+    qb = (pred[:, 3:] + target[:, 3:]).square().sum(dim=-1)
+    return (pos + torch.minimum(qa, qb)).mean()

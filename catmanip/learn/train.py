@@ -1,0 +1,270 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Training the proposed method on a labelled dataset, and its checkpoints.
+
+One :class:`~catmanip.learn.model.StepModel` per step of the task (step 1: the hand and the object to grasp;
+step 2: the grasped object and its target), each trained on its step's records with Adam (the paper's
+learning rate 1e-4, 10 scenes a batch, up to 100 epochs; all of it in :class:`TrainConfig`). A share of the
+training demos is held out (whole demos, by a seeded draw) to stop early: the weights kept are those of the
+epoch with the lowest validation loss, and training stops after ``patience`` epochs without a better one.
+The same seed gives the same weights on the CPU.
+
+A checkpoint (``torch.save`` of plain containers, read back with ``torch.load(weights_only=True)``) holds
+the weights of both steps, the network and training configs, the method, the task, the labelled
+dataset's schema version, the catmanip version, and the training curve.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from catmanip.exceptions import CheckpointError, InputError
+from catmanip.learn.data import SceneTensors, candidate_pairs, make_batch, step_tensors
+from catmanip.learn.model import StepModel
+from catmanip.learn.networks import NetworkConfig
+
+#: What a catmanip policy checkpoint says it is.
+CHECKPOINT_FORMAT = "catmanip-policy"
+#: Version of the checkpoint's layout.
+CHECKPOINT_VERSION = 1
+METHODS = ("proposed", "image_only")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How to train (the paper's values unless said).
+
+    Attributes:
+        epochs: Most epochs (paper: 100).
+        batch_scenes: Scenes per batch (paper: 10).
+        lr: Adam's learning rate (paper: 1e-4).
+        seed: Seed of the initial weights, the held-out draw and the batch order.
+        val_fraction: Share of the training demos held out for early stopping (at least one demo when
+            there are two or more).
+        patience: Epochs without a better validation loss before stopping.
+        threads: torch threads (0: leave torch's default).
+    """
+
+    epochs: int = 100
+    batch_scenes: int = 10
+    lr: float = 1e-4
+    seed: int = 0
+    val_fraction: float = 0.15
+    patience: int = 15
+    threads: int = 0
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.batch_scenes < 1 or not self.lr > 0 or self.patience < 1:
+            raise InputError(
+                f"TrainConfig: expected positive epochs, batch_scenes, lr and patience, got {self}"
+            )
+        if not 0.0 <= self.val_fraction < 1.0:
+            raise InputError(f"TrainConfig.val_fraction: expected 0 <= f < 1, got {self.val_fraction}")
+
+
+@dataclass
+class TrainResult:
+    """What training produced: the two step models and the curve (per step: train and validation loss per
+    epoch, the best epoch)."""
+
+    models: dict[int, StepModel]
+    history: dict[int, dict[str, Any]] = field(default_factory=dict)
+
+
+def split_demos(demos: Sequence[str], fraction: float, seed: int) -> tuple[set[str], set[str]]:
+    """Seeded split of demo names into (train, validation); validation gets round(fraction * n) demos,
+    at least one when there are two or more and fraction > 0."""
+    names = sorted(set(demos))
+    n_val = 0 if fraction == 0 or len(names) < 2 else max(1, round(fraction * len(names)))
+    order = np.random.default_rng(seed).permutation(len(names))
+    val = {names[i] for i in order[:n_val]}
+    return set(names) - val, val
+
+
+def _epoch_loss(model: StepModel, scenes: list[SceneTensors], step: int, batch: int) -> float:
+    model.eval()
+    total, n = 0.0, 0
+    with torch.no_grad():
+        for k in range(0, len(scenes), batch):
+            chunk = scenes[k : k + batch]
+            loss, _ = model.loss(make_batch(chunk, step))
+            total += float(loss) * len(chunk)
+            n += len(chunk)
+    return total / max(n, 1)
+
+
+def train(
+    steps: Sequence[Any],
+    network: NetworkConfig | None = None,
+    config: TrainConfig | None = None,
+    *,
+    progress: Callable[[str, int, int, dict[str, float]], None] | None = None,
+) -> TrainResult:
+    """Trains the step models on labelled steps (:func:`catmanip.labelling.read_dataset`'s).
+
+    Args:
+        steps: Labelled steps of one task, both steps of every demo.
+        network: Network sizes (``NetworkConfig()`` by default; ``use_shape=False`` for the image-only
+            method).
+        config: Training settings.
+        progress: Called after every epoch with (``"step N"``, epoch, epochs, {"train": loss, "val": loss}).
+
+    Raises:
+        InputError: no steps, steps of several tasks, or a step with no labelled pair among its candidates.
+    """
+    network = network or NetworkConfig()
+    config = config or TrainConfig()
+    if not steps:
+        raise InputError("train: no labelled steps (an empty dataset?)")
+    tasks = {s.task for s in steps}
+    if len(tasks) > 1:
+        raise InputError(f"train: steps of several tasks {sorted(map(str, tasks))}; train one task at a time")
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    train_demos, val_demos = split_demos([s.demo for s in steps], config.val_fraction, config.seed)
+    result = TrainResult(models={})
+    for step in (1, 2):
+        mine = [s for s in steps if s.step == step]
+        if not mine:
+            raise InputError(f"train: no labelled step {step}")
+        for s in mine:
+            scene = step_tensors(s, network.points)
+            if (s.tool, s.target) not in candidate_pairs(scene, step):
+                raise InputError(
+                    f"train: demo '{s.demo}' step {step}: its labelled pair (tool {s.tool}, target {s.target}, "
+                    f"hand {s.hand}) is not a candidate pair of step {step}"
+                )
+        tr = [step_tensors(s, network.points) for s in mine if s.demo in train_demos]
+        va = [step_tensors(s, network.points) for s in mine if s.demo in val_demos]
+        torch.manual_seed(config.seed + step)
+        model = StepModel(network)
+        opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+        gen = torch.Generator().manual_seed(config.seed * 1000 + step)
+        best, best_state, best_epoch, since = math.inf, None, 0, 0
+        curve: dict[str, list[float]] = {"train": [], "val": []}
+        for epoch in range(1, config.epochs + 1):
+            model.train()
+            order = torch.randperm(len(tr), generator=gen).tolist()
+            total = 0.0
+            for k in range(0, len(order), config.batch_scenes):
+                chunk = [tr[i] for i in order[k : k + config.batch_scenes]]
+                loss, _ = model.loss(make_batch(chunk, step))
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                total += float(loss.detach()) * len(chunk)
+            train_loss = total / len(tr)
+            val_loss = _epoch_loss(model, va, step, config.batch_scenes) if va else train_loss
+            curve["train"].append(train_loss)
+            curve["val"].append(val_loss)
+            if progress is not None:
+                progress(f"step {step}", epoch, config.epochs, {"train": train_loss, "val": val_loss})
+            if val_loss < best:
+                best, best_epoch, since = val_loss, epoch, 0
+                best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            else:
+                since += 1
+                if since >= config.patience:
+                    break
+        assert best_state is not None
+        model.load_state_dict(best_state)
+        model.eval()
+        result.models[step] = model
+        result.history[step] = {
+            **curve,
+            "best_epoch": best_epoch,
+            "best_val": best,
+            "train_scenes": len(tr),
+            "val_scenes": len(va),
+        }
+    return result
+
+
+def save_checkpoint(
+    path: str | os.PathLike[str],
+    result: TrainResult,
+    *,
+    method: str,
+    task: str | None,
+    network: NetworkConfig,
+    config: TrainConfig,
+    schema_version: int,
+) -> Path:
+    """Writes a checkpoint atomically (a temporary file beside it, renamed)."""
+    import catmanip
+
+    path = Path(path)
+    blob = {
+        "format": CHECKPOINT_FORMAT,
+        "checkpoint_version": CHECKPOINT_VERSION,
+        "catmanip_version": catmanip.__version__,
+        "method": method,
+        "task": task,
+        "schema_version": int(schema_version),
+        "network": network.to_dict(),
+        "train": asdict(config),
+        "history": {str(k): v for k, v in result.history.items()},
+        "state": {str(k): m.state_dict() for k, m in result.models.items()},
+    }
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        torch.save(blob, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike[str], *, method: str | None = None) -> dict[str, Any]:
+    """Reads and checks a checkpoint; returns its contents with ``"models"``: {1: StepModel, 2: StepModel}.
+
+    Raises:
+        CheckpointError: missing, truncated or not a torch file, another format or version, another method
+            than ``method``, or weights that do not fit the network they claim.
+    """
+    import catmanip
+
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint '{path}' does not exist; train one with catmanip train")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:
+        raise CheckpointError(
+            f"checkpoint '{path}' is unreadable ({type(err).__name__}: {str(err)[:120]}); it is truncated or "
+            "not a catmanip checkpoint: train it again"
+        ) from None
+    if not isinstance(blob, dict) or blob.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint '{path}' is not a catmanip policy checkpoint")
+    if blob.get("checkpoint_version") != CHECKPOINT_VERSION:
+        raise CheckpointError(
+            f"checkpoint '{path}' has layout version {blob.get('checkpoint_version')!r}, this catmanip reads "
+            f"{CHECKPOINT_VERSION}: train it again with catmanip {catmanip.__version__}"
+        )
+    if blob.get("catmanip_version") != catmanip.__version__:
+        raise CheckpointError(
+            f"checkpoint '{path}' was written by catmanip {blob.get('catmanip_version')!r}, this is "
+            f"{catmanip.__version__}: train it again"
+        )
+    if method is not None and blob.get("method") != method:
+        raise CheckpointError(f"checkpoint '{path}' holds method {blob.get('method')!r}, not {method!r}")
+    try:
+        network = NetworkConfig.from_dict(blob["network"])
+        models = {}
+        for step in (1, 2):
+            m = StepModel(network)
+            m.load_state_dict(blob["state"][str(step)])
+            m.eval()
+            models[step] = m
+    except (KeyError, TypeError, RuntimeError, ValueError) as err:
+        raise CheckpointError(
+            f"checkpoint '{path}': its weights do not fit its network ({str(err)[:160]})"
+        ) from None
+    return {**blob, "network": network, "models": models}

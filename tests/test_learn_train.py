@@ -1,0 +1,148 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Training the step models on small synthetic labelled scenes: it learns which object is the target (the
+red one) and the keypose, the same seed gives the same weights, and checkpoints round-trip or fail clearly."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import torch
+
+from catmanip.exceptions import CheckpointError, InputError
+from catmanip.learn.data import keypose_matrix, keypose_vector, make_batch, step_tensors
+from catmanip.learn.networks import NetworkConfig
+from catmanip.learn.train import TrainConfig, load_checkpoint, save_checkpoint, train
+
+TINY = NetworkConfig(
+    points=32,
+    k=6,
+    widths=(16, 16),
+    shape_dim=16,
+    rgb_dim=16,
+    crop_size=8,
+    encoder=(32, 16),
+    hidden=16,
+    keypose_hidden=8,
+)
+
+
+@dataclass(frozen=True)
+class _Obj:
+    points: np.ndarray
+    crop: np.ndarray
+    T_camera_object: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Step:
+    demo: str
+    task: str
+    step: int
+    objects: tuple
+    hand: int
+    tool: int
+    target: int
+    T_target_tool: np.ndarray
+
+
+def _scene(rng: np.random.Generator, demo: str, step: int) -> _Step:
+    """A hand, a red target and grey distractors at random places; the keypose: 5 cm above the target."""
+    m = int(rng.integers(4, 6))
+    objs = []
+    for _ in range(m):
+        T = np.eye(4)
+        T[:3, 3] = rng.uniform(-0.3, 0.3, 3)
+        pts = T[:3, 3] + rng.normal(size=(40, 3)) * [0.04, 0.03, 0.02]
+        crop = np.full((8, 8, 3), 128, np.uint8)
+        objs.append(_Obj(pts, crop, T))
+    target = int(rng.integers(1, m))
+    objs[target] = _Obj(
+        objs[target].points, np.full((8, 8, 3), (220, 30, 30), np.uint8), objs[target].T_camera_object
+    )
+    key = np.eye(4)
+    key[:3, 3] = [0.0, 0.0, 0.05]
+    tool = 0 if step == 1 else (1 if target != 1 else 2)  # step 2: the grasped object, not the hand
+    return _Step(demo, "stack_small_on_large", step, tuple(objs), 0, tool, target, key)
+
+
+def _dataset(n: int, seed: int) -> list[_Step]:
+    rng = np.random.default_rng(seed)
+    return [_scene(rng, f"demo_{d:04d}", s) for d in range(n) for s in (1, 2)]
+
+
+def test_keypose_vector_round_trip() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.normal(size=4)
+        T = keypose_matrix(np.concatenate([rng.normal(size=3), q]))
+        v = keypose_vector(T)
+        assert v[3] >= 0 and abs(np.linalg.norm(v[3:]) - 1) < 1e-6
+        np.testing.assert_allclose(keypose_matrix(v), T, atol=1e-6)
+
+
+def test_training_learns_the_target_and_is_reproducible(tmp_path) -> None:
+    torch.set_num_threads(1)
+    data = _dataset(24, seed=1)
+    cfg = TrainConfig(epochs=30, lr=3e-3, batch_scenes=8, seed=3, patience=30)
+    res = train(data, TINY, cfg)
+    again = train(data, TINY, cfg)
+    for step in (1, 2):
+        for (k, a), (_, b) in zip(
+            res.models[step].state_dict().items(), again.models[step].state_dict().items(), strict=True
+        ):
+            assert torch.equal(a, b), k
+    test = [s for s in _dataset(10, seed=2) if s.step == 1]
+    batch = make_batch([step_tensors(s, TINY.points) for s in test], 1)
+    with torch.no_grad():
+        logp, key = res.models[1](batch)
+    right = 0
+    for si in range(batch.num_scenes):
+        sel = (batch.pair_scene == si).nonzero().squeeze(-1)
+        right += int(sel[logp[sel].argmax()] == batch.label_pair[si])
+    assert right >= 9  # of 10 novel scenes
+    z = key[batch.label_pair][:, 2].numpy() * 0.1  # metres
+    assert np.all(np.abs(z - 0.05) < 0.02)
+    hist = res.history[1]
+    assert hist["val"][hist["best_epoch"] - 1] == min(hist["val"]) and hist["train"][-1] < hist["train"][0]
+    # Checkpoint round trip, then damaged files.
+    path = save_checkpoint(
+        tmp_path / "m.pt",
+        res,
+        method="proposed",
+        task="stack_small_on_large",
+        network=TINY,
+        config=cfg,
+        schema_version=1,
+    )
+    loaded = load_checkpoint(path)
+    with torch.no_grad():
+        logp2, _ = loaded["models"][1](batch)
+    assert torch.equal(logp, logp2) and loaded["task"] == "stack_small_on_large"
+    with pytest.raises(CheckpointError, match="method 'proposed', not 'avgpool'"):
+        load_checkpoint(path, method="avgpool")
+    (tmp_path / "cut.pt").write_bytes(path.read_bytes()[:500])
+    with pytest.raises(CheckpointError, match="truncated"):
+        load_checkpoint(tmp_path / "cut.pt")
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "foreign.pt")
+    with pytest.raises(CheckpointError, match="not a catmanip policy checkpoint"):
+        load_checkpoint(tmp_path / "foreign.pt")
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint(tmp_path / "none.pt")
+
+
+def test_training_refuses_bad_input() -> None:
+    with pytest.raises(InputError, match="no labelled steps"):
+        train([], TINY)
+    one = _dataset(2, seed=0)
+    lonely = _Step("d", "pour", 1, one[0].objects[:1], 0, 0, 0, np.eye(4))
+    with pytest.raises(InputError, match="at least two objects"):
+        step_tensors(lonely, TINY.points)
+    bad = one[0]
+    nan_obj = _Obj(np.full((40, 3), np.nan), bad.objects[1].crop, bad.objects[1].T_camera_object)
+    with pytest.raises(InputError, match="NaN"):
+        step_tensors(_Step("d", "pour", 1, (bad.objects[0], nan_obj), 0, 0, 1, np.eye(4)), TINY.points)
+    mixed = one + [_Step("x", "pour", 1, one[0].objects, 0, 0, 1, np.eye(4))]
+    with pytest.raises(InputError, match="several tasks"):
+        train(mixed, TINY)
