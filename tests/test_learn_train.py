@@ -146,3 +146,35 @@ def test_training_refuses_bad_input() -> None:
     mixed = one + [_Step("x", "pour", 1, one[0].objects, 0, 0, 1, np.eye(4))]
     with pytest.raises(InputError, match="several tasks"):
         train(mixed, TINY)
+
+
+@pytest.mark.parametrize("method", ["avgpool", "maxpool", "attention", "image_only"])
+def test_baselines_train_and_refuse_scenes_beyond_their_heads(method, tmp_path) -> None:
+    torch.set_num_threads(1)
+    data = _dataset(12, seed=4)
+    cfg = TrainConfig(epochs=3, lr=3e-3, batch_scenes=6, seed=0, patience=5)
+    res = train(data, TINY, cfg, method=method)
+    test = [s for s in _dataset(4, seed=5) if s.step == 2]
+    batch = make_batch([step_tensors(s, TINY.points) for s in test], 2)
+    with torch.no_grad():
+        logp, key = res.models[2](batch)
+    sums = torch.zeros(batch.num_scenes).index_add(0, batch.pair_scene, logp.exp())
+    torch.testing.assert_close(sums, torch.ones(batch.num_scenes))  # a distribution over each scene's pairs
+    assert key.shape == (len(logp), 7)
+    path = save_checkpoint(
+        tmp_path / "b.pt", res, method=method, task="pour", network=TINY, config=cfg, schema_version=1
+    )
+    assert type(load_checkpoint(path, method=method)["models"][2]) is type(res.models[2])
+    # Eleven objects: beyond the baselines' ten-way heads; the proposed method takes any number.
+    rng = np.random.default_rng(0)
+    big = _scene(rng, "big", 1)
+    extra = tuple(big.objects[1] for _ in range(11 - len(big.objects)))
+    big = _Step("big", big.task, 1, big.objects + extra, 0, 0, 1, np.eye(4))
+    many = make_batch([step_tensors(big, TINY.points)], 1)
+    if method == "image_only":
+        assert res.models[1](many)[0].shape == (10,)
+    else:
+        with pytest.raises(InputError, match="at most 10 objects"):
+            res.models[1](many)
+    with pytest.raises(InputError, match="method: expected one of"):
+        train(data, TINY, cfg, method="gail")

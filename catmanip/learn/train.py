@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from catmanip.exceptions import CheckpointError, InputError
+from catmanip.learn.baselines import PoolingBaseline
 from catmanip.learn.data import SceneTensors, candidate_pairs, make_batch, step_tensors
 from catmanip.learn.model import StepModel
 from catmanip.learn.networks import NetworkConfig
@@ -34,7 +35,20 @@ from catmanip.learn.networks import NetworkConfig
 CHECKPOINT_FORMAT = "catmanip-policy"
 #: Version of the checkpoint's layout.
 CHECKPOINT_VERSION = 1
-METHODS = ("proposed", "image_only")
+#: The methods: the proposed pair scorer, the same without the DGCNN (image features only), and the
+#: paper's aggregation baselines (:mod:`catmanip.learn.baselines`).
+METHODS = ("proposed", "image_only", "avgpool", "maxpool", "attention")
+
+
+def make_model(method: str, network: NetworkConfig) -> StepModel | PoolingBaseline:
+    """A fresh step model of ``method`` (for ``image_only`` the network's shape features are off)."""
+    if method not in METHODS:
+        raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method == "image_only":
+        return StepModel(replace(network, use_shape=False))
+    if method == "proposed":
+        return StepModel(network)
+    return PoolingBaseline(network, method)
 
 
 @dataclass(frozen=True)
@@ -74,7 +88,8 @@ class TrainResult:
     """What training produced: the two step models and the curve (per step: train and validation loss per
     epoch, the best epoch)."""
 
-    models: dict[int, StepModel]
+    models: dict[int, Any]
+    method: str = "proposed"
     history: dict[int, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -88,7 +103,7 @@ def split_demos(demos: Sequence[str], fraction: float, seed: int) -> tuple[set[s
     return set(names) - val, val
 
 
-def _epoch_loss(model: StepModel, scenes: list[SceneTensors], step: int, batch: int) -> float:
+def _epoch_loss(model: Any, scenes: list[SceneTensors], step: int, batch: int) -> float:
     model.eval()
     total, n = 0.0, 0
     with torch.no_grad():
@@ -105,15 +120,16 @@ def train(
     network: NetworkConfig | None = None,
     config: TrainConfig | None = None,
     *,
+    method: str = "proposed",
     progress: Callable[[str, int, int, dict[str, float]], None] | None = None,
 ) -> TrainResult:
     """Trains the step models on labelled steps (:func:`catmanip.labelling.read_dataset`'s).
 
     Args:
         steps: Labelled steps of one task, both steps of every demo.
-        network: Network sizes (``NetworkConfig()`` by default; ``use_shape=False`` for the image-only
-            method).
+        network: Network sizes (``NetworkConfig()`` by default).
         config: Training settings.
+        method: One of :data:`METHODS`.
         progress: Called after every epoch with (``"step N"``, epoch, epochs, {"train": loss, "val": loss}).
 
     Raises:
@@ -128,8 +144,9 @@ def train(
         raise InputError(f"train: steps of several tasks {sorted(map(str, tasks))}; train one task at a time")
     if config.threads:
         torch.set_num_threads(config.threads)
+    make_model(method, network)  # an unknown method fails before any work
     train_demos, val_demos = split_demos([s.demo for s in steps], config.val_fraction, config.seed)
-    result = TrainResult(models={})
+    result = TrainResult(models={}, method=method)
     for step in (1, 2):
         mine = [s for s in steps if s.step == step]
         if not mine:
@@ -144,7 +161,7 @@ def train(
         tr = [step_tensors(s, network.points) for s in mine if s.demo in train_demos]
         va = [step_tensors(s, network.points) for s in mine if s.demo in val_demos]
         torch.manual_seed(config.seed + step)
-        model = StepModel(network)
+        model = make_model(method, network)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
         gen = torch.Generator().manual_seed(config.seed * 1000 + step)
         best, best_state, best_epoch, since = math.inf, None, 0, 0
@@ -259,11 +276,11 @@ def load_checkpoint(path: str | os.PathLike[str], *, method: str | None = None) 
         network = NetworkConfig.from_dict(blob["network"])
         models = {}
         for step in (1, 2):
-            m = StepModel(network)
+            m = make_model(str(blob.get("method")), network)
             m.load_state_dict(blob["state"][str(step)])
             m.eval()
             models[step] = m
-    except (KeyError, TypeError, RuntimeError, ValueError) as err:
+    except (KeyError, TypeError, RuntimeError, ValueError, InputError) as err:
         raise CheckpointError(
             f"checkpoint '{path}': its weights do not fit its network ({str(err)[:160]})"
         ) from None
