@@ -50,6 +50,7 @@ from catmanip.io.images import RGBDFrame
 from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
+    HAND_PIECE_GAP,
     VACATED_FRACTION,
     FrameData,
     SceneTracker,
@@ -71,8 +72,6 @@ from catmanip.perception import depth_to_cloud, farthest_point_sampling, fit_pla
 #: Pieces of the hand: objects that float above the table in the first frame (see
 #: :data:`catmanip.labelling.tracking.FLOATING`) and move within this many frames of the first motion.
 HAND_PIECE_FRAMES = 3
-#: A floating piece closer than this to the hand (metres) is part of it.
-HAND_PIECE_GAP = 0.08
 #: A grasped object is lifted: this share of its pixels vacated (two frames in a row) within LIFT_WINDOW
 #: frames of the start of its move.
 LIFTED_FRACTION = 0.8
@@ -396,9 +395,12 @@ def label_demo(
                 continue
             vis = o.visible.get(frame, np.zeros(0, dtype=np.int64))
             sel = np.isin(o.pixels, vis)
-            if o is tool and sel.sum() < MIN_RECORD_PIXELS:
-                # The hand that grasps the tool hides it: the tool is recorded as last seen whole (at rest,
-                # the same place).
+            if sel.sum() < MIN_RECORD_PIXELS and (
+                o is tool or o.moved_frame is None or o.moved_frame > frame
+            ):
+                # The hand hides a resting object (the tool it grasps, which has not left its place yet at
+                # the grasp, or a target behind it): it is recorded as last seen whole (at rest, the same
+                # place).
                 sel = np.ones(len(o.pixels), dtype=bool)
             entries.append((o.track_id, o.pixels[sel], o.points[sel], o.T_camera_object, o.extents, False))
         objs, ids = [], []

@@ -40,6 +40,9 @@ from catmanip.perception import pca_frame
 DEPTH_TOLERANCE = 0.012
 #: An object has moved when more than this fraction of its pixels are vacated.
 VACATED_FRACTION = 0.3
+#: A floating object closer than this to the largest floating one (metres) is a piece of the hand (a palm
+#: and its fingers may come out as two segments); one farther away is an object seen by its top alone.
+HAND_PIECE_GAP = 0.08
 #: A floating object (the hand) has moved when more than this fraction of its pixels changed: nothing
 #: but the demonstrator holds it up, so a change is a motion, not a resting object's flicker.
 FLOATING_CHANGED = 0.1
@@ -608,6 +611,19 @@ class SceneTracker:
         self.objects.append(obj)
         return obj
 
+    def _one_floating_body(self) -> None:
+        """Only the demonstrator's hand floats: of the first frame's objects that seem to (their lowest
+        points above :data:`FLOATING`), the largest and the pieces within :data:`HAND_PIECE_GAP` of it do; a
+        box whose sides the hand hides, seen by its top alone, rests."""
+        floating = [o for o in self.objects if o.floating]
+        if len(floating) < 2:
+            return
+        main = max(floating, key=lambda o: len(o.pixels))
+        tree = cKDTree(main.points)
+        for o in floating:
+            if o is not main and float(np.min(tree.query(o.points, k=1)[0])) >= HAND_PIECE_GAP:
+                o.floating = False
+
     def step(self, frame: int, fd: FrameData, colors: np.ndarray) -> None:
         """Tracks one frame. ``colors``: (H * W, 3) uint8 (only new objects read it)."""
         self._colors = colors
@@ -618,6 +634,7 @@ class SceneTracker:
                 pix = np.flatnonzero(fd.labels == s)
                 if len(pix) >= MIN_NEW_PIXELS:
                     self._add(frame, fd, pix, colors)
+            self._one_floating_body()
             self.moving[frame] = np.zeros(0, dtype=np.int64)
             return
         explained = np.zeros(len(fd.objects), dtype=bool)
