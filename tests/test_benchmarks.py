@@ -176,3 +176,13 @@ def test_bench_labelling_quick() -> None:
     assert m and positive(m.group(1)), text
     m = re.search(r"RESULT workers: 1 worker ([\d.]+) s, 2 workers ([\d.]+) s, speed-up ([\d.]+)x", text)
     assert m and float(m.group(1)) > 0 and float(m.group(2)) > 0, text
+
+
+def test_bench_dgcnn_quick() -> None:
+    lines = _run("bench_dgcnn.py", "--threads", "1")
+    m = result_line(
+        lines,
+        r"fast (\S+) ms, direct (\S+) ms, speed-up (\S+)x, max output difference (\S+), max gradient difference (\S+)",
+    )
+    positive(m.group(1)), positive(m.group(2)), positive(m.group(3))
+    assert float(m.group(4)) < 1e-4 and float(m.group(5)) < 1e-3  # the two forms agree
