@@ -246,7 +246,7 @@ PLAN_OPTIONS = [
     (["--timeout", "inf"], ["--timeout", "inf"]),
     (["--seed", "-1"], ["--seed", "-1"]),
     (["--seed", str(2**32)], ["--seed", str(2**32)]),
-    (["--frame", "1"], ["--frame", "0..0", "1 frame"]),
+    (["--frame", "2"], ["--frame", "0..1", "2 frames"]),
     (["--frame", "-1"], ["--frame", "-1"]),
 ]
 

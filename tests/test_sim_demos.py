@@ -75,7 +75,7 @@ def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
     assert demos.write_item(task, "test", 2, 0, tmp_path / "s", same_category=0) is None
     rec = open_recording(tmp_path / "s")
     truth = rec.truth()
-    assert rec.num_frames == 1 and truth.kind == "test_scene" and truth.agent == "gripper"
+    assert rec.num_frames == 2 and truth.kind == "test_scene" and truth.agent == "gripper"
     assert truth.agents == ("gripper",) and truth.success is None
     poses = truth.poses(0)
     step1, step2 = truth.steps
@@ -95,6 +95,22 @@ def test_test_scene_truth_holds_ideal_keyposes(task, tmp_path):
     assert out.success, out.metrics
     grasp = poses[tool.name] @ step1.T_target_tool
     assert np.linalg.norm(grasp[:3, 3] - poses[tool.name][:3, 3]) < 0.15  # the gripper at the tool
+    # Frame 1: the gripper holds the tool at the ideal grasp, lifted 10 cm; nothing else moved.
+    raw = json.loads((tmp_path / "s" / "truth.json").read_text())
+    assert raw["grasped"]["frame"] == 1 and raw["grasped"]["tool"] == tool.name
+    held = truth.poses(1)
+    lift = held["gripper"][:3, 3] - grasp[:3, 3]
+    np.testing.assert_allclose(lift, [0.0, 0.0, demos.GRASPED_LIFT], atol=1e-6)
+    np.testing.assert_allclose(held["gripper"][:3, :3], grasp[:3, :3], atol=1e-6)
+    np.testing.assert_allclose(
+        held[tool.name], held["gripper"] @ np.array(raw["grasped"]["T_gripper_tool"]), atol=1e-6
+    )
+    np.testing.assert_allclose(
+        np.linalg.inv(grasp) @ poses[tool.name], raw["grasped"]["T_gripper_tool"], atol=1e-6
+    )
+    for name in poses:
+        if name not in (tool.name, "gripper"):
+            assert np.linalg.norm(held[name][:3, 3] - poses[name][:3, 3]) < 2e-3, name
     # The perception core finds every object of the scene (the gripper included) near its true place.
     obs = observe_scene(rec.frame(0))
     assert len(obs.objects) == len(truth.objects)

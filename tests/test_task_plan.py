@@ -249,4 +249,4 @@ def test_scene_world_rejects_a_malformed_truth(iiwa, scenes):
     with pytest.raises(DataFileError, match="frame"):
         scene_models(SceneTruth.from_dict({**raw, "frames": []}))
     with pytest.raises(InputError, match="frame"):
-        scene_models(truth, frame=1)  # a test scene has one frame
+        scene_models(truth, frame=2)  # a test scene has two frames

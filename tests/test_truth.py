@@ -143,7 +143,7 @@ def test_a_generated_test_scene(tmp_path):
     raw = json.loads((tmp_path / "scene" / "truth.json").read_text())
     assert truth.task == "pour" and truth.kind == "test_scene" and truth.split == "test"
     assert (
-        truth.agents == ("gripper",) and len(truth.objects) == 5 and truth.num_frames == rec.num_frames == 1
+        truth.agents == ("gripper",) and len(truth.objects) == 5 and truth.num_frames == rec.num_frames == 2
     )
     np.testing.assert_array_equal(truth.T_world_camera, rec.T_world_camera)
     assert truth.intrinsics == rec.intrinsics

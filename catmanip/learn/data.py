@@ -132,7 +132,7 @@ def scene_tensors(
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < num_points:
             raise InputError(
                 f"{what}: object {k}: expected at least {num_points} (N, 3) points, got shape {p.shape}; "
-                "label with --points of at least the network's points"
+                "label the demos with at least as many points per object as the network takes"
             )
         p = p[:num_points].astype(np.float64)
         if not np.all(np.isfinite(p)):

@@ -600,6 +600,10 @@ def run_demo(
         world.close()
 
 
+#: How far the gripper lifts the grasped tool in a test scene's second frame (metres).
+GRASPED_LIFT = 0.10
+
+
 def run_test_scene(
     task: str,
     split: str,
@@ -612,6 +616,11 @@ def run_test_scene(
     same_category: int | None = None,
 ) -> dict:
     """A static scene of ``task`` with the robot's gripper and the ideal keyposes of both steps in truth.
+
+    Two frames: frame 0 the scene before the grasp (step 1 is decided on it), frame 1 the gripper holding
+    the tool at the ideal grasp keypose, lifted by :data:`GRASPED_LIFT` (step 2 is decided on it; truth's
+    ``grasped`` names the frame, the tool and its pose in the gripper's frame). Scenes written before
+    this hold frame 0 alone and no ``grasped``.
 
     ``extra``, ``num_distractors`` and ``same_category`` are :func:`sample_scene`'s.
     """
@@ -640,10 +649,23 @@ def run_test_scene(
         P = tasks.place_pose(
             task, tool.params, tool.keypoints, T_tool, target.params, target.height, T_target
         )
+        # The second state, where step 2 is decided: the gripper holding the tool at the ideal grasp,
+        # lifted by GRASPED_LIFT (frame 1).
+        world.set_mocap_pose(setup.agent, G)
+        world.weld(setup.agent, tool.name, rigid=True)
+        world.set_mocap_pose(setup.agent, translated(G, np.array([0.0, 0.0, GRASPED_LIFT])))
+        world.step(1)
+        grasped_frame = rec.record()
+        held = world.object_poses()
         return {
             "task": task,
             "split": split,
             "kind": "test_scene",
+            "grasped": {
+                "frame": grasped_frame,
+                "tool": tool.name,
+                "T_gripper_tool": (np.linalg.inv(held[setup.agent]) @ held[tool.name]).tolist(),
+            },
             "agent": setup.agent,
             "camera": {"T_world_camera": world.T_world_camera.tolist(), **world.intrinsics.to_dict()},
             "objects": _truth_objects(world, setup),

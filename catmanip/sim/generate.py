@@ -455,7 +455,14 @@ def dataset_progress(out: str | Path) -> tuple[int, int] | None:
 
 
 def summarize(results: Sequence[ItemResult]) -> str:
-    """One line: how many items were written, failed, and met the task criterion."""
+    """One line: how many items were written, failed, and (demonstrations) met the task criterion; test
+    scenes are judged only when a policy executes them."""
     ok = [r for r in results if r.ok]
-    met = sum(1 for r in ok if r.success)
-    return f"{len(ok)}/{len(results)} written, {len(results) - len(ok)} failed, {met}/{len(ok)} meet the task criterion"
+    head = f"{len(ok)}/{len(results)} written, {len(results) - len(ok)} failed"
+    judged = [r for r in ok if r.success is not None]
+    if ok and not judged:
+        return (
+            f"{head}; test scenes hold their ideal keyposes in truth.json, judged when a policy executes them"
+        )
+    met = sum(1 for r in judged if r.success)
+    return f"{head}, {met}/{len(judged)} meet the task criterion"
