@@ -577,9 +577,7 @@ def _near_tool(f, tracker, tool, tool_frames, moving_points) -> np.ndarray:
     pts = moving_points[f]
     if len(pts) == 0:
         return np.zeros(0, dtype=bool)
-    local = transform(inverse(tool_frames[f]), tool.points)
     model = transform(inverse(tool.T_camera_object), tool.points)
-    del local
     d, _ = cKDTree(model).query(transform(inverse(tool_frames[f]), pts), distance_upper_bound=0.01)
     return np.isfinite(d)
 
