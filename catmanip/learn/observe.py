@@ -1,0 +1,131 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""A scene as the policies see it at test time: one RGB-D frame and the robot's own gripper pose.
+
+What labelling records for a demonstration's step, made from a single frame: the frame is segmented as
+labelling segments it (support plane, 5 mm ``min_height``), each segment becomes a record (farthest-point
+sampled points, colour crop, PCA frame; :class:`catmanip.labelling.LabelledObject`), and the gripper is the
+hand. Which points are the gripper's is known from the robot's configuration, not from the image: the
+points inside the gripper's own geometry (its collision boxes in its frame, inflated by
+:data:`GRIPPER_MARGIN`) at its known pose are the hand; the rest of a segment it touches (the tool it
+holds) stays an object. The hand's frame is computed from its points as in labelling
+(:func:`catmanip.labelling.hand.agent_grasp_frame` on an upright gripper, otherwise the gripper's axes carried
+in and the origin from its points), so that it matches the labelled hand's frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from catmanip.exceptions import InputError
+from catmanip.io.images import RGBDFrame
+from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
+from catmanip.labelling.labeller import MIN_RECORD_PIXELS, MIN_SEGMENT_PIXELS, _extents, _record
+from catmanip.labelling.types import LabelledObject, LabellingParams
+from catmanip.perception import depth_to_cloud, fit_plane, pca_frame, segment_objects
+
+#: Points within this distance of the gripper's geometry (metres) are the gripper's.
+GRIPPER_MARGIN = 0.008
+#: The gripper counts as upright (its approach within this angle of straight down into the table, degrees)
+#: when its frame is estimated from its points alone.
+UPRIGHT_DEGREES = 20.0
+
+
+@dataclass(frozen=True, eq=False)
+class ObservedScene:
+    """The objects of one frame as records, the hand among them.
+
+    Attributes:
+        objects: Records (track ids are the segment order).
+        hand: Index of the hand (the gripper) in ``objects``.
+        pixels: Per object, its (K,) row-major pixel indices (for evaluation).
+        plane: (4,) the support plane (unit normal toward the camera, offset).
+    """
+
+    objects: tuple[LabelledObject, ...]
+    hand: int
+    pixels: tuple[np.ndarray, ...]
+    plane: np.ndarray
+
+
+def _inside_boxes(
+    local: np.ndarray, boxes: Sequence[tuple[np.ndarray, np.ndarray]], margin: float
+) -> np.ndarray:
+    inside = np.zeros(len(local), dtype=bool)
+    for lo, hi in boxes:
+        inside |= np.all((local >= np.asarray(lo) - margin) & (local <= np.asarray(hi) + margin), axis=1)
+    return inside
+
+
+def observe_scene_records(
+    frame: RGBDFrame,
+    T_camera_gripper: np.ndarray,
+    gripper_boxes: Sequence[tuple[np.ndarray, np.ndarray]],
+    *,
+    params: LabellingParams | None = None,
+) -> ObservedScene:
+    """The records of a frame with the robot's gripper at a known pose.
+
+    Args:
+        frame: The RGB-D frame (colour needed).
+        T_camera_gripper: (4, 4) the gripper's frame (+z approach, +x closing, origin the tcp) in the camera,
+            from the robot's joint states and the camera's calibration.
+        gripper_boxes: The gripper's geometry: (lo, hi) corners of boxes in its frame (metres).
+        params: Records' settings (those the training dataset was labelled with).
+
+    Raises:
+        InputError: no colour, no support plane, the gripper not in view, or no object but the gripper.
+    """
+    params = params or LabellingParams()
+    if frame.color is None:
+        raise InputError("observe_scene_records: the frame has no colour image; the policies need one")
+    T = np.asarray(T_camera_gripper, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"observe_scene_records: expected a finite (4, 4) T_camera_gripper, got {T.shape}")
+    cloud = depth_to_cloud(frame.depth, frame.intrinsics)
+    height, width = cloud.shape[:2]
+    colors = np.asarray(frame.color).reshape(-1, 3)
+    plane = fit_plane(cloud, max_iterations=1000, seed=params.seed)
+    labels, _ = segment_objects(cloud, plane, min_height=params.min_height, min_points=MIN_SEGMENT_PIXELS)
+    flat = labels.reshape(-1)
+    pts = cloud.reshape(-1, 3).astype(np.float64)
+    objects = flat >= 0
+    local = (pts - T[:3, 3]) @ T[:3, :3]
+    gripper = objects & _inside_boxes(np.nan_to_num(local, nan=1e9), gripper_boxes, GRIPPER_MARGIN)
+    hand_pix = np.flatnonzero(gripper)
+    if len(hand_pix) < MIN_RECORD_PIXELS:
+        raise InputError(
+            f"observe_scene_records: the gripper is not in view ({len(hand_pix)} of its pixels seen at its pose); "
+            "check T_camera_gripper and the camera's calibration"
+        )
+    hand_pts = pts[hand_pix]
+    z = -np.asarray(plane.normal, dtype=np.float64)
+    if float(T[:3, 2] @ z) > np.cos(np.radians(UPRIGHT_DEGREES)):
+        G = agent_grasp_frame(hand_pts, plane.normal)
+    else:
+        G = grasp_frame_with_axes(hand_pts, T[:3, :3])
+    size = (width, height)
+    records = [
+        _record(0, hand_pix, hand_pts, colors[hand_pix], G, _extents(hand_pts, G), True, size, colors, params)
+    ]
+    pixels = [hand_pix]
+    for seg in np.unique(flat[objects & ~gripper]):
+        pix = np.flatnonzero((flat == seg) & ~gripper)
+        if len(pix) < MIN_RECORD_PIXELS:
+            continue
+        p = pts[pix]
+        pca = pca_frame(p.astype(np.float32), up=plane.normal)
+        Tobj = np.asarray(pca.T_camera_object, dtype=np.float64)
+        records.append(
+            _record(
+                len(records), pix, p, colors[pix], Tobj, np.asarray(pca.extents), False, size, colors, params
+            )
+        )
+        pixels.append(pix)
+    if len(records) < 2:
+        raise InputError("observe_scene_records: no object in view but the gripper: nothing to manipulate")
+    return ObservedScene(
+        objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy()
+    )
