@@ -82,6 +82,7 @@ def test_keypose_vector_round_trip() -> None:
         np.testing.assert_allclose(keypose_matrix(v), T, atol=1e-6)
 
 
+@pytest.mark.slow  # trains twice / once for 30 epochs
 def test_training_learns_the_target_and_is_reproducible(tmp_path) -> None:
     torch.set_num_threads(1)
     data = _dataset(24, seed=1)
@@ -178,3 +179,45 @@ def test_baselines_train_and_refuse_scenes_beyond_their_heads(method, tmp_path) 
             res.models[1](many)
     with pytest.raises(InputError, match="method: expected one of"):
         train(data, TINY, cfg, method="gail")
+
+
+@pytest.mark.slow  # trains twice / once for 30 epochs
+def test_policy_decides_like_its_networks(tmp_path) -> None:
+    from catmanip.decision import HAND
+    from catmanip.learn.policy import Policy, object_name
+
+    torch.set_num_threads(1)
+    data = _dataset(24, seed=1)
+    cfg = TrainConfig(epochs=30, lr=3e-3, batch_scenes=8, seed=3, patience=30)
+    path = save_checkpoint(
+        tmp_path / "m.pt",
+        train(data, TINY, cfg),
+        method="proposed",
+        task="pour",
+        network=TINY,
+        config=cfg,
+        schema_version=1,
+    )
+    policy = Policy.load(path)
+    tests = [s for s in _dataset(10, seed=2) if s.step == 1]
+    choices = policy.choose(tests, 1)
+    right = 0
+    for s, c in zip(tests, choices, strict=True):
+        d = policy.decide(s, 1)
+        assert d.tool == HAND and d.step == 1 and d.task == "pour"
+        assert d.target == c.decision.target  # batched as alone (float rounding aside)
+        np.testing.assert_allclose(d.T_target_tool, c.decision.T_target_tool, atol=1e-5)
+        assert np.array_equal(policy.decide(s, 1).T_target_tool, d.T_target_tool)  # deterministic
+        assert abs(c.probabilities.sum() - 1.0) < 1e-5 and d.score == pytest.approx(
+            c.probabilities.max(), rel=1e-6
+        )
+        right += d.target == object_name(s.target)
+        assert abs(d.T_target_tool[2, 3] - 0.05) < 0.02
+    assert right >= 9
+    s2 = next(s for s in _dataset(3, seed=7) if s.step == 2)
+    fixed = policy.decide(s2, 2, tool=s2.tool)
+    assert fixed.tool == object_name(s2.tool) and fixed.target != fixed.tool
+    with pytest.raises(InputError, match="not a step-2 candidate"):
+        policy.decide(s2, 2, tool=s2.hand)
+    with pytest.raises(InputError, match="step 1 or 2"):
+        policy.decide(s2, 3)
