@@ -174,7 +174,9 @@ def test_bench_labelling_quick() -> None:
         assert 0.0 <= float(acc) <= 1.0
     m = re.search(r"label_demo / observe_scene on every frame = ([\d.]+)x", text)
     assert m and positive(m.group(1)), text
-    m = re.search(r"RESULT workers: 1 worker ([\d.]+) s, 2 workers ([\d.]+) s, speed-up ([\d.]+)x", text)
+    m = re.search(
+        r"RESULT workers: \d+ demos, 1 worker ([\d.]+) s, 2 workers ([\d.]+) s, speed-up ([\d.]+)x", text
+    )
     assert m and float(m.group(1)) > 0 and float(m.group(2)) > 0, text
 
 
