@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from catmanip._checks import check_transform
+from catmanip._geometry import rotation_from_quat
 from catmanip.exceptions import InputError, RendererError
 from catmanip.sim import mjcf
 from catmanip.sim.gl import import_mujoco
@@ -44,21 +45,9 @@ __all__ = ["World"]
 _LOG = logging.getLogger(__name__)
 
 
-def _matrix_from_quat(q: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation matrix of a quaternion (w, x, y, z); normalises it."""
-    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def _pose(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     T = np.eye(4)
-    T[:3, :3] = _matrix_from_quat(quat)
+    T[:3, :3] = rotation_from_quat(quat)
     T[:3, 3] = pos
     return T
 
