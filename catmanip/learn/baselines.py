@@ -18,7 +18,15 @@ from torch import Tensor, nn
 
 from catmanip.exceptions import InputError
 from catmanip.learn.data import Batch
-from catmanip.learn.networks import NetworkConfig, ObjectEncoder, _mlp, keypose_loss, pair_transform
+from catmanip.learn.model import scene_log_softmax
+from catmanip.learn.networks import (
+    NetworkConfig,
+    ObjectEncoder,
+    _mlp,
+    keypose_loss,
+    pair_transform,
+    unit_keypose,
+)
 
 #: Units of the baselines' classification heads: the paper's most objects in a scene.
 MAX_OBJECTS = 10
@@ -79,13 +87,11 @@ class PoolingBaseline(nn.Module):
         s = batch.pair_scene
         local_tool = batch.pair_tool - batch.offsets[s]
         local_target = batch.pair_target - batch.offsets[s]
-        logits = lt[s, local_tool] + lg[s, local_target]
-        from catmanip.learn.model import scene_log_softmax
+        logp = scene_log_softmax(lt[s, local_tool] + lg[s, local_target], s, batch.num_scenes)
+        return logp, self._keypose(h)[s]
 
-        logp = scene_log_softmax(logits, s, batch.num_scenes)
-        y = self.key_out(self.key_hidden(h))
-        q = y[:, 3:] / y[:, 3:].norm(dim=-1, keepdim=True).clamp_min(1e-8)
-        return logp, torch.cat([y[:, :3], q], dim=-1)[s]
+    def _keypose(self, h: Tensor) -> Tensor:
+        return unit_keypose(self.key_out(self.key_hidden(h)))
 
     def loss(self, batch: Batch) -> tuple[Tensor, dict[str, float]]:
         """Cross-entropy of the two heads on the labelled tool and target, plus the keypose loss."""
@@ -99,7 +105,5 @@ class PoolingBaseline(nn.Module):
         ce = nn.functional.cross_entropy(self.tool(h), tool) + nn.functional.cross_entropy(
             self.target(h), target
         )
-        y = self.key_out(self.key_hidden(h))
-        q = y[:, 3:] / y[:, 3:].norm(dim=-1, keepdim=True).clamp_min(1e-8)
-        key = keypose_loss(torch.cat([y[:, :3], q], dim=-1), batch.keypose)
+        key = keypose_loss(self._keypose(h), batch.keypose)
         return ce + key, {"pair_nll": float(ce.detach()), "keypose": float(key.detach())}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -129,15 +130,37 @@ def scene_tensors(
     )
 
 
-def step_tensors(step, num_points: int) -> SceneTensors:
-    """The tensors of a labelled step (:class:`catmanip.labelling.LabelledStep`)."""
-    objs = step.objects
+def record_tensors(
+    objects: Sequence[Any],
+    hand: int,
+    num_points: int,
+    *,
+    tool: int = -1,
+    target: int = -1,
+    T_target_tool: np.ndarray | None = None,
+    what: str = "scene",
+) -> SceneTensors:
+    """The tensors of a scene's records (:class:`catmanip.labelling.LabelledObject` or alike: ``points``,
+    ``crop``, ``T_camera_object``)."""
     return scene_tensors(
-        [o.points for o in objs],
-        [o.crop for o in objs],
-        [o.T_camera_object for o in objs],
-        step.hand,
+        [o.points for o in objects],
+        [o.crop for o in objects],
+        [o.T_camera_object for o in objects],
+        hand,
         num_points=num_points,
+        tool=tool,
+        target=target,
+        T_target_tool=T_target_tool,
+        what=what,
+    )
+
+
+def step_tensors(step: Any, num_points: int) -> SceneTensors:
+    """The tensors of a labelled step (:class:`catmanip.labelling.LabelledStep`)."""
+    return record_tensors(
+        step.objects,
+        step.hand,
+        num_points,
         tool=step.tool,
         target=step.target,
         T_target_tool=step.T_target_tool,

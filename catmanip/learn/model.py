@@ -47,21 +47,25 @@ class StepModel(nn.Module):
         """(M, F) every object's features, once."""
         return self.encoder(batch.points, batch.crops)
 
-    def forward(self, batch: Batch) -> tuple[Tensor, Tensor]:
-        """Per pair of the batch: (P,) log-probabilities within its scene and (P, 7) keyposes."""
+    def _scored(self, batch: Batch) -> tuple[Tensor, Tensor, Tensor]:
+        """Every pair's two descriptors and its log-probability within its scene."""
         feats = self.features(batch)
         tool_d, target_d = pair_descriptors(feats, batch.frames, batch.pair_tool, batch.pair_target)
         logp = scene_log_softmax(self.scorer(tool_d, target_d), batch.pair_scene, batch.num_scenes)
+        return tool_d, target_d, logp
+
+    def forward(self, batch: Batch) -> tuple[Tensor, Tensor]:
+        """Per pair of the batch: (P,) log-probabilities within its scene and (P, 7) keyposes."""
+        tool_d, target_d, logp = self._scored(batch)
         return logp, self.keypose(tool_d, target_d)
 
     def loss(self, batch: Batch) -> tuple[Tensor, dict[str, float]]:
-        """Negative log-likelihood of the labelled pairs plus the keypose loss on them."""
-        if bool((batch.label_pair < 0).any()):
-            raise ValueError("StepModel.loss: a scene of the batch has no labelled pair among its candidates")
-        feats = self.features(batch)
-        tool_d, target_d = pair_descriptors(feats, batch.frames, batch.pair_tool, batch.pair_target)
-        logp = scene_log_softmax(self.scorer(tool_d, target_d), batch.pair_scene, batch.num_scenes)
-        nll = -logp[batch.label_pair].mean()
+        """Negative log-likelihood of the labelled pairs plus the keypose loss on them (the keypose head
+        runs on the labelled pairs only)."""
         lab = batch.label_pair
+        if bool((lab < 0).any()):
+            raise ValueError("StepModel.loss: a scene of the batch has no labelled pair among its candidates")
+        tool_d, target_d, logp = self._scored(batch)
+        nll = -logp[lab].mean()
         key = keypose_loss(self.keypose(tool_d[lab], target_d[lab]), batch.keypose)
         return nll + key, {"pair_nll": float(nll.detach()), "keypose": float(key.detach())}

@@ -173,9 +173,13 @@ class KeyposeHead(nn.Module):
         self.out = nn.Linear(config.keypose_hidden, 7)
 
     def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
-        y = self.out(self.hidden(self.trunk(tool_desc, target_desc)))
-        q = y[:, 3:]
-        return torch.cat([y[:, :3], q / q.norm(dim=-1, keepdim=True).clamp_min(1e-8)], dim=-1)
+        return unit_keypose(self.out(self.hidden(self.trunk(tool_desc, target_desc))))
+
+
+def unit_keypose(y: Tensor) -> Tensor:
+    """(P, 7) raw outputs -> position and unit quaternion (the last four normalised)."""
+    q = y[:, 3:]
+    return torch.cat([y[:, :3], q / q.norm(dim=-1, keepdim=True).clamp_min(1e-8)], dim=-1)
 
 
 def keypose_loss(pred: Tensor, target: Tensor) -> Tensor:

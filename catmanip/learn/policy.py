@@ -23,7 +23,7 @@ import torch
 
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import InputError
-from catmanip.learn.data import SceneTensors, candidate_pairs, keypose_matrix, scene_tensors
+from catmanip.learn.data import candidate_pairs, keypose_matrix, make_batch, record_tensors
 from catmanip.learn.train import load_checkpoint
 
 
@@ -59,16 +59,6 @@ class Policy:
         """Reads a checkpoint; raises CheckpointError for a missing, damaged, foreign or mismatched one."""
         return cls(load_checkpoint(path, method=method))
 
-    def _tensors(self, scene: Any) -> SceneTensors:
-        objs = scene.objects
-        return scene_tensors(
-            [o.points for o in objs],
-            [o.crop for o in objs],
-            [o.T_camera_object for o in objs],
-            scene.hand,
-            num_points=self.network.points,
-        )
-
     def choose(
         self, scenes: Sequence[Any], step: int, *, tools: Sequence[int | None] | None = None
     ) -> list[Choice]:
@@ -80,9 +70,7 @@ class Policy:
         tools = list(tools) if tools is not None else [None] * len(scenes)
         if len(tools) != len(scenes):
             raise InputError(f"Policy.choose: {len(scenes)} scenes but {len(tools)} tools")
-        from catmanip.learn.data import make_batch
-
-        tensors = [self._tensors(s) for s in scenes]
+        tensors = [record_tensors(s.objects, s.hand, self.network.points) for s in scenes]
         for k, t in enumerate(tensors):
             if not candidate_pairs(t, step):
                 raise InputError(f"scene {k}: no candidate pair for step {step} (objects: {t.num_objects})")

@@ -145,12 +145,14 @@ def train(
     if config.threads:
         torch.set_num_threads(config.threads)
     make_model(method, network)  # an unknown method fails before any work
-    train_demos, val_demos = split_demos([s.demo for s in steps], config.val_fraction, config.seed)
+    train_demos, _ = split_demos([s.demo for s in steps], config.val_fraction, config.seed)
     result = TrainResult(models={}, method=method)
     for step in (1, 2):
         mine = [s for s in steps if s.step == step]
         if not mine:
             raise InputError(f"train: no labelled step {step}")
+        tr: list[SceneTensors] = []
+        va: list[SceneTensors] = []
         for s in mine:
             scene = step_tensors(s, network.points)
             if (s.tool, s.target) not in candidate_pairs(scene, step):
@@ -158,8 +160,7 @@ def train(
                     f"train: demo '{s.demo}' step {step}: its labelled pair (tool {s.tool}, target {s.target}, "
                     f"hand {s.hand}) is not a candidate pair of step {step}"
                 )
-        tr = [step_tensors(s, network.points) for s in mine if s.demo in train_demos]
-        va = [step_tensors(s, network.points) for s in mine if s.demo in val_demos]
+            (tr if s.demo in train_demos else va).append(scene)
         torch.manual_seed(config.seed + step)
         model = make_model(method, network)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
