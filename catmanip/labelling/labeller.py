@@ -50,10 +50,10 @@ from catmanip.io.images import RGBDFrame
 from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
 from catmanip.labelling.sources import DemoSource, open_demo
 from catmanip.labelling.tracking import (
-    HAND_PIECE_GAP,
     VACATED_FRACTION,
     FrameData,
     SceneTracker,
+    hand_pieces,
     inverse,
     motion,
     track_rigid,
@@ -226,17 +226,7 @@ def label_demo(
     # seen only by its top also floats, but stands apart from the hand.
     first = min(o.moved_frame for o in moved if o.moved_frame is not None)
     early = [o for o in moved if o.moved_frame is not None and o.moved_frame <= first + HAND_PIECE_FRAMES]
-    floating = [o for o in early if o.floating]
-    if floating:
-        main = max(floating, key=lambda o: len(o.pixels))
-        main_tree = cKDTree(main.points)
-        hand_parts = [main] + [
-            o
-            for o in floating
-            if o is not main and float(np.min(main_tree.query(o.points, k=1)[0])) < HAND_PIECE_GAP
-        ]
-    else:
-        hand_parts = [o for o in moved if o.moved_frame == first]
+    hand_parts = hand_pieces([o for o in early if o.floating]) or [o for o in moved if o.moved_frame == first]
     hand_id = min(o.track_id for o in hand_parts)
     hand_points0 = np.vstack([o.points for o in hand_parts])
     hand_pixels0 = np.concatenate([o.pixels for o in hand_parts])

@@ -561,6 +561,18 @@ class RestingObject:
     vacated: dict[int, float] = field(default_factory=dict)
 
 
+def hand_pieces(floating: list[RestingObject]) -> list[RestingObject]:
+    """Of objects that float, the hand: the largest (most pixels) first, then the others within
+    :data:`HAND_PIECE_GAP` of it (a palm and its fingers may come out as two segments)."""
+    if not floating:
+        return []
+    main = max(floating, key=lambda o: len(o.pixels))
+    tree = cKDTree(main.points)
+    return [main] + [
+        o for o in floating if o is not main and float(np.min(tree.query(o.points, k=1)[0])) < HAND_PIECE_GAP
+    ]
+
+
 @dataclass(frozen=True, eq=False)
 class FrameData:
     """One frame as tracking sees it.
@@ -615,13 +627,9 @@ class SceneTracker:
         """Only the demonstrator's hand floats: of the first frame's objects that seem to (their lowest
         points above :data:`FLOATING`), the largest and the pieces within :data:`HAND_PIECE_GAP` of it do; a
         box whose sides the hand hides, seen by its top alone, rests."""
-        floating = [o for o in self.objects if o.floating]
-        if len(floating) < 2:
-            return
-        main = max(floating, key=lambda o: len(o.pixels))
-        tree = cKDTree(main.points)
-        for o in floating:
-            if o is not main and float(np.min(tree.query(o.points, k=1)[0])) >= HAND_PIECE_GAP:
+        body = hand_pieces([o for o in self.objects if o.floating])
+        for o in self.objects:
+            if o.floating and o not in body:
                 o.floating = False
 
     def step(self, frame: int, fd: FrameData, colors: np.ndarray) -> None:
