@@ -16,6 +16,7 @@ from catmanip.exceptions import (
     OutputError,
     PerceptionError,
     PlanningError,
+    PolicyError,
     RendererError,
 )
 
@@ -31,6 +32,7 @@ __all__ = [
     "OutputError",
     "PerceptionError",
     "PlanningError",
+    "PolicyError",
     "RendererError",
     "__version__",
 ]

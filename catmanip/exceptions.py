@@ -38,6 +38,11 @@ class CheckpointError(CatmanipError):
     """A model checkpoint is missing, corrupt or incompatible."""
 
 
+class PolicyError(CatmanipError):
+    """A learned policy's decision cannot be used: no candidate pair in the scene, or a decision that the
+    scene cannot follow."""
+
+
 class IKError(CatmanipError):
     """Inverse kinematics found no solution."""
 
@@ -60,5 +65,6 @@ __all__ = [
     "OutputError",
     "PerceptionError",
     "PlanningError",
+    "PolicyError",
     "RendererError",
 ]

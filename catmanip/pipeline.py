@@ -15,6 +15,7 @@ only; the stages below never read it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -104,6 +105,22 @@ def match_truth_objects(
     return names
 
 
+def _names_by_pixels(labels: np.ndarray, pixels: Mapping[str, np.ndarray]) -> dict[int, str]:
+    """Each named pixel set's name given to the observed object that holds most of its pixels."""
+    flat = np.asarray(labels).reshape(-1)
+    names: dict[int, str] = {}
+    for name, pix in pixels.items():
+        ids = flat[np.asarray(pix, dtype=np.int64)]
+        ids = ids[ids >= 0]
+        if len(ids) == 0:
+            raise InputError(f"the object {name!r} is not among the objects segmented for planning")
+        best = int(np.bincount(ids).argmax())
+        if best in names:
+            raise InputError(f"the objects {names[best]!r} and {name!r} are one segment for planning")
+        names[best] = name
+    return names
+
+
 def plan_recording(
     path: str | Path,
     robot: RobotModel,
@@ -112,6 +129,9 @@ def plan_recording(
     placement: RobotPlacement | None = None,
     frame: int = 0,
     params: SceneParams | None = None,
+    frames: Mapping[str, np.ndarray] | None = None,
+    object_pixels: Mapping[str, np.ndarray] | None = None,
+    exclude_pixels: np.ndarray | None = None,
     **plan_kw: Any,
 ) -> PlannedScene:
     """Segments frame ``frame`` of a recording, builds the collision world and plans the task.
@@ -127,6 +147,12 @@ def plan_recording(
             camera pose.
         frame: Frame index.
         params: Segmentation parameters (default :class:`~catmanip.perception.SceneParams`).
+        frames: With ``decisions``: the world frames their objects are expressed in, by name, instead of
+            the observed objects' PCA frames (a learned policy's, :func:`catmanip.learn.act.decide_scene`).
+        object_pixels: With ``frames``: the pixels (row-major indices) of each named object in ``frame``;
+            the observed object holding most of an entry's pixels gets its name.
+        exclude_pixels: Pixels of a body the robot replaces (a test scene's own gripper): observed objects
+            mostly made of them are left out of the obstacles.
         **plan_kw: Passed to :func:`~catmanip.robot.plan_task` (``seed``, ``planner``, ``timeout``,
             ``q_start``, ...).
 
@@ -161,6 +187,16 @@ def plan_recording(
         plan_kw.setdefault("symmetry", task_symmetry(decisions[0].task, tool_kp))
         frames = dict(truth.poses(frame))
         source = "truth"
+    elif frames is not None:
+        names, source = _names_by_pixels(obs.labels, object_pixels or {}), "decisions"
+        agents = set()
+        if exclude_pixels is not None and len(exclude_pixels):
+            labels = np.asarray(obs.labels).reshape(-1)
+            for o in obs.objects:
+                mine = np.count_nonzero(labels == o.id)
+                if mine and np.count_nonzero(labels[exclude_pixels] == o.id) > 0.5 * mine:
+                    agents.add(names.get(o.id, f"object_{o.id}"))
+        frames = dict(frames)
     else:
         names, agents, source = {}, set(), "decisions"
         frames = {f"object_{o.id}": T_world_camera @ o.T_camera_object for o in obs.objects}

@@ -5,6 +5,9 @@ Subcommands, one module each:
     demo      render a synthetic table-top frame, segment it, print and check the objects
     generate  demonstrations (train) or test scenes (test) of a task in the simulated MuJoCo world
     label     label demonstrations automatically (tool, target, keypose per step) into a dataset folder
+    train     train a task's policies (the proposed method or a baseline) on a labelled dataset
+    evaluate  judge a trained policy statically on simulated test scenes
+    study     learning curves of every method on one task (the paper's comparison)
     plan      plan a scene's task with the robot (keyposes from truth), write the trajectory and a preview
     segment   segment an organized PCD or a 16-bit depth PNG into the support plane and its objects
 
@@ -29,7 +32,7 @@ import traceback
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from catmanip.cli import demo, generate, label, plan, segment
+from catmanip.cli import demo, evaluate, generate, label, plan, segment, study, train
 from catmanip.exceptions import CatmanipError, CheckpointError, InputError
 
 __all__ = ["build_parser", "main"]
@@ -77,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     debug_help = "on an error, print the traceback too"
     parser.add_argument("--debug", action="store_true", help=debug_help)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (segment, generate, label, plan, demo):
+    for command in (segment, generate, label, train, evaluate, study, plan, demo):
         command.add_parser(sub)
     # ``--debug`` is also accepted after the subcommand; SUPPRESS keeps the subparser from resetting it.
     for p in sub.choices.values():

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""``catmanip plan``: a scene's task planned with the robot (keyposes from truth), the trajectory written as
-JSON/CSV, optionally executed in the simulated world (and recorded) and previewed in meshcat."""
+"""``catmanip plan``: a scene's task planned with the robot (keyposes from truth, or decided by a learned
+policy), the trajectory written as JSON/CSV, optionally executed in the simulated world (and recorded) and
+previewed in meshcat."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import argparse
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from catmanip.exceptions import DataFileError, InputError
 
@@ -18,7 +19,9 @@ if TYPE_CHECKING:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Registers the subcommand and its options."""
-    p = sub.add_parser("plan", help="plan a scene's task with the robot; write the trajectory and a preview")
+    p = sub.add_parser(
+        "plan", help="plan a scene's task with the robot (truth or a learned policy); write the trajectory"
+    )
     p.add_argument("--scene", required=True, help="recording folder (a test scene from catmanip generate)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--truth", action="store_true", help="keyposes from the scene's truth.json")
@@ -42,7 +45,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Plans a scene's task with the robot (keyposes from truth), writes the trajectory and the preview.
+    """Plans a scene's task with the robot (keyposes from truth, or from ``--model``: step 1 decided on frame 0,
+    step 2 on the scene's grasped frame, see :mod:`catmanip.learn.act`), writes the trajectory and the preview.
 
     Every output (``--json``, ``--csv``, ``--html``, the ``--record`` folder) is checked before the work and
     staged; they appear together once the plan, the execution and the preview have succeeded, or none does
@@ -61,13 +65,16 @@ def run(args: argparse.Namespace) -> int:
     from catmanip.robot import load_iiwa14, load_panda
     from catmanip.robot.planning import PLANNERS
 
+    policy = None
     if args.model is not None:
-        from catmanip.exceptions import CheckpointError
+        from catmanip.learn.policy import Policy
 
-        raise CheckpointError(
-            f"--model {args.model}: this version has no learned policies to load (catmanip.learn is not "
-            "part of it yet); plan with --truth on simulated test scenes"
-        )
+        policy = Policy.load(args.model)
+        if args.frame != 0:
+            raise InputError(
+                "--frame: with --model the plan starts from frame 0 (step 2 is decided on the scene's grasped "
+                f"frame); got {args.frame}"
+            )
     if args.planner not in PLANNERS:
         raise InputError(f"--planner: expected one of {', '.join(PLANNERS)}, got {args.planner!r}")
     if not (math.isfinite(args.timeout) and args.timeout > 0):
@@ -110,9 +117,25 @@ def run(args: argparse.Namespace) -> int:
             )
             outputs.add(writer.close, writer.discard)
         robot = load_iiwa14() if placement.robot == "iiwa14" else load_panda()
+        learned: dict = {}
+        if policy is not None:
+            from catmanip.learn.act import decide_scene
+
+            sd = decide_scene(policy, args.scene)
+            learned = {
+                "decisions": (sd.grasp, sd.place),
+                "frames": sd.frames,
+                "object_pixels": sd.pixels,
+                "exclude_pixels": sd.gripper_pixels,
+                "symmetry": sd.symmetry,
+            }
+            print(
+                f"{policy.method} policy: step 1 p = {sd.scores[0]:.3f}, step 2 p = {sd.scores[1]:.3f} "
+                "(step 2 decided on the scene's grasped frame)"
+            )
         planned = plan_recording(
             args.scene, robot, placement=placement, frame=args.frame, seed=args.seed, planner=args.planner,
-            timeout=args.timeout,
+            timeout=args.timeout, **learned,
         )  # fmt: skip
         plan = planned.plan
         traj = plan.trajectory
@@ -132,16 +155,19 @@ def run(args: argparse.Namespace) -> int:
         if args.execute or args.record:
             from catmanip.sim.run_plan import execute_plan
 
-            ex = execute_plan(args.scene, plan, robot, frame=args.frame, writer=writer)
+            judged, right_pair = plan, True
+            if policy is not None:  # the decided objects named after the simulator's, to judge the result
+                judged, right_pair = _truth_named(args.scene, planned, plan)
+            ex = execute_plan(args.scene, judged, robot, frame=args.frame, writer=writer)
             if writer is not None:
                 from catmanip.io.camera import write_camera_json
 
                 write_camera_json(writer.partial / "camera.json", writer.intrinsics, planned.T_world_camera)
                 report.append(f"wrote {Path(args.record)} ({ex.result.num_frames} frames)")
             metrics = ", ".join(f"{k} {v:.4g}" for k, v in ex.outcome.metrics.items())
-            report.append(
-                f"simulation: grasped {ex.result.grasped}; {'SUCCESS' if ex.success else 'FAILURE'} ({metrics})"
-            )
+            verdict = "SUCCESS" if ex.success and right_pair else "FAILURE"
+            wrong = "" if right_pair else "; the wrong pair"
+            report.append(f"simulation: grasped {ex.result.grasped}; {verdict} ({metrics}{wrong})")
         if not (args.html or args.live):
             outputs.commit()
             _print(report)
@@ -161,6 +187,29 @@ def run(args: argparse.Namespace) -> int:
                 except (EOFError, KeyboardInterrupt):
                     pass
     return 0
+
+
+def _truth_named(scene: str, planned: Any, plan: Any) -> tuple[Any, bool]:
+    """The plan with its tool and target named after the simulator's objects they are (evaluation only)."""
+    from dataclasses import replace
+
+    from catmanip.io.recording import open_recording
+    from catmanip.pipeline import match_truth_objects
+
+    truth = open_recording(scene).truth()
+    names = match_truth_objects(planned.observation, planned.T_world_camera, truth, 0)
+    by_decided = {v: k for k, v in planned.names.items()}
+    tool = names.get(by_decided.get(plan.tool, -1))
+    target = names.get(by_decided.get(plan.target, -1))
+    if tool is None or target is None:
+        raise InputError("the decided objects are not objects of the simulated scene; nothing to judge")
+    step = truth.steps[1]
+    right = (tool, target) == (step.tool, step.target)
+    print(
+        f"decided pair: {tool} -> {target} ({'right' if right else 'wrong'}: the scene's task is "
+        f"{step.tool} -> {step.target})"
+    )
+    return replace(plan, tool=tool, target=target), right
 
 
 def _placement(args: argparse.Namespace) -> RobotPlacement:

@@ -119,6 +119,8 @@ class SceneTruth:
             reached), or None.
         success: Demonstrations: whether the result met the task's criterion; None in test scenes.
         metrics: Demonstrations: the criterion's measures, read-only.
+        grasped_frame: Test scenes: the frame in which the gripper holds the tool (step 2 is decided on
+            it), or None (demonstrations, and test scenes written before it existed).
     """
 
     task: str
@@ -133,6 +135,7 @@ class SceneTruth:
     T_target_tool_ideal: np.ndarray | None = None
     success: bool | None = None
     metrics: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    grasped_frame: int | None = None
 
     @property
     def num_frames(self) -> int:
@@ -368,6 +371,16 @@ def _parse(data: object, where: str) -> SceneTruth:
     metrics = data.get("metrics", {})
     if not isinstance(metrics, dict):
         raise _fail(where, "metrics", "an object of numbers", metrics)
+    grasped = data.get("grasped")
+    grasped_frame = None
+    if grasped is not None:
+        if not isinstance(grasped, dict) or "frame" not in grasped:
+            raise _fail(where, "grasped", "an object with frame, tool, T_gripper_tool", grasped)
+        grasped_frame = _int(where, "grasped.frame", grasped["frame"])
+        if grasped_frame >= len(frames):
+            raise DataFileError(
+                f"{where}: grasped.frame: expected a frame index 0..{len(frames) - 1}, got {grasped_frame}; {_FIX}"
+            )
     return SceneTruth(
         task=task,
         objects=objects,
@@ -383,6 +396,7 @@ def _parse(data: object, where: str) -> SceneTruth:
         else _pose(where, "ideal_place.T_target_tool", ideal["T_target_tool"]),
         success=success,
         metrics=MappingProxyType({str(k): _number(where, f"metrics.{k}", v) for k, v in metrics.items()}),
+        grasped_frame=grasped_frame,
     )
 
 

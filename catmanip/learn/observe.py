@@ -42,12 +42,15 @@ class ObservedScene:
         hand: Index of the hand (the gripper) in ``objects``.
         pixels: Per object, its (K,) row-major pixel indices (for evaluation).
         plane: (4,) the support plane (unit normal toward the camera, offset).
+        held: Index of the object the gripper holds (the largest rest of a segment the gripper's points
+            were part of), or None when the gripper's segments hold nothing else.
     """
 
     objects: tuple[LabelledObject, ...]
     hand: int
     pixels: tuple[np.ndarray, ...]
     plane: np.ndarray
+    held: int | None = None
 
 
 def _inside_boxes(
@@ -111,6 +114,8 @@ def observe_scene_records(
         _record(0, hand_pix, hand_pts, colors[hand_pix], G, _extents(hand_pts, G), True, size, colors, params)
     ]
     pixels = [hand_pix]
+    touching = set(np.unique(flat[hand_pix]).tolist())
+    held, held_size = None, 0
     for seg in np.unique(flat[objects & ~gripper]):
         pix = np.flatnonzero((flat == seg) & ~gripper)
         if len(pix) < MIN_RECORD_PIXELS:
@@ -124,8 +129,10 @@ def observe_scene_records(
             )
         )
         pixels.append(pix)
+        if int(seg) in touching and len(pix) > held_size:
+            held, held_size = len(records) - 1, len(pix)
     if len(records) < 2:
         raise InputError("observe_scene_records: no object in view but the gripper: nothing to manipulate")
     return ObservedScene(
-        objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy()
+        objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy(), held=held
     )

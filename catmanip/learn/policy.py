@@ -23,6 +23,7 @@ import torch
 
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import InputError
+from catmanip.labelling.types import LabellingParams
 from catmanip.learn.data import candidate_pairs, keypose_matrix, make_batch, record_tensors
 from catmanip.learn.train import load_checkpoint
 
@@ -53,6 +54,13 @@ class Policy:
         self.task: str = checkpoint["task"]
         self.network = checkpoint["network"]
         self.models = checkpoint["models"]
+
+    @property
+    def labelling_params(self) -> LabellingParams:
+        """The records' settings of the dataset it was trained on (scenes are observed with them)."""
+        given = self.checkpoint.get("labelling") or {}
+        keys = ("points", "crop_size", "min_height", "seed")
+        return LabellingParams(**{k: given[k] for k in keys if k in given})
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, method: str | None = None) -> Policy:

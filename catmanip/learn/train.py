@@ -103,6 +103,22 @@ def split_demos(demos: Sequence[str], fraction: float, seed: int) -> tuple[set[s
     return set(names) - val, val
 
 
+def select_demos(steps: Sequence[Any], count: int | None, seed: int) -> list[Any]:
+    """The steps of ``count`` demos drawn by ``seed`` (all of them when ``count`` is None).
+
+    Raises:
+        InputError: ``count`` below 1 or above the number of demos.
+    """
+    names = sorted({s.demo for s in steps})
+    if count is None:
+        return list(steps)
+    if isinstance(count, bool) or not 1 <= int(count) <= len(names):
+        raise InputError(f"demos: expected 1..{len(names)} (the dataset's labelled demos), got {count!r}")
+    order = np.random.default_rng(10_000 + seed).permutation(len(names))
+    keep = {names[i] for i in order[: int(count)]}
+    return [s for s in steps if s.demo in keep]
+
+
 def _epoch_loss(model: Any, scenes: list[SceneTensors], step: int, batch: int) -> float:
     model.eval()
     total, n = 0.0, 0
@@ -214,8 +230,13 @@ def save_checkpoint(
     network: NetworkConfig,
     config: TrainConfig,
     schema_version: int,
+    labelling: dict[str, Any] | None = None,
+    demos: Sequence[str] = (),
 ) -> Path:
-    """Writes a checkpoint atomically (a temporary file beside it, renamed)."""
+    """Writes a checkpoint atomically (a temporary file beside it, renamed).
+
+    ``labelling`` is the dataset's labelling settings (:meth:`catmanip.labelling.LabellingParams.fingerprint`):
+    test scenes are observed with them. ``demos`` names the demos trained on."""
     import catmanip
 
     path = Path(path)
@@ -229,6 +250,8 @@ def save_checkpoint(
         "network": network.to_dict(),
         "train": asdict(config),
         "history": {str(k): v for k, v in result.history.items()},
+        "labelling": dict(labelling or {}),
+        "demos": list(demos),
         "state": {str(k): m.state_dict() for k, m in result.models.items()},
     }
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")

@@ -1,0 +1,143 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""A learned policy's two decisions on a test scene, in the form the robot planner takes
+(:func:`catmanip.pipeline.plan_recording`): the pipeline behind ``catmanip plan --model``.
+
+Step 1 is decided on frame 0 (the scene before the grasp); step 2 on the scene's grasped frame (the
+gripper holding the tool, lifted by :data:`catmanip.sim.demos.GRASPED_LIFT`), its tool the object the
+gripper holds. The plan starts from frame 0, so both decisions are carried into frame-0 world frames: the
+target does not move between the two frames, and the held tool moved with the gripper (by the lift the
+robot made, which it knows from its own motion). Truth is read only for the gripper's state
+(:func:`catmanip.learn.evaluate.gripper_state`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from catmanip.decision import HAND, Decision
+from catmanip.exceptions import DataFileError, PolicyError
+from catmanip.io.recording import open_recording
+from catmanip.learn.evaluate import observe_frame
+
+#: The names the decisions give the tool and the target.
+TOOL, TARGET = "tool", "target"
+
+
+@dataclass(frozen=True, eq=False)
+class SceneDecisions:
+    """Both decisions of a test scene, in frame-0 world frames.
+
+    Attributes:
+        grasp, place: The step-1 and step-2 decisions (tool :data:`TOOL`, target :data:`TARGET`).
+        frames: (4, 4) world frames of :data:`TOOL` and :data:`TARGET` the decisions are expressed in.
+        pixels: Frame-0 pixel indices of the tool and the target (to find them among other segmentations).
+        gripper_pixels: Frame-0 pixels of the scene's own gripper (the robot takes its place).
+        scores: The two pairs' probabilities.
+        symmetry: The tool's turns that leave the task unchanged, in its decided frame (see
+            :func:`observed_symmetry`).
+    """
+
+    grasp: Decision
+    place: Decision
+    frames: dict[str, np.ndarray]
+    pixels: dict[str, np.ndarray]
+    gripper_pixels: np.ndarray
+    scores: tuple[float, float]
+    symmetry: Any = None
+
+
+def observed_symmetry(task: str, F_tool: np.ndarray, T_world_tcp: np.ndarray) -> Any:
+    """The tool's symmetry (:func:`catmanip.robot.task_plan.task_symmetry`'s turns) about its observed axis.
+
+    The axis passes through the gripper's tcp: a parallel-jaw grasp centres a box, a bottle or a brush handle
+    between its pads. Its direction: the vertical for a box and a bottle (held upright), the observed frame's
+    long axis (x) for a brush.
+    """
+    from catmanip.robot.task_plan import ToolSymmetry, task_symmetry
+
+    turns = task_symmetry(task)
+    assert turns is not None
+    R = F_tool[:3, :3]
+    axis = np.array([1.0, 0.0, 0.0]) if task == "paint" else R.T @ np.array([0.0, 0.0, 1.0])
+    point = (np.linalg.inv(F_tool) @ np.r_[T_world_tcp[:3, 3], 1.0])[:3]
+    return ToolSymmetry(axis, point, turns.grasp_angles, turns.place_angles)
+
+
+def _lift(height: float) -> np.ndarray:
+    T = np.eye(4)
+    T[2, 3] = height
+    return T
+
+
+def decide_scene(policy: Any, path: str | Path) -> SceneDecisions:
+    """Decides both steps of a test scene (see the module docstring).
+
+    Raises:
+        DataFileError: not a test scene with a grasped frame and the gripper's state.
+        InputError: a frame the policy cannot see (no gripper in view, nothing but the gripper).
+        PolicyError: no candidate pair, or a step-1 choice other than the object the grasped frame shows
+            held (a static scene cannot show what would follow another grasp: run the policy closed loop).
+    """
+    from catmanip.sim.demos import GRASPED_LIFT
+
+    rec = open_recording(path)
+    truth = rec.truth()
+    if truth.grasped_frame is None:
+        raise DataFileError(
+            f"'{rec.path}': no grasped frame to decide step 2 on (a test scene of an older catmanip, or not a "
+            "test scene); generate it again with catmanip generate --split test"
+        )
+    if truth.task != policy.task:
+        raise PolicyError(f"'{rec.path}' is a scene of {truth.task!r}; the model is for {policy.task!r}")
+    params = policy.labelling_params
+    before, T_world_camera = observe_frame(rec, truth, 0, params)
+    after, _ = observe_frame(rec, truth, truth.grasped_frame, params)
+    if after.held is None:
+        raise PolicyError(
+            f"'{rec.path}': the gripper holds nothing in the grasped frame {truth.grasped_frame}"
+        )
+    try:
+        c1 = policy.choose([before], 1)[0]
+        c2 = policy.choose([after], 2, tools=[after.held])[0]
+    except Exception as err:  # InputError: no candidate pair
+        raise PolicyError(f"'{rec.path}': {err}") from None
+    # The held tool's frame at frame 0 is its grasped-frame frame moved back by the lift; the object step 1
+    # chose must be that one (their origins within 5 cm).
+    M = _lift(-GRASPED_LIFT)
+    T_camera_world = np.linalg.inv(T_world_camera)
+    F_tool = M @ T_world_camera @ np.asarray(after.objects[c2.tool].T_camera_object, np.float64)
+    F_target = T_world_camera @ np.asarray(after.objects[c2.target].T_camera_object, np.float64)
+    chosen = np.asarray(before.objects[c1.target].T_camera_object, np.float64)
+    moved_back = T_camera_world @ F_tool
+    gap = float(np.linalg.norm(chosen[:3, 3] - moved_back[:3, 3]))
+    if gap > 0.05:
+        raise PolicyError(
+            f"'{rec.path}': step 1 chose to grasp object {c1.target}, {100 * gap:.0f} cm from the object the "
+            "grasped frame shows held; a static scene cannot show what follows that grasp (run the policy "
+            "closed loop)"
+        )
+    G_world = T_world_camera @ chosen @ c1.decision.T_target_tool
+    from catmanip.learn.evaluate import gripper_state
+
+    T_world_tcp = M @ gripper_state(truth, truth.grasped_frame)[0]
+    grasp = Decision(
+        task=policy.task, step=1, tool=HAND, target=TOOL, T_target_tool=np.linalg.inv(F_tool) @ G_world,
+        score=c1.decision.score,
+    )  # fmt: skip
+    place = Decision(
+        task=policy.task, step=2, tool=TOOL, target=TARGET, T_target_tool=c2.decision.T_target_tool,
+        score=c2.decision.score,
+    )  # fmt: skip
+    return SceneDecisions(
+        grasp=grasp,
+        place=place,
+        frames={TOOL: F_tool, TARGET: F_target},
+        pixels={TOOL: before.pixels[c1.target], TARGET: after.pixels[c2.target]},
+        gripper_pixels=before.pixels[before.hand],
+        scores=(float(c1.decision.score or 0.0), float(c2.decision.score or 0.0)),
+        symmetry=observed_symmetry(policy.task, F_tool, T_world_tcp),
+    )
