@@ -178,3 +178,19 @@ def test_oracle_decisions_plan_and_execute(scenes, iiwa) -> None:
     plan = replace(planned.plan, tool=s.truth.steps[1].tool, target=s.truth.steps[1].target)
     ex = execute_plan(folder, plan, iiwa)
     assert ex.grasped_tool and ex.outcome.success, ex.outcome.metrics
+
+
+def test_acceptable_roles_follow_the_task_rule(tmp_path) -> None:
+    from catmanip.io.truth import read_truth
+    from catmanip.learn.evaluate import acceptable_roles
+
+    write_item("pour", "test", 11, 0, tmp_path / "pour", same_category=2)
+    write_item("stack_small_on_large", "test", 11, 0, tmp_path / "stack", same_category=2)
+    pour = read_truth(tmp_path / "pour")
+    tools, targets = acceptable_roles(pour)
+    bottles = {o.name for o in pour.objects if o.category == "bottle"}
+    cups = {o.name for o in pour.objects if o.category == "cup"}
+    assert tools == bottles and targets == cups and len(bottles) + len(cups) == 4
+    stack = read_truth(tmp_path / "stack")
+    assert sum(o.category == "box" for o in stack.objects) == 4
+    assert acceptable_roles(stack) == ({stack.steps[1].tool}, {stack.steps[1].target})

@@ -82,6 +82,28 @@ def test_keypose_vector_round_trip() -> None:
         np.testing.assert_allclose(keypose_matrix(v), T, atol=1e-6)
 
 
+def test_lifted_moves_only_the_given_frames() -> None:
+    from catmanip.learn.data import POINT_SCALE, lifted, scene_tensors
+
+    rng = np.random.default_rng(3)
+    frames = [np.eye(4) for _ in range(3)]
+    for T in frames:
+        T[:3, 3] = rng.normal(size=3)
+    up = np.array([0.0, -0.6, -0.8])
+    scene = scene_tensors(
+        [rng.normal(size=(8, 3)) + T[:3, 3] for T in frames], [np.zeros((4, 4, 3), np.uint8)] * 3, frames, 0,
+        num_points=8, tool=1, target=2, T_target_tool=np.eye(4), up=up,
+    )  # fmt: skip
+    up_scene = lifted(scene, (1, 0), 0.1)
+    moved = (up_scene.frames - scene.frames)[:, :3, 3] * POINT_SCALE
+    np.testing.assert_allclose(moved[0].numpy(), 0.1 * up, atol=1e-6)
+    np.testing.assert_allclose(moved[1].numpy(), 0.1 * up, atol=1e-6)
+    assert float(moved[2].abs().max()) == 0.0
+    assert torch.equal(up_scene.frames[:, :3, :3], scene.frames[:, :3, :3])
+    assert torch.equal(up_scene.points, scene.points) and torch.equal(up_scene.keypose, scene.keypose)
+    assert lifted(scene, (1,), 0.0) is scene
+
+
 @pytest.mark.slow  # trains twice / once for 30 epochs
 def test_training_learns_the_target_and_is_reproducible(tmp_path) -> None:
     torch.set_num_threads(1)

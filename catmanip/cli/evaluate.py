@@ -63,11 +63,11 @@ def run(args: argparse.Namespace) -> int:
         if not scenes:
             print("no scene could be evaluated", file=sys.stderr)
             return 1
-        results = evaluate_policy(policy, scenes, fix_tool=args.fix_tool)
+        results = evaluate_policy(policy, scenes, fix_tool=not args.free_tool)
         summary = summarize(results, method=policy.method, task=policy.task)
         summary["skipped"] = [{"scene": n, "reason": r} for n, r in skipped]
         summary["model"] = str(args.model)
-        summary["fix_tool"] = bool(args.fix_tool)
+        summary["step2_tool"] = "chosen" if args.free_tool else "held"
         if tmp is not None:
             tmp.write_text(json.dumps(summary, indent=1))
         outputs.commit()

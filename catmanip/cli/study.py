@@ -45,6 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--epochs", type=int, default=None, help="most epochs (100)")
     p.add_argument("--points", type=int, default=None, help="points per object (256)")
     p.add_argument("--k", type=int, default=None, help="DGCNN neighbours (16)")
+    p.add_argument("--widths", default=None, help="DGCNN EdgeConv widths (64,64,128,256)")
     p.add_argument("--lr", type=float, default=None, help=argparse.SUPPRESS)
     p.add_argument("--batch", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--patience", type=int, default=None, help="early-stopping patience, epochs (15)")

@@ -34,6 +34,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--batch", type=int, default=None, help="scenes per batch (10)")
     p.add_argument("--points", type=int, default=None, help="points per object the DGCNN reads (256)")
     p.add_argument("--k", type=int, default=None, help="neighbours of the DGCNN's graphs (16)")
+    p.add_argument(
+        "--widths", default=None, help="the DGCNN's EdgeConv widths, comma-separated (64,64,128,256)"
+    )
     p.add_argument("--patience", type=int, default=None, help="epochs without a better validation loss (15)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,12 +51,22 @@ def configs(args: argparse.Namespace) -> tuple[Any, Any]:
     from catmanip.learn.train import TrainConfig
 
     net = NetworkConfig()
-    changes = {k: v for k, v in (("points", args.points), ("k", args.k)) if v is not None}
+    changes: dict[str, Any] = {k: v for k, v in (("points", args.points), ("k", args.k)) if v is not None}
     for option, value in changes.items():
         if value < 1:
             raise InputError(f"--{option}: expected a positive integer, got {value}")
     if "points" in changes and "k" not in changes and changes["points"] <= net.k:
         raise InputError(f"--points: expected more than k = {net.k} points, got {changes['points']}")
+    if getattr(args, "widths", None) is not None:
+        try:
+            widths = tuple(int(v) for v in args.widths.split(","))
+        except ValueError:
+            widths = ()
+        if not widths or min(widths) < 1:
+            raise InputError(
+                f"--widths: expected positive integers separated by commas (64,64,128,256), got {args.widths!r}"
+            )
+        changes["widths"] = widths
     if changes:
         net = replace(net, **changes)
     if net.k >= net.points:

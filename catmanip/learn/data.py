@@ -59,6 +59,7 @@ class SceneTensors:
         tool: Index of the labelled tool, or -1 (an unlabelled scene).
         target: Index of the labelled target, or -1.
         keypose: (7,) float32 labelled keypose (see the module docstring), zeros when unlabelled.
+        up: (3,) float32 the support plane's unit normal toward the camera (camera frame), if known.
     """
 
     points: Tensor
@@ -68,10 +69,49 @@ class SceneTensors:
     tool: int = -1
     target: int = -1
     keypose: Tensor | None = None
+    up: Tensor | None = None
 
     @property
     def num_objects(self) -> int:
         return int(self.points.shape[0])
+
+
+def hue_rotated(crops: Tensor, angles: Tensor) -> Tensor:
+    """(M, 3, S, S) crops in [0, 1], each turned by its angle (radians) about the grey axis of RGB space
+    (a hue rotation that keeps greys grey and brightness about the same), clipped to [0, 1]."""
+    u = torch.full((3,), 3.0**-0.5, dtype=crops.dtype)
+    c, s = torch.cos(angles).to(crops.dtype), torch.sin(angles).to(crops.dtype)
+    cross = torch.tensor([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]], dtype=crops.dtype)
+    R = (
+        c[:, None, None] * torch.eye(3, dtype=crops.dtype)
+        + s[:, None, None] * cross
+        + (1.0 - c)[:, None, None] * torch.outer(u, u)
+    )
+    return torch.einsum("mij,mjhw->mihw", R, crops).clamp_(0.0, 1.0)
+
+
+def recoloured(scene: SceneTensors, angles: Tensor) -> SceneTensors:
+    """The scene with every object's crop hue-rotated by its angle (training augmentation: colours of the
+    test objects are not those of the training objects, so hue must not be what identifies an object)."""
+    return SceneTensors(
+        points=scene.points, crops=hue_rotated(scene.crops, angles), frames=scene.frames, hand=scene.hand,
+        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up,
+    )  # fmt: skip
+
+
+def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneTensors:
+    """The scene with some objects' frames raised by ``height`` metres along the plane normal (their points,
+    in their own frames, and the keypose are unchanged): step 2's tool and the hand holding it, as a robot
+    lifts them before step 2 is decided (training augmentation)."""
+    if scene.up is None or height == 0.0 or not objects:
+        return scene
+    frames = scene.frames.clone()
+    index = torch.as_tensor(list(objects), dtype=torch.long)
+    frames[index, :3, 3] += scene.up * (height / POINT_SCALE)
+    return SceneTensors(
+        points=scene.points, crops=scene.crops, frames=frames, hand=scene.hand, tool=scene.tool,
+        target=scene.target, keypose=scene.keypose, up=scene.up,
+    )  # fmt: skip
 
 
 def scene_tensors(
@@ -84,6 +124,7 @@ def scene_tensors(
     tool: int = -1,
     target: int = -1,
     T_target_tool: np.ndarray | None = None,
+    up: np.ndarray | None = None,
     what: str = "scene",
 ) -> SceneTensors:
     """A scene's tensors from per-object (N_i, 3) camera-frame points (N_i >= num_points, farthest-point
@@ -127,6 +168,7 @@ def scene_tensors(
         tool=int(tool),
         target=int(target),
         keypose=key,
+        up=None if up is None else torch.as_tensor(np.asarray(up, dtype=np.float32)),
     )
 
 
@@ -138,6 +180,7 @@ def record_tensors(
     tool: int = -1,
     target: int = -1,
     T_target_tool: np.ndarray | None = None,
+    up: np.ndarray | None = None,
     what: str = "scene",
 ) -> SceneTensors:
     """The tensors of a scene's records (:class:`catmanip.labelling.LabelledObject` or alike: ``points``,
@@ -151,6 +194,7 @@ def record_tensors(
         tool=tool,
         target=target,
         T_target_tool=T_target_tool,
+        up=up,
         what=what,
     )
 
@@ -164,6 +208,7 @@ def step_tensors(step: Any, num_points: int) -> SceneTensors:
         tool=step.tool,
         target=step.target,
         T_target_tool=step.T_target_tool,
+        up=None if getattr(step, "T_camera_plane", None) is None else np.asarray(step.T_camera_plane)[:3, 2],
         what=f"demo '{step.demo}' step {step.step}",
     )
 

@@ -9,13 +9,16 @@ joint states and its URDF; here read from the gripper's entry of ``truth.json``,
 policy's input uses). Everything else of ``truth.json`` and the instance masks are read here to judge:
 
 - **Pair accuracy**: each observed segment is the object most of its pixels belong to (the masks); a
-  step's pair is right when its tool and target are the truth step's.
+  step's pair is right when its tool and target may play those roles under the task's rule
+  (:func:`acceptable_roles`: stacking's smallest and largest box; any bottle and any cup for pouring; any
+  brush and the largest box for painting). Step 2's tool is the one the grasped frame shows held.
 - **Keypose error**: the decided keypose is a pose between *observed* frames. Each observed object frame is
   tied to its model by the offset ``inv(T_camera_model) @ T_camera_observed`` in the frame it was decided
   on, so the decision gives a model pose in the world: step 1 the gripper's tcp
   (``T_world_target_observed @ T_target_tool``), step 2 the tool model where the keypose puts it. The error
   is the distance (mm) and angle (degrees) to the truth's ideal pose; a grasp is compared up to a half turn
-  about its approach (a parallel-jaw grasp is the same either way). None where the pair is wrong.
+  about its approach (a parallel-jaw grasp is the same either way). None where the pair is wrong. The
+  ideal pose of an object other than the truth's own (a second bottle) is made as the scenes make it.
 - **Keypose accuracy**: step 1, the grasp within :data:`GRASP_TOLERANCE_M` and
   :data:`GRASP_TOLERANCE_DEG` of the ideal grasp; step 2, the tool's pose meets the task's criterion
   (:func:`catmanip.tasks.evaluate`). Only with the right pair.
@@ -256,18 +259,60 @@ def _offset(tf: EvalFrame, k: int, truth: SceneTruth) -> np.ndarray:
     return np.linalg.inv(T_camera_model) @ np.asarray(tf.observed.objects[k].T_camera_object, np.float64)
 
 
+def acceptable_roles(truth: SceneTruth) -> tuple[set[str], set[str]]:
+    """The objects that may play the tool and the target under the task's rule: stacking the smallest and
+    the largest box (the truth's); pouring any bottle into any cup; painting any brush on the largest box.
+    (A demonstrator who pours from one of two bottles shows nothing that tells the one from the other.)"""
+    tool, target = truth.steps[1].tool, truth.steps[1].target
+    if truth.task == "pour":
+        cats = ({"bottle"}, {"cup"})
+    elif truth.task == "paint":
+        cats = ({"brush"}, set())
+    else:
+        cats = (set(), set())
+    objects = [o for o in truth.objects if not o.is_agent]
+    tools = {tool} | {o.name for o in objects if o.category in cats[0]}
+    targets = {target} | {o.name for o in objects if o.category in cats[1]}
+    return tools, targets
+
+
+def _model(truth: SceneTruth, name: str) -> Any:
+    from catmanip.sim.families import object_from_params
+
+    o = truth.object(name)
+    if o.source != "procedural":
+        return None
+    return object_from_params(o.category, dict(o.params), o.color, o.name)
+
+
+def _ideal_grasp(truth: SceneTruth, tool: str) -> np.ndarray | None:
+    """The ideal grasp (world) of ``tool`` at frame 0: the truth's for its own tool, else made as the
+    scenes make it (None for a user mesh's object)."""
+    from catmanip.sim.demos import grasp_pose
+
+    poses = truth.poses(0)
+    step = truth.steps[0]
+    if tool == step.target:
+        return np.asarray(poses[tool] @ step.T_target_tool)
+    model = _model(truth, tool)
+    if model is None:
+        return None
+    return grasp_pose(truth.task, model, np.asarray(poses[tool]), np.asarray(poses[truth.steps[1].target]))
+
+
 def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
     tf, truth = scene.frames[0], scene.truth
-    step = truth.steps[0]
+    tools, _ = acceptable_roles(truth)
     j = choice.target
-    out.chosen[0] = (truth.agent, tf.owners[j])
+    chosen = tf.owners[j]
+    out.chosen[0] = (truth.agent, chosen)
     out.scores[0] = choice.decision.score
-    out.pair_correct[0] = tf.owners[j] == step.target
-    if not out.pair_correct[0]:
+    out.pair_correct[0] = chosen in tools
+    G_true = _ideal_grasp(truth, chosen) if chosen in tools else None
+    if G_true is None:
         return
     T_world_target_obs = tf.T_world_camera @ np.asarray(tf.observed.objects[j].T_camera_object, np.float64)
     G = T_world_target_obs @ choice.decision.T_target_tool
-    G_true = truth.poses(0)[step.target] @ step.T_target_tool
     errs = [(_angle_deg(Gt[:3, :3].T @ G[:3, :3]), Gt) for Gt in (G_true, _half_turn(G_true))]
     deg, Gt = min(errs, key=lambda e: e[0])
     mm = 1000.0 * float(np.linalg.norm(G[:3, 3] - Gt[:3, 3]))
@@ -278,22 +323,31 @@ def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
 def _judge_place(scene: EvalScene, choice: Any, out: SceneResult) -> None:
     tf, truth = scene.frames[1], scene.truth
     step = truth.steps[1]
+    _, targets = acceptable_roles(truth)
     i, j = choice.tool, choice.target
     out.chosen[1] = (tf.owners[i], tf.owners[j])
     out.scores[1] = choice.decision.score
-    out.pair_correct[1] = (tf.owners[i], tf.owners[j]) == (step.tool, step.target)
+    # the gripper of the grasped frame holds the truth's tool: that one is the tool
+    out.pair_correct[1] = tf.owners[i] == step.tool and tf.owners[j] in targets
     if not out.pair_correct[1]:
         return
+    target_name = str(tf.owners[j])
     poses = truth.poses(tf.frame)
     T_world_target_obs = tf.T_world_camera @ np.asarray(tf.observed.objects[j].T_camera_object, np.float64)
     T_world_tool = T_world_target_obs @ choice.decision.T_target_tool @ np.linalg.inv(_offset(tf, i, truth))
-    T_world_tool_true = poses[step.target] @ step.T_target_tool
+    tool, target = truth.object(step.tool), truth.object(target_name)
+    if target_name == step.target:
+        T_world_tool_true = poses[step.target] @ step.T_target_tool
+    else:
+        T_world_tool_true = tasks.place_pose(
+            truth.task, dict(tool.params), dict(tool.keypoints), np.asarray(truth.poses(0)[step.tool]),
+            dict(target.params), target.height, np.asarray(poses[target_name]),
+        )  # fmt: skip
     out.error_mm[1] = 1000.0 * float(np.linalg.norm(T_world_tool[:3, 3] - T_world_tool_true[:3, 3]))
     out.error_deg[1] = _angle_deg(T_world_tool_true[:3, :3].T @ T_world_tool[:3, :3])
-    tool, target = truth.object(step.tool), truth.object(step.target)
     outcome = tasks.evaluate(
         truth.task, dict(tool.params), dict(tool.keypoints), tool.height, T_world_tool, dict(target.params),
-        target.height, poses[step.target],
+        target.height, poses[target_name],
     )  # fmt: skip
     out.keypose_correct[1] = bool(outcome.success)
     out.metrics = {k: float(v) for k, v in outcome.metrics.items()}
@@ -303,15 +357,16 @@ def evaluate_policy(
     policy: Any,
     scenes: Sequence[EvalScene],
     *,
-    fix_tool: bool = False,
+    fix_tool: bool = True,
 ) -> list[SceneResult]:
     """Decides both steps of every scene with ``policy`` (:class:`catmanip.learn.Policy`) and judges them.
 
     Args:
         policy: The policy.
         scenes: Observed test scenes (:func:`load_test_scene`) of the policy's task.
-        fix_tool: Step 2's tool fixed to the object the gripper holds (as the robot knows it); by default
-            the step-2 pair is chosen among all, as in the paper.
+        fix_tool: Step 2's tool is the object the gripper holds (the paper: "once an object is grasped,
+            which is detected by the system from the point cloud input", it becomes the tool); False: the
+            step-2 pair is chosen among all ordered pairs.
 
     Raises:
         InputError: a scene of another task than the policy's.

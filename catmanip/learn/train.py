@@ -27,7 +27,7 @@ import torch
 
 from catmanip.exceptions import CheckpointError, InputError
 from catmanip.learn.baselines import PoolingBaseline
-from catmanip.learn.data import SceneTensors, candidate_pairs, make_batch, step_tensors
+from catmanip.learn.data import SceneTensors, candidate_pairs, lifted, make_batch, recoloured, step_tensors
 from catmanip.learn.model import StepModel
 from catmanip.learn.networks import NetworkConfig
 
@@ -64,6 +64,12 @@ class TrainConfig:
             there are two or more).
         patience: Epochs without a better validation loss before stopping.
         threads: torch threads (0: leave torch's default).
+        lift: Step 2's augmentation: in every batch the tool and the hand of each scene are raised by a
+            seeded draw in [0, lift] metres along the plane normal (the labelled step-2 scene is the grasp,
+            the tool still on the table; a robot decides step 2 after lifting it, 10 cm in the test
+            scenes). 0: off.
+        recolour: Hue-rotate every object's crop by a seeded random angle in every batch (the test objects'
+            colours are not the training objects'; hue must not be what identifies an object).
     """
 
     epochs: int = 100
@@ -73,12 +79,16 @@ class TrainConfig:
     val_fraction: float = 0.15
     patience: int = 15
     threads: int = 0
+    lift: float = 0.12
+    recolour: bool = True
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_scenes < 1 or not self.lr > 0 or self.patience < 1:
             raise InputError(
                 f"TrainConfig: expected positive epochs, batch_scenes, lr and patience, got {self}"
             )
+        if not (math.isfinite(self.lift) and 0.0 <= self.lift <= 0.5):
+            raise InputError(f"TrainConfig.lift: expected metres in [0, 0.5], got {self.lift}")
         if not 0.0 <= self.val_fraction < 1.0:
             raise InputError(f"TrainConfig.val_fraction: expected 0 <= f < 1, got {self.val_fraction}")
 
@@ -189,6 +199,14 @@ def train(
             total = 0.0
             for k in range(0, len(order), config.batch_scenes):
                 chunk = [tr[i] for i in order[k : k + config.batch_scenes]]
+                if config.recolour:
+                    chunk = [
+                        recoloured(c, torch.rand(c.num_objects, generator=gen).mul(2.0 * math.pi))
+                        for c in chunk
+                    ]
+                if step == 2 and config.lift > 0:
+                    heights = torch.rand(len(chunk), generator=gen).mul(config.lift).tolist()
+                    chunk = [lifted(c, (c.tool, c.hand), h) for c, h in zip(chunk, heights, strict=True)]
                 loss, _ = model.loss(make_batch(chunk, step))
                 opt.zero_grad()
                 loss.backward()
