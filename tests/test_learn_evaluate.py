@@ -115,6 +115,17 @@ def test_known_errors_and_wrong_pairs(scenes) -> None:
         turn = G @ np.diag([-1.0, -1.0, 1.0, 1.0]) @ np.linalg.inv(G)
         r = evaluate_policy(Oracle([s], grasp_offset=turn), [s])[0]
         assert r.error_deg[0] < 1e-4 and r.error_mm[0] < 1e-6 and r.keypose_correct[0]
+    # a bottle is held the same way from any side: the ideal grasp turned a quarter about its axis
+    for s in loaded:
+        bottle = s.truth.object(s.truth.steps[0].target)
+        T = s.truth.poses(0)[bottle.name]
+        base = T[:3, :3] @ bottle.keypoints["bottom_center"] + T[:3, 3]
+        c, si = 0.0, 1.0  # 90 degrees about the (upright) axis
+        quarter = np.eye(4)
+        quarter[:3, :3] = [[c, -si, 0.0], [si, c, 0.0], [0.0, 0.0, 1.0]]
+        quarter[:3, 3] = base - quarter[:3, :3] @ base
+        r = evaluate_policy(Oracle([s], grasp_offset=quarter), [s])[0]
+        assert r.error_mm[0] < 1.0 and r.error_deg[0] < 1.0 and r.keypose_correct[0]
     wrong = evaluate_policy(Oracle(loaded, wrong_target=True), loaded)
     for r in wrong:
         assert r.pair_correct == [False, False] and r.error_mm == [None, None] and not r.success

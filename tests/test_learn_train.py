@@ -243,3 +243,63 @@ def test_policy_decides_like_its_networks(tmp_path) -> None:
         policy.decide(s2, 2, tool=s2.hand)
     with pytest.raises(InputError, match="step 1 or 2"):
         policy.decide(s2, 3)
+
+
+def _box_points(rng, size, T, n=400):
+    """Points on the visible surface of a box (all six faces, enough for its spreads), in the camera."""
+    local = (rng.uniform(-0.5, 0.5, (n, 3)) * size).astype(np.float64)
+    face = rng.integers(0, 3, n)
+    local[np.arange(n), face] = np.sign(local[np.arange(n), face]) * size[face] / 2
+    return local @ T[:3, :3].T + T[:3, 3]
+
+
+def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
+    from catmanip.learn.data import learning_frame, record_keypose, scene_tensors
+    from catmanip.perception import pca_frame
+
+    rng = np.random.default_rng(5)
+    up = np.array([0.0, -0.6, -0.8])  # the plane normal toward the camera
+    # a world frame on the table: z = up, placed 0.8 m in front of the camera
+    z = up
+    x = np.cross([1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    W = np.eye(4)
+    W[:3, :3] = np.column_stack([np.cross(z, x), x, z])
+    W[:3, 3] = [0.0, 0.1, 0.8]
+    for size in ([0.06, 0.10, 0.20], [0.20, 0.05, 0.08], [0.07, 0.071, 0.15]):  # tall, flat-long, round
+        size = np.asarray(size)
+        yaw = rng.uniform(-np.pi, np.pi)
+        B = W.copy()
+        B[:3, :3] = W[:3, :3] @ np.array(
+            [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
+        )
+        pts = _box_points(rng, size, B)
+        pca = pca_frame(pts.astype(np.float32), up=up)
+        T = np.asarray(pca.T_camera_object, dtype=np.float64)
+        C = learning_frame(pts, T, up)
+        L = T[:3, :3] @ C
+        np.testing.assert_allclose(L.T @ L, np.eye(3), atol=1e-9)
+        assert np.linalg.det(L) == pytest.approx(1.0)
+        np.testing.assert_allclose(L[:, 2], up / np.linalg.norm(up), atol=1e-9)  # upright, whatever PCA's x
+        horizontal = B[:3, :2]
+        long_side = horizontal[:, int(np.argmax(size[:2]))]
+        if max(size[:2]) / min(size[:2]) > 1.5:
+            assert abs(float(L[:, 0] @ long_side)) > 0.99  # x along the footprint's long side
+        else:
+            v = -T[:3, 3] - float(-T[:3, 3] @ up) * up  # round: x toward the camera, in the plane
+            assert float(L[:, 0] @ v) / np.linalg.norm(v) > 0.999
+    # a labelled keypose goes in between learning frames and comes back between record frames
+    frames = [np.eye(4) for _ in range(3)]
+    pts = []
+    for k, size in enumerate(([0.1, 0.1, 0.1], [0.2, 0.05, 0.08], [0.06, 0.1, 0.2])):
+        B = W.copy()
+        B[:3, 3] += [0.2 * k, 0.0, 0.0]
+        p = _box_points(rng, np.asarray(size), B)
+        pts.append(p)
+        frames[k] = np.asarray(pca_frame(p.astype(np.float32), up=up).T_camera_object, dtype=np.float64)
+    K = np.linalg.inv(frames[2]) @ frames[1]
+    scene = scene_tensors(pts, [np.zeros((4, 4, 3), np.uint8)] * 3, frames, 0, num_points=64, tool=1,
+                          target=2, T_target_tool=K, up=up)  # fmt: skip
+    np.testing.assert_allclose(scene.turns[0], np.eye(3))  # the hand keeps its grasp frame
+    back = record_keypose(scene, 1, 2, keypose_matrix(scene.keypose.numpy()))
+    np.testing.assert_allclose(back, K, atol=1e-5)

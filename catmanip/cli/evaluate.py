@@ -18,9 +18,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", metavar="OUT.json", help="write the figures and every scene's result here")
     p.add_argument(
-        "--fix-tool",
+        "--free-tool",
         action="store_true",
-        help="step 2's tool is the object the gripper holds (chosen by default)",
+        help="step 2 chooses its tool too (by default it is the object the gripper holds)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -2,8 +2,8 @@
 """Scenes as the networks read them: labelled steps (:class:`catmanip.labelling.LabelledStep`) or observed
 scenes turned into tensors, and batches of scenes with any number of objects each.
 
-Each object enters as its points in its own frame (``inv(T_camera_object)``: centred and on its PCA axes,
-in units of :data:`POINT_SCALE` metres), the first ``points`` of its farthest-point-sampled points (the
+Each object enters as its points in its own **learning frame** (:func:`learning_frame`: the record's
+frame turned upright when the support plane is known; centred, in units of :data:`POINT_SCALE` metres), the first ``points`` of its farthest-point-sampled points (the
 records keep the sampling's order, so the first n are a farthest-point sample of n), its colour crop
 scaled to [0, 1], and its frame in the camera. A batch concatenates the objects of its scenes; every
 object's features are computed once and the pairs index into them.
@@ -30,6 +30,43 @@ from catmanip.exceptions import InputError
 POINT_SCALE = 0.1
 #: Keypose positions are learnt in units of this many metres.
 POSITION_SCALE = 0.1
+#: A footprint whose principal spreads (standard deviations) are within this ratio is round: its learning
+#: frame faces the camera instead of following a principal axis that noise decides.
+ROUND_RATIO = 1.25
+
+
+def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> np.ndarray:
+    """(3, 3) rotation ``C`` that turns an object's record frame ``T`` (camera frame) into the frame the
+    networks learn in, ``T @ C`` (same origin).
+
+    A record's PCA frame puts x on the largest spread whatever the object's shape, so a tall box has x
+    vertical and a flat one z vertical, and a keypose in it means different things for different boxes.
+    With the support plane's normal ``up`` (toward the camera) known, the learning frame is upright: z = up,
+    x the major axis of the footprint (the points projected on the plane), its sense that of the PCA axis it
+    is closest to (the PCA frame's sign rules: a brush's x toward its tip), y = z x x. A round footprint
+    (:data:`ROUND_RATIO`) has no major axis: x is the horizontal direction toward the camera. Without
+    ``up`` the record frame is kept (identity).
+    """
+    if up is None:
+        return np.eye(3)
+    n = np.asarray(up, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    R = np.asarray(T, dtype=np.float64)[:3, :3]
+    origin = np.asarray(T, dtype=np.float64)[:3, 3]
+    q = np.asarray(points, dtype=np.float64) - origin
+    q = q - np.outer(q @ n, n)
+    w, V = np.linalg.eigh(q.T @ q / max(len(q), 1))
+    e1 = V[:, 2]
+    if w[2] < (ROUND_RATIO**2) * max(w[1], 1e-12):
+        v = -origin - float(-origin @ n) * n  # toward the camera, in the plane
+        e1 = v if np.linalg.norm(v) > 1e-9 else np.cross(n, [1.0, 0.0, 0.0])
+    else:
+        c = R[:, int(np.argmax(np.abs(R.T @ e1)))]
+        e1 = e1 * (1.0 if float(e1 @ c) >= 0 else -1.0)
+    x = e1 - float(e1 @ n) * n
+    x /= np.linalg.norm(x)
+    Rl = np.column_stack([x, np.cross(n, x), n])
+    return R.T @ Rl
 
 
 def keypose_vector(T: np.ndarray) -> np.ndarray:
@@ -60,6 +97,9 @@ class SceneTensors:
         target: Index of the labelled target, or -1.
         keypose: (7,) float32 labelled keypose (see the module docstring), zeros when unlabelled.
         up: (3,) float32 the support plane's unit normal toward the camera (camera frame), if known.
+        turns: (M, 3, 3) float64 per object the rotation from its record frame to its learning frame
+            (:func:`learning_frame`; identity for the hand): a keypose learnt ``K`` is
+            ``turns[target] @ K @ turns[tool].T`` between the records' frames.
     """
 
     points: Tensor
@@ -70,6 +110,7 @@ class SceneTensors:
     target: int = -1
     keypose: Tensor | None = None
     up: Tensor | None = None
+    turns: np.ndarray | None = None
 
     @property
     def num_objects(self) -> int:
@@ -95,7 +136,7 @@ def recoloured(scene: SceneTensors, angles: Tensor) -> SceneTensors:
     test objects are not those of the training objects, so hue must not be what identifies an object)."""
     return SceneTensors(
         points=scene.points, crops=hue_rotated(scene.crops, angles), frames=scene.frames, hand=scene.hand,
-        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up,
+        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
     )  # fmt: skip
 
 
@@ -110,7 +151,7 @@ def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneT
     frames[index, :3, 3] += scene.up * (height / POINT_SCALE)
     return SceneTensors(
         points=scene.points, crops=scene.crops, frames=frames, hand=scene.hand, tool=scene.tool,
-        target=scene.target, keypose=scene.keypose, up=scene.up,
+        target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
     )  # fmt: skip
 
 
@@ -138,6 +179,11 @@ def scene_tensors(
         raise InputError(f"{what}: the hand's index {hand} is not among the {m} objects")
     local = np.empty((m, num_points, 3), dtype=np.float32)
     fr = np.empty((m, 4, 4), dtype=np.float32)
+    turns = np.repeat(np.eye(3)[None], m, axis=0)
+    if up is not None:
+        up = np.asarray(up, dtype=np.float64)
+        if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
+            raise InputError(f"{what}: expected a finite (3,) plane normal, got {up!r}")
     for k, (p, T) in enumerate(zip(points, frames, strict=True)):
         p = np.asarray(p)
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < num_points:
@@ -151,6 +197,10 @@ def scene_tensors(
         T = np.asarray(T, dtype=np.float64)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise InputError(f"{what}: object {k}: expected a finite (4, 4) frame, got shape {T.shape}")
+        if k != hand:
+            turns[k] = learning_frame(p, T, up)
+            T = T.copy()
+            T[:3, :3] = T[:3, :3] @ turns[k]
         local[k] = ((p - T[:3, 3]) @ T[:3, :3]) / POINT_SCALE
         fr[k] = T
         fr[k, :3, 3] /= POINT_SCALE
@@ -159,7 +209,14 @@ def scene_tensors(
         raise InputError(f"{what}: expected (S, S, 3) uint8 crops, got {c.dtype} {c.shape[1:]}")
     key = None
     if T_target_tool is not None:
-        key = torch.from_numpy(keypose_vector(T_target_tool))
+        if not (0 <= tool < m and 0 <= target < m):
+            raise InputError(
+                f"{what}: a keypose needs the tool's and the target's indices, got {tool}, {target}"
+            )
+        K = np.asarray(T_target_tool, dtype=np.float64).copy()
+        K[:3, :3] = turns[target].T @ K[:3, :3] @ turns[tool]
+        K[:3, 3] = turns[target].T @ K[:3, 3]
+        key = torch.from_numpy(keypose_vector(K))
     return SceneTensors(
         points=torch.from_numpy(local),
         crops=torch.from_numpy(np.ascontiguousarray(c.transpose(0, 3, 1, 2))).float() / 255.0,
@@ -169,7 +226,20 @@ def scene_tensors(
         target=int(target),
         keypose=key,
         up=None if up is None else torch.as_tensor(np.asarray(up, dtype=np.float32)),
+        turns=turns,
     )
+
+
+def record_keypose(scene: SceneTensors, tool: int, target: int, K: np.ndarray) -> np.ndarray:
+    """A keypose the networks put out between the learning frames of ``tool`` and ``target``, as the pose
+    between their records' frames (what a :class:`catmanip.decision.Decision` holds)."""
+    if scene.turns is None:
+        return np.asarray(K, dtype=np.float64)
+    Ct, Cs = scene.turns[target], scene.turns[tool]
+    out = np.eye(4)
+    out[:3, :3] = Ct @ np.asarray(K)[:3, :3] @ Cs.T
+    out[:3, 3] = Ct @ np.asarray(K)[:3, 3]
+    return out
 
 
 def record_tensors(

@@ -17,7 +17,8 @@ policy's input uses). Everything else of ``truth.json`` and the instance masks a
   on, so the decision gives a model pose in the world: step 1 the gripper's tcp
   (``T_world_target_observed @ T_target_tool``), step 2 the tool model where the keypose puts it. The error
   is the distance (mm) and angle (degrees) to the truth's ideal pose; a grasp is compared up to a half turn
-  about its approach (a parallel-jaw grasp is the same either way). None where the pair is wrong. The
+  about its approach (a parallel-jaw grasp is the same either way), a bottle's grasp up to a turn about the
+  bottle's axis (from any side it is held the same way). None where the pair is wrong. The
   ideal pose of an object other than the truth's own (a second bottle) is made as the scenes make it.
 - **Keypose accuracy**: step 1, the grasp within :data:`GRASP_TOLERANCE_M` and
   :data:`GRASP_TOLERANCE_DEG` of the ideal grasp; step 2, the tool's pose meets the task's criterion
@@ -300,6 +301,33 @@ def _ideal_grasp(truth: SceneTruth, tool: str) -> np.ndarray | None:
     return grasp_pose(truth.task, model, np.asarray(poses[tool]), np.asarray(poses[truth.steps[1].target]))
 
 
+def _about_axis(truth: SceneTruth, name: str, G_true: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """For a bottle (round about its axis, base to opening), the ideal grasp turned about the bottle's axis
+    to the side the decided grasp is on: a grasp from any side holds it the same way."""
+    o = truth.object(name)
+    if o.category != "bottle" or "bottom_center" not in o.keypoints or "opening" not in o.keypoints:
+        return G_true
+    T = np.asarray(truth.poses(0)[name])
+    base = T[:3, :3] @ np.asarray(o.keypoints["bottom_center"]) + T[:3, 3]
+    u = T[:3, :3] @ (np.asarray(o.keypoints["opening"]) - np.asarray(o.keypoints["bottom_center"]))
+    u /= np.linalg.norm(u)
+
+    def radial(d: np.ndarray) -> np.ndarray:
+        return d - float(d @ u) * u
+
+    # the grasp centre is on the axis: the side is the approach's direction about the axis
+    a, b = radial(G_true[:3, 2]), radial(G[:3, 2])
+    if np.linalg.norm(a) < 1e-6 or np.linalg.norm(b) < 1e-6:
+        return G_true
+    angle = math.atan2(float(np.cross(a, b) @ u), float(a @ b))
+    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    R = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+    out = np.eye(4)
+    out[:3, :3] = R @ G_true[:3, :3]
+    out[:3, 3] = R @ (G_true[:3, 3] - base) + base
+    return out
+
+
 def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
     tf, truth = scene.frames[0], scene.truth
     tools, _ = acceptable_roles(truth)
@@ -313,6 +341,7 @@ def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
         return
     T_world_target_obs = tf.T_world_camera @ np.asarray(tf.observed.objects[j].T_camera_object, np.float64)
     G = T_world_target_obs @ choice.decision.T_target_tool
+    G_true = _about_axis(truth, str(chosen), G_true, G)
     errs = [(_angle_deg(Gt[:3, :3].T @ G[:3, :3]), Gt) for Gt in (G_true, _half_turn(G_true))]
     deg, Gt = min(errs, key=lambda e: e[0])
     mm = 1000.0 * float(np.linalg.norm(G[:3, 3] - Gt[:3, 3]))

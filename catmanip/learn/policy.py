@@ -24,8 +24,18 @@ import torch
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import InputError
 from catmanip.labelling.types import LabellingParams
-from catmanip.learn.data import candidate_pairs, keypose_matrix, make_batch, record_tensors
+from catmanip.learn.data import candidate_pairs, keypose_matrix, make_batch, record_keypose, record_tensors
 from catmanip.learn.train import load_checkpoint
+
+
+def scene_up(scene: Any) -> np.ndarray | None:
+    """The support plane's normal (toward the camera) of an observed scene (``plane``) or a labelled step
+    (``T_camera_plane``), or None."""
+    plane = getattr(scene, "plane", None)
+    if plane is not None:
+        return np.asarray(plane, dtype=np.float64)[:3]
+    T = getattr(scene, "T_camera_plane", None)
+    return None if T is None else np.asarray(T, dtype=np.float64)[:3, 2]
 
 
 def object_name(index: int) -> str:
@@ -78,7 +88,7 @@ class Policy:
         tools = list(tools) if tools is not None else [None] * len(scenes)
         if len(tools) != len(scenes):
             raise InputError(f"Policy.choose: {len(scenes)} scenes but {len(tools)} tools")
-        tensors = [record_tensors(s.objects, s.hand, self.network.points) for s in scenes]
+        tensors = [record_tensors(s.objects, s.hand, self.network.points, up=scene_up(s)) for s in scenes]
         for k, t in enumerate(tensors):
             if not candidate_pairs(t, step):
                 raise InputError(f"scene {k}: no candidate pair for step {step} (objects: {t.num_objects})")
@@ -100,7 +110,7 @@ class Policy:
                     )
             k = int(np.argmax(np.where(allowed, p, -1.0)))
             i, j = pairs[k]
-            K = keypose_matrix(keys[sel[k]].numpy())
+            K = record_keypose(t, i, j, keypose_matrix(keys[sel[k]].numpy()))
             decision = Decision(
                 task=self.task,
                 step=step,
