@@ -253,41 +253,57 @@ def _box_points(rng, size, T, n=400):
     return local @ T[:3, :3].T + T[:3, 3]
 
 
+def _cylinder_points(rng, radius, height, T, n=600):
+    a = rng.uniform(0, 2 * np.pi, n)
+    side = np.column_stack([radius * np.cos(a), radius * np.sin(a), rng.uniform(0, height, n)])
+    r = radius * np.sqrt(rng.uniform(0, 1, n // 2))
+    b = rng.uniform(0, 2 * np.pi, n // 2)
+    top = np.column_stack([r * np.cos(b), r * np.sin(b), np.full(n // 2, height)])
+    local = np.vstack([side, top]) - [0.0, 0.0, height / 2]
+    return local @ T[:3, :3].T + T[:3, 3]
+
+
 def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
-    from catmanip.learn.data import learning_frame, record_keypose, scene_tensors
+    from catmanip.learn.data import (
+        ANY_TURN, NO_SYMMETRY, QUARTER_TURNS, learning_frame, record_keypose, scene_tensors,
+    )  # fmt: skip
     from catmanip.perception import pca_frame
 
     rng = np.random.default_rng(5)
     up = np.array([0.0, -0.6, -0.8])  # the plane normal toward the camera
-    # a world frame on the table: z = up, placed 0.8 m in front of the camera
     z = up
     x = np.cross([1.0, 0.0, 0.0], z)
     x /= np.linalg.norm(x)
-    W = np.eye(4)
+    W = np.eye(4)  # a frame on the table, 0.8 m in front of the camera
     W[:3, :3] = np.column_stack([np.cross(z, x), x, z])
     W[:3, 3] = [0.0, 0.1, 0.8]
-    for size in ([0.06, 0.10, 0.20], [0.20, 0.05, 0.08], [0.07, 0.071, 0.15]):  # tall, flat-long, round
+    shapes = [("box", [0.06, 0.10, 0.20]), ("box", [0.20, 0.05, 0.08]), ("box", [0.07, 0.071, 0.15]),
+              ("cylinder", [0.04, 0.04, 0.15])]  # fmt: skip
+    for kind, size in shapes:
         size = np.asarray(size)
         yaw = rng.uniform(-np.pi, np.pi)
         B = W.copy()
         B[:3, :3] = W[:3, :3] @ np.array(
             [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
         )
-        pts = _box_points(rng, size, B)
-        pca = pca_frame(pts.astype(np.float32), up=up)
-        T = np.asarray(pca.T_camera_object, dtype=np.float64)
-        C = learning_frame(pts, T, up)
+        pts = _box_points(rng, size, B) if kind == "box" else _cylinder_points(rng, size[0], size[2], B)
+        T = np.asarray(pca_frame(pts.astype(np.float32), up=up).T_camera_object, dtype=np.float64)
+        C, symmetry = learning_frame(pts, T, up)
         L = T[:3, :3] @ C
         np.testing.assert_allclose(L.T @ L, np.eye(3), atol=1e-9)
         assert np.linalg.det(L) == pytest.approx(1.0)
         np.testing.assert_allclose(L[:, 2], up / np.linalg.norm(up), atol=1e-9)  # upright, whatever PCA's x
-        horizontal = B[:3, :2]
-        long_side = horizontal[:, int(np.argmax(size[:2]))]
-        if max(size[:2]) / min(size[:2]) > 1.5:
-            assert abs(float(L[:, 0] @ long_side)) > 0.99  # x along the footprint's long side
+        toward = -T[:3, 3] - float(-T[:3, 3] @ up) * up
+        toward /= np.linalg.norm(toward)
+        if kind == "cylinder":
+            assert symmetry == ANY_TURN and float(L[:, 0] @ toward) > 0.999  # round: toward the camera
+        elif max(size[:2]) / min(size[:2]) > 1.5:
+            assert symmetry == NO_SYMMETRY
+            assert abs(float(L[:, 0] @ B[:3, int(np.argmax(size[:2]))])) > 0.99  # the long side
         else:
-            v = -T[:3, 3] - float(-T[:3, 3] @ up) * up  # round: x toward the camera, in the plane
-            assert float(L[:, 0] @ v) / np.linalg.norm(v) > 0.999
+            assert symmetry == QUARTER_TURNS
+            assert max(abs(float(L[:, 0] @ B[:3, k])) for k in (0, 1)) > 0.99  # along a side
+            assert float(L[:, 0] @ toward) >= np.cos(np.pi / 4) - 1e-6  # the side facing the camera most
     # a labelled keypose goes in between learning frames and comes back between record frames
     frames = [np.eye(4) for _ in range(3)]
     pts = []
@@ -303,3 +319,26 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
     np.testing.assert_allclose(scene.turns[0], np.eye(3))  # the hand keeps its grasp frame
     back = record_keypose(scene, 1, 2, keypose_matrix(scene.keypose.numpy()))
     np.testing.assert_allclose(back, K, atol=1e-5)
+
+
+def test_keypose_loss_is_blind_to_the_targets_symmetry() -> None:
+    from catmanip.learn.networks import keypose_loss, turned_about_z
+
+    rng = np.random.default_rng(8)
+    keys = []
+    for _ in range(6):
+        q = rng.normal(size=4)
+        keys.append(keypose_vector(keypose_matrix(np.concatenate([rng.normal(size=3), q]))))
+    label = torch.tensor(np.array(keys))
+    quarter = turned_about_z(label, torch.full((6,), np.pi / 2))
+    anyturn = turned_about_z(label, torch.tensor(rng.uniform(-np.pi, np.pi, 6)))
+    none, four, free = (torch.full((6,), v) for v in (0, 4, -1))
+    assert float(keypose_loss(quarter, label, none)) > 0.1
+    assert float(keypose_loss(quarter, label, four)) < 1e-10
+    assert float(keypose_loss(anyturn, label, four)) > 1e-3
+    assert float(keypose_loss(anyturn, label, free)) < 1e-10
+    # turning is a rotation of the pose: the keypose matrix turned equals Rz @ K
+    K = keypose_matrix(label[0].numpy())
+    Rz = np.eye(4)
+    Rz[:2, :2] = [[0.0, -1.0], [1.0, 0.0]]
+    np.testing.assert_allclose(keypose_matrix(quarter[0].numpy()), Rz @ K, atol=1e-6)

@@ -30,25 +30,40 @@ from catmanip.exceptions import InputError
 POINT_SCALE = 0.1
 #: Keypose positions are learnt in units of this many metres.
 POSITION_SCALE = 0.1
-#: A footprint whose principal spreads (standard deviations) are within this ratio is round: its learning
-#: frame faces the camera instead of following a principal axis that noise decides.
+#: A footprint whose principal spreads (standard deviations) are within this ratio has no major axis ...
 ROUND_RATIO = 1.25
+#: ... and is square (a box seen whole from above) when its convex hull fills at least this share of its
+#: smallest enclosing rectangle (a disc fills pi/4 of its square), round otherwise.
+SQUARE_FILL = 0.9
+#: The symmetries of a footprint about the vertical: none (elongated), a quarter turn (square), any
+#: turn (round). Keyposes in the frame of a target with a symmetry are learnt up to it.
+NO_SYMMETRY, QUARTER_TURNS, ANY_TURN = 0, 4, -1
 
 
-def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> np.ndarray:
-    """(3, 3) rotation ``C`` that turns an object's record frame ``T`` (camera frame) into the frame the
-    networks learn in, ``T @ C`` (same origin).
+def _footprint_2d(points: np.ndarray, origin: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    q = np.asarray(points, dtype=np.float64) - origin
+    return np.column_stack([q @ x, q @ y])
+
+
+def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> tuple[np.ndarray, int]:
+    """``(C, symmetry)``: the (3, 3) rotation ``C`` that turns an object's record frame ``T`` (camera frame)
+    into the frame the networks learn in, ``T @ C`` (same origin), and the footprint's symmetry.
 
     A record's PCA frame puts x on the largest spread whatever the object's shape, so a tall box has x
     vertical and a flat one z vertical, and a keypose in it means different things for different boxes.
-    With the support plane's normal ``up`` (toward the camera) known, the learning frame is upright: z = up,
-    x the major axis of the footprint (the points projected on the plane), its sense that of the PCA axis it
-    is closest to (the PCA frame's sign rules: a brush's x toward its tip), y = z x x. A round footprint
-    (:data:`ROUND_RATIO`) has no major axis: x is the horizontal direction toward the camera. Without
-    ``up`` the record frame is kept (identity).
+    With the support plane's normal ``up`` (toward the camera) known, the learning frame is upright: z = up
+    and x in the plane, from the footprint (the points projected on the plane):
+
+    - elongated (principal spreads more than :data:`ROUND_RATIO` apart): x the major axis, its sense that of
+      the PCA axis it is closest to (the PCA frame's sign rules: a brush's x toward its tip);
+    - square (:data:`SQUARE_FILL`): x along the side of the smallest enclosing rectangle nearest the
+      direction toward the camera (a quarter turn is a symmetry);
+    - round: x the horizontal direction toward the camera (any turn is a symmetry).
+
+    y = z x x. Without ``up`` the record frame is kept (identity, no symmetry).
     """
     if up is None:
-        return np.eye(3)
+        return np.eye(3), NO_SYMMETRY
     n = np.asarray(up, dtype=np.float64)
     n = n / np.linalg.norm(n)
     R = np.asarray(T, dtype=np.float64)[:3, :3]
@@ -57,16 +72,35 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     q = q - np.outer(q @ n, n)
     w, V = np.linalg.eigh(q.T @ q / max(len(q), 1))
     e1 = V[:, 2]
+    symmetry = NO_SYMMETRY
     if w[2] < (ROUND_RATIO**2) * max(w[1], 1e-12):
-        v = -origin - float(-origin @ n) * n  # toward the camera, in the plane
-        e1 = v if np.linalg.norm(v) > 1e-9 else np.cross(n, [1.0, 0.0, 0.0])
+        toward = -origin - float(-origin @ n) * n  # toward the camera, in the plane
+        if np.linalg.norm(toward) < 1e-9:
+            toward = np.cross(n, [1.0, 0.0, 0.0])
+        toward /= np.linalg.norm(toward)
+        side = np.cross(n, toward)
+        import cv2
+
+        xy = _footprint_2d(points, origin, toward, side).astype(np.float32)
+        hull = cv2.convexHull(xy)
+        (_, _), (rw, rh), angle = cv2.minAreaRect(xy)
+        fill = float(cv2.contourArea(hull)) / max(rw * rh, 1e-12)
+        if fill >= SQUARE_FILL:
+            symmetry = QUARTER_TURNS
+            a = np.radians(angle)
+            edge = np.cos(a) * toward + np.sin(a) * side
+            candidates = [edge, np.cross(n, edge), -edge, -np.cross(n, edge)]
+            e1 = max(candidates, key=lambda v: float(v @ toward))
+        else:
+            symmetry = ANY_TURN
+            e1 = toward
     else:
         c = R[:, int(np.argmax(np.abs(R.T @ e1)))]
         e1 = e1 * (1.0 if float(e1 @ c) >= 0 else -1.0)
     x = e1 - float(e1 @ n) * n
     x /= np.linalg.norm(x)
     Rl = np.column_stack([x, np.cross(n, x), n])
-    return R.T @ Rl
+    return R.T @ Rl, symmetry
 
 
 def keypose_vector(T: np.ndarray) -> np.ndarray:
@@ -100,6 +134,7 @@ class SceneTensors:
         turns: (M, 3, 3) float64 per object the rotation from its record frame to its learning frame
             (:func:`learning_frame`; identity for the hand): a keypose learnt ``K`` is
             ``turns[target] @ K @ turns[tool].T`` between the records' frames.
+        symmetry: (M,) int64 each object's footprint symmetry (:func:`learning_frame`).
     """
 
     points: Tensor
@@ -111,6 +146,7 @@ class SceneTensors:
     keypose: Tensor | None = None
     up: Tensor | None = None
     turns: np.ndarray | None = None
+    symmetry: np.ndarray | None = None
 
     @property
     def num_objects(self) -> int:
@@ -137,6 +173,7 @@ def recoloured(scene: SceneTensors, angles: Tensor) -> SceneTensors:
     return SceneTensors(
         points=scene.points, crops=hue_rotated(scene.crops, angles), frames=scene.frames, hand=scene.hand,
         tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
+        symmetry=scene.symmetry,
     )  # fmt: skip
 
 
@@ -152,6 +189,7 @@ def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneT
     return SceneTensors(
         points=scene.points, crops=scene.crops, frames=frames, hand=scene.hand, tool=scene.tool,
         target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
+        symmetry=scene.symmetry,
     )  # fmt: skip
 
 
@@ -180,6 +218,7 @@ def scene_tensors(
     local = np.empty((m, num_points, 3), dtype=np.float32)
     fr = np.empty((m, 4, 4), dtype=np.float32)
     turns = np.repeat(np.eye(3)[None], m, axis=0)
+    symmetry = np.zeros(m, dtype=np.int64)
     if up is not None:
         up = np.asarray(up, dtype=np.float64)
         if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
@@ -198,7 +237,7 @@ def scene_tensors(
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise InputError(f"{what}: object {k}: expected a finite (4, 4) frame, got shape {T.shape}")
         if k != hand:
-            turns[k] = learning_frame(p, T, up)
+            turns[k], symmetry[k] = learning_frame(p, T, up)
             T = T.copy()
             T[:3, :3] = T[:3, :3] @ turns[k]
         local[k] = ((p - T[:3, 3]) @ T[:3, :3]) / POINT_SCALE
@@ -227,6 +266,7 @@ def scene_tensors(
         keypose=key,
         up=None if up is None else torch.as_tensor(np.asarray(up, dtype=np.float32)),
         turns=turns,
+        symmetry=symmetry,
     )
 
 
@@ -293,6 +333,7 @@ class Batch:
         pair_scene: (P,) the scene of each pair.
         label_pair: (B,) each scene's labelled pair, an index into all pairs (-1 unlabelled).
         keypose: (B, 7) labelled keyposes.
+        key_symmetry: (B,) the labelled target's footprint symmetry (keyposes are learnt up to it).
         offsets: (B + 1,) the first object of each scene, and the total.
     """
 
@@ -305,6 +346,7 @@ class Batch:
     label_pair: Tensor
     keypose: Tensor
     offsets: Tensor
+    key_symmetry: Tensor | None = None
 
     @property
     def num_scenes(self) -> int:
@@ -332,6 +374,7 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
     pg: list[int] = []
     ps: list[int] = []
     label: list[int] = []
+    sym: list[int] = []
     offsets = [0]
     for b, s in enumerate(scenes):
         base = offsets[-1]
@@ -347,6 +390,9 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
             if (i, j) == (s.tool, s.target):
                 lab = first + n
         label.append(lab)
+        sym.append(
+            int(s.symmetry[s.target]) if s.symmetry is not None and 0 <= s.target < s.num_objects else 0
+        )
         keys.append(s.keypose if s.keypose is not None else torch.zeros(7))
         pts.append(s.points)
         crops.append(s.crops)
@@ -362,4 +408,5 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
         label_pair=torch.tensor(label),
         keypose=torch.stack(keys),
         offsets=torch.tensor(offsets),
+        key_symmetry=torch.tensor(sym, dtype=torch.long),
     )

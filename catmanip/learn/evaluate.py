@@ -18,7 +18,8 @@ policy's input uses). Everything else of ``truth.json`` and the instance masks a
   (``T_world_target_observed @ T_target_tool``), step 2 the tool model where the keypose puts it. The error
   is the distance (mm) and angle (degrees) to the truth's ideal pose; a grasp is compared up to a half turn
   about its approach (a parallel-jaw grasp is the same either way), a bottle's grasp up to a turn about the
-  bottle's axis (from any side it is held the same way). None where the pair is wrong. The
+  bottle's axis (from any side it is held the same way), a box with sides within :data:`SQUARE_BOX_RATIO`
+  also across its other side. None where the pair is wrong. The
   ideal pose of an object other than the truth's own (a second bottle) is made as the scenes make it.
 - **Keypose accuracy**: step 1, the grasp within :data:`GRASP_TOLERANCE_M` and
   :data:`GRASP_TOLERANCE_DEG` of the ideal grasp; step 2, the tool's pose meets the task's criterion
@@ -50,6 +51,8 @@ from catmanip.learn.observe import ObservedScene, observe_scene_records
 GRASP_TOLERANCE_M = 0.02
 #: ... and this angle (degrees, up to a half turn about the approach).
 GRASP_TOLERANCE_DEG = 15.0
+#: A box whose sides (sx, sy) are within this ratio may be grasped across either side (a quarter turn).
+SQUARE_BOX_RATIO = 1.25
 
 
 def _angle_deg(R: np.ndarray) -> float:
@@ -301,6 +304,12 @@ def _ideal_grasp(truth: SceneTruth, tool: str) -> np.ndarray | None:
     return grasp_pose(truth.task, model, np.asarray(poses[tool]), np.asarray(poses[truth.steps[1].target]))
 
 
+def _rotation_about(u: np.ndarray, angle: float) -> np.ndarray:
+    u = np.asarray(u, dtype=np.float64) / np.linalg.norm(u)
+    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+
+
 def _about_axis(truth: SceneTruth, name: str, G_true: np.ndarray, G: np.ndarray) -> np.ndarray:
     """For a bottle (round about its axis, base to opening), the ideal grasp turned about the bottle's axis
     to the side the decided grasp is on: a grasp from any side holds it the same way."""
@@ -320,8 +329,7 @@ def _about_axis(truth: SceneTruth, name: str, G_true: np.ndarray, G: np.ndarray)
     if np.linalg.norm(a) < 1e-6 or np.linalg.norm(b) < 1e-6:
         return G_true
     angle = math.atan2(float(np.cross(a, b) @ u), float(a @ b))
-    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-    R = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+    R = _rotation_about(u, angle)
     out = np.eye(4)
     out[:3, :3] = R @ G_true[:3, :3]
     out[:3, 3] = R @ (G_true[:3, 3] - base) + base
@@ -342,7 +350,17 @@ def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
     T_world_target_obs = tf.T_world_camera @ np.asarray(tf.observed.objects[j].T_camera_object, np.float64)
     G = T_world_target_obs @ choice.decision.T_target_tool
     G_true = _about_axis(truth, str(chosen), G_true, G)
-    errs = [(_angle_deg(Gt[:3, :3].T @ G[:3, :3]), Gt) for Gt in (G_true, _half_turn(G_true))]
+    options = [G_true, _half_turn(G_true)]
+    o = truth.object(str(chosen))
+    if o.category == "box" and {"sx", "sy"} <= set(o.params):
+        sx, sy = float(o.params["sx"]), float(o.params["sy"])
+        if max(sx, sy) < SQUARE_BOX_RATIO * min(sx, sy):  # a quarter turn closes across the other side
+            up = np.asarray(truth.poses(0)[str(chosen)])[:3, 2]
+            Q = _rotation_about(up, math.pi / 2)
+            quarter = G_true.copy()
+            quarter[:3, :3] = Q @ G_true[:3, :3]
+            options += [quarter, _half_turn(quarter)]
+    errs = [(_angle_deg(Gt[:3, :3].T @ G[:3, :3]), Gt) for Gt in options]
     deg, Gt = min(errs, key=lambda e: e[0])
     mm = 1000.0 * float(np.linalg.norm(G[:3, 3] - Gt[:3, 3]))
     out.error_mm[0], out.error_deg[0] = mm, deg

@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -182,10 +183,66 @@ def unit_keypose(y: Tensor) -> Tensor:
     return torch.cat([y[:, :3], q / q.norm(dim=-1, keepdim=True).clamp_min(1e-8)], dim=-1)
 
 
-def keypose_loss(pred: Tensor, target: Tensor) -> Tensor:
-    """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
-    q and -q (the same rotation) counted."""
+def _quat_matrix(q: Tensor) -> Tensor:
+    """(B, 3, 3) rotation matrices of (B, 4) quaternions (w, x, y, z), normalised first."""
+    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    w, x, y, z = q.unbind(-1)
+    return torch.stack(
+        [
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ],
+        dim=-1,
+    ).view(-1, 3, 3)  # fmt: skip
+
+
+def turned_about_z(key: Tensor, angle: Tensor) -> Tensor:
+    """(B, 7) keyposes turned by ``angle`` (B,) about the target frame's z axis (position and rotation)."""
+    c, s = torch.cos(angle), torch.sin(angle)
+    p = torch.stack([c * key[:, 0] - s * key[:, 1], s * key[:, 0] + c * key[:, 1], key[:, 2]], dim=-1)
+    hw, hz = torch.cos(angle / 2), torch.sin(angle / 2)  # q_z(angle) * q
+    w, x, y, z = key[:, 3:].unbind(-1)
+    q = torch.stack([hw * w - hz * z, hw * x - hz * y, hw * y + hz * x, hw * z + hz * w], dim=-1)
+    return torch.cat([p, q], dim=-1)
+
+
+def _per_sample(pred: Tensor, target: Tensor) -> Tensor:
     pos = (pred[:, :3] - target[:, :3]).square().sum(dim=-1)
     qa = (pred[:, 3:] - target[:, 3:]).square().sum(dim=-1)
     qb = (pred[:, 3:] + target[:, 3:]).square().sum(dim=-1)
-    return (pos + torch.minimum(qa, qb)).mean()
+    return pos + torch.minimum(qa, qb)
+
+
+def keypose_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None = None) -> Tensor:
+    """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
+    q and -q (the same rotation) counted.
+
+    ``symmetry`` (B,) gives each target's footprint symmetry (:data:`catmanip.learn.data.QUARTER_TURNS`,
+    :data:`~catmanip.learn.data.ANY_TURN`): the labelled keypose is first turned about the target's
+    vertical axis to the symmetric copy nearest the prediction (the nearest quarter turn; for any turn, the
+    angle that best aligns the position and the rotation's axes, in closed form), so that a round or square
+    target's keypose is learnt up to what its shape cannot tell.
+    """
+    loss = _per_sample(pred, target)
+    if symmetry is None or not bool((symmetry != 0).any()):
+        return loss.mean()
+    with torch.no_grad():
+        Rp, Rt = _quat_matrix(pred[:, 3:]), _quat_matrix(target[:, 3:])
+        a = torch.cat([target[:, None, :3], Rt.transpose(1, 2)], dim=1)  # (B, 4, 3): position, axes
+        b = torch.cat([pred[:, None, :3], Rp.transpose(1, 2)], dim=1)
+        sin = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(dim=1)
+        cos = (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]).sum(dim=1)
+        best = torch.atan2(sin, cos)
+    any_turn = symmetry == -1
+    if bool(any_turn.any()):
+        turned = _per_sample(pred, turned_about_z(target, best))
+        loss = torch.where(any_turn, turned, loss)
+    quarter = symmetry == 4
+    if bool(quarter.any()):
+        options = [loss]
+        for k in (1, 2, 3):
+            angle = torch.full_like(best, k * math.pi / 2)
+            options.append(_per_sample(pred, turned_about_z(target, angle)))
+        loss = torch.where(quarter, torch.stack(options).min(dim=0).values, loss)
+    return loss.mean()
