@@ -265,7 +265,12 @@ def _cylinder_points(rng, radius, height, T, n=600):
 
 def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
     from catmanip.learn.data import (
-        ANY_TURN, NO_SYMMETRY, QUARTER_TURNS, learning_frame, record_keypose, scene_tensors,
+        ANY_TURN,
+        NO_SYMMETRY,
+        QUARTER_TURNS,
+        learning_frame,
+        record_keypose,
+        scene_tensors,
     )  # fmt: skip
     from catmanip.perception import pca_frame
 

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 from torch import Tensor
@@ -76,10 +77,9 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     if w[2] < (ROUND_RATIO**2) * max(w[1], 1e-12):
         toward = -origin - float(-origin @ n) * n  # toward the camera, in the plane
         if np.linalg.norm(toward) < 1e-9:
-            toward = np.cross(n, [1.0, 0.0, 0.0])
-        toward /= np.linalg.norm(toward)
+            toward = np.cross(n, np.array([1.0, 0.0, 0.0]))
+        toward = toward / np.linalg.norm(toward)
         side = np.cross(n, toward)
-        import cv2
 
         xy = _footprint_2d(points, origin, toward, side).astype(np.float32)
         hull = cv2.convexHull(xy)
