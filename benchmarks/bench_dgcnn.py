@@ -7,7 +7,8 @@ the fast form (max before the ReLU, the arg-min under ``no_grad``, the gradient 
 the direct form (materialised edge features, a 1x1 convolution, max over k) with the same weights, timed
 interleaved; before timing, their outputs and gradients are compared.
 
-    python benchmarks/bench_dgcnn.py                 # 60 objects at 256, 512 and 1024 points
+    python benchmarks/bench_dgcnn.py                 # 60 objects at 128, 256 and 512 points (default config)
+    python benchmarks/bench_dgcnn.py --k 16 --widths 64 64 128 256 --points 256   # the usual DGCNN widths
     python benchmarks/bench_dgcnn.py --quick         # small
 """
 
@@ -21,13 +22,21 @@ import torch
 from _timing import timed_interleaved
 
 from catmanip.learn.dgcnn import DGCNN
+from catmanip.learn.networks import NetworkConfig
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=60)
-    ap.add_argument("--points", type=int, nargs="+", default=[256, 512, 1024])
-    ap.add_argument("--k", type=int, default=16)
+    ap.add_argument("--points", type=int, nargs="+", default=[128, 256, 512])
+    ap.add_argument("--k", type=int, default=NetworkConfig().k)
+    ap.add_argument(
+        "--widths",
+        type=int,
+        nargs="+",
+        default=list(NetworkConfig().widths),
+        help="EdgeConv widths (the default config's)",
+    )
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="8 objects of 128 points, one repeat")
@@ -35,11 +44,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         args.objects, args.points, args.repeats = 8, [128], 1
     torch.set_num_threads(args.threads)
-    print(f"torch {torch.__version__}, {args.threads} threads, {args.objects} objects, k {args.k}")
+    print(
+        f"torch {torch.__version__}, {args.threads} threads, {args.objects} objects, k {args.k}, widths {args.widths}"
+    )
     for n in args.points:
         torch.manual_seed(0)
-        fast = DGCNN(k=args.k)
-        direct = DGCNN(k=args.k, direct=True)
+        fast = DGCNN(k=args.k, widths=args.widths)
+        direct = DGCNN(k=args.k, widths=args.widths, direct=True)
         direct.load_state_dict(fast.state_dict())
         pts = torch.randn(args.objects, n, 3)
         outs = []

@@ -32,10 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--lr", type=float, default=None, help="Adam's learning rate (1e-4)")
     p.add_argument("--batch", type=int, default=None, help="scenes per batch (10)")
-    p.add_argument("--points", type=int, default=None, help="points per object the DGCNN reads (256)")
-    p.add_argument("--k", type=int, default=None, help="neighbours of the DGCNN's graphs (16)")
+    p.add_argument("--points", type=int, default=None, help="points per object the DGCNN reads (128)")
+    p.add_argument("--k", type=int, default=None, help="neighbours of the DGCNN's graphs (12)")
     p.add_argument(
-        "--widths", default=None, help="the DGCNN's EdgeConv widths, comma-separated (64,64,128,256)"
+        "--widths", default=None, help="the DGCNN's EdgeConv widths, comma-separated (32,32,64,128)"
     )
     p.add_argument("--patience", type=int, default=None, help="epochs without a better validation loss (15)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")

@@ -31,11 +31,14 @@ from catmanip.exceptions import InputError
 POINT_SCALE = 0.1
 #: Keypose positions are learnt in units of this many metres.
 POSITION_SCALE = 0.1
-#: A footprint whose principal spreads (standard deviations) are within this ratio has no major axis ...
-ROUND_RATIO = 1.25
-#: ... and is square (a box seen whole from above) when its convex hull fills at least this share of its
-#: smallest enclosing rectangle (a disc fills pi/4 of its square), round otherwise.
+#: A footprint whose principal spreads (standard deviations) are this far apart is elongated (a brush, a
+#: long box): its major axis is its x whatever its outline.
+ELONGATED_RATIO = 2.0
+#: Below that, a footprint whose convex hull fills less than this share of its smallest enclosing rectangle
+#: is round (a disc fills pi/4 of its square, and so does the visible half of a bottle: an arc) ...
 SQUARE_FILL = 0.9
+#: ... and a rectangular one with spreads within this ratio is square (a box seen whole from above).
+ROUND_RATIO = 1.25
 #: The symmetries of a footprint about the vertical: none (elongated), a quarter turn (square), any
 #: turn (round). Keyposes in the frame of a target with a symmetry are learnt up to it.
 NO_SYMMETRY, QUARTER_TURNS, ANY_TURN = 0, 4, -1
@@ -55,11 +58,12 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     With the support plane's normal ``up`` (toward the camera) known, the learning frame is upright: z = up
     and x in the plane, from the footprint (the points projected on the plane):
 
-    - elongated (principal spreads more than :data:`ROUND_RATIO` apart): x the major axis, its sense that of
-      the PCA axis it is closest to (the PCA frame's sign rules: a brush's x toward its tip);
-    - square (:data:`SQUARE_FILL`): x along the side of the smallest enclosing rectangle nearest the
-      direction toward the camera (a quarter turn is a symmetry);
-    - round: x the horizontal direction toward the camera (any turn is a symmetry).
+    - round (:data:`SQUARE_FILL`; a bottle, a cup, a can): x the horizontal direction toward the camera
+      (any turn is a symmetry);
+    - square (:data:`ROUND_RATIO`; a box seen from above): x along the side of the smallest enclosing
+      rectangle nearest the direction toward the camera (a quarter turn is a symmetry);
+    - otherwise, elongated (:data:`ELONGATED_RATIO`) or rectangular: x the major axis, its sense that of
+      the PCA axis it is closest to (the PCA frame's sign rules: a brush's x toward its tip).
 
     y = z x x. Without ``up`` the record frame is kept (identity, no symmetry).
     """
@@ -74,26 +78,26 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     w, V = np.linalg.eigh(q.T @ q / max(len(q), 1))
     e1 = V[:, 2]
     symmetry = NO_SYMMETRY
-    if w[2] < (ROUND_RATIO**2) * max(w[1], 1e-12):
-        toward = -origin - float(-origin @ n) * n  # toward the camera, in the plane
-        if np.linalg.norm(toward) < 1e-9:
-            toward = np.cross(n, np.array([1.0, 0.0, 0.0]))
-        toward = toward / np.linalg.norm(toward)
-        side = np.cross(n, toward)
-
+    toward = -origin - float(-origin @ n) * n  # toward the camera, in the plane
+    if np.linalg.norm(toward) < 1e-9:
+        toward = np.cross(n, np.array([1.0, 0.0, 0.0]))
+    toward = toward / np.linalg.norm(toward)
+    side = np.cross(n, toward)
+    ratio2 = w[2] / max(w[1], 1e-12)
+    fill = 1.0
+    if ratio2 < ELONGATED_RATIO**2:
         xy = _footprint_2d(points, origin, toward, side).astype(np.float32)
-        hull = cv2.convexHull(xy)
         (_, _), (rw, rh), angle = cv2.minAreaRect(xy)
-        fill = float(cv2.contourArea(hull)) / max(rw * rh, 1e-12)
-        if fill >= SQUARE_FILL:
-            symmetry = QUARTER_TURNS
-            a = np.radians(angle)
-            edge = np.cos(a) * toward + np.sin(a) * side
-            candidates = [edge, np.cross(n, edge), -edge, -np.cross(n, edge)]
-            e1 = max(candidates, key=lambda v: float(v @ toward))
-        else:
-            symmetry = ANY_TURN
-            e1 = toward
+        fill = float(cv2.contourArea(cv2.convexHull(xy))) / max(rw * rh, 1e-12)
+    if fill < SQUARE_FILL:  # curved: a bottle's or a cup's visible half is an arc, not a major axis
+        symmetry = ANY_TURN
+        e1 = toward
+    elif ratio2 < ROUND_RATIO**2:  # a square box
+        symmetry = QUARTER_TURNS
+        a = np.radians(angle)
+        edge = np.cos(a) * toward + np.sin(a) * side
+        candidates = [edge, np.cross(n, edge), -edge, -np.cross(n, edge)]
+        e1 = max(candidates, key=lambda v: float(v @ toward))
     else:
         c = R[:, int(np.argmax(np.abs(R.T @ e1)))]
         e1 = e1 * (1.0 if float(e1 @ c) >= 0 else -1.0)

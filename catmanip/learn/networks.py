@@ -25,7 +25,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from catmanip.learn.dgcnn import DEFAULT_WIDTHS, DGCNN
+from catmanip.learn.dgcnn import DGCNN
 
 
 @dataclass(frozen=True)
@@ -33,9 +33,10 @@ class NetworkConfig:
     """Sizes of the networks (the paper's unless said).
 
     Attributes:
-        points: Points per object fed to the DGCNN (the dataset's points are subsampled to it).
-        k: Neighbours of the DGCNN's graphs.
-        widths: EdgeConv widths.
+        points: Points per object fed to the DGCNN (the dataset's points are subsampled to it); 128, where
+            DGCNN's own default is 1024, so that a task trains in minutes on two cores.
+        k: Neighbours of the DGCNN's graphs (12; DGCNN's own 20).
+        widths: EdgeConv widths (half of the usual (64, 64, 128, 256), for the same reason).
         shape_dim: DGCNN descriptor size (paper: 512).
         rgb_dim: RGB feature size (paper: 1024, from Fast-RCNN; here a CNN trained from scratch).
         crop_size: Side of the colour crops (pixels).
@@ -44,9 +45,9 @@ class NetworkConfig:
         keypose_hidden: The keypose head's layer (paper: 64).
     """
 
-    points: int = 256
-    k: int = 16
-    widths: tuple[int, ...] = DEFAULT_WIDTHS
+    points: int = 128
+    k: int = 12
+    widths: tuple[int, ...] = (32, 32, 64, 128)
     shape_dim: int = 512
     rgb_dim: int = 1024
     crop_size: int = 64
