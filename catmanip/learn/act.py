@@ -3,8 +3,8 @@
 (:func:`catmanip.pipeline.plan_recording`): the pipeline behind ``catmanip plan --model``.
 
 Step 1 is decided on frame 0 (the scene before the grasp); step 2 on the scene's grasped frame (the
-gripper holding the tool, lifted by :data:`catmanip.sim.demos.GRASPED_LIFT`), its tool the object the
-gripper holds. The plan starts from frame 0, so both decisions are carried into frame-0 world frames: the
+gripper holding the tool, lifted by :data:`catmanip.sim.demos.GRASPED_LIFT`), seen as
+:func:`catmanip.learn.observe.carried_scene` makes it, its tool the object the gripper holds. The plan starts from frame 0, so both decisions are carried into frame-0 world frames: the
 target does not move between the two frames, and the held tool moved with the gripper (by the lift the
 robot made, which it knows from its own motion). Truth is read only for the gripper's state
 (:func:`catmanip.learn.evaluate.gripper_state`).
@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 
 from catmanip.decision import HAND, Decision
-from catmanip.exceptions import DataFileError, PolicyError
+from catmanip.exceptions import DataFileError, InputError, PolicyError
 from catmanip.io.recording import open_recording
-from catmanip.learn.evaluate import observe_frame
+from catmanip.learn.evaluate import lift_motion, observe_frame
+from catmanip.learn.observe import carried_scene, source_index
 
 #: The names the decisions give the tool and the target.
 TOOL, TARGET = "tool", "target"
@@ -96,30 +97,26 @@ def decide_scene(policy: Any, path: str | Path) -> SceneDecisions:
     params = policy.labelling_params
     before, T_world_camera = observe_frame(rec, truth, 0, params)
     after, _ = observe_frame(rec, truth, truth.grasped_frame, params)
-    if after.held is None:
-        raise PolicyError(
-            f"'{rec.path}': the gripper holds nothing in the grasped frame {truth.grasped_frame}"
-        )
+    try:
+        carried = carried_scene(before, after, lift_motion(T_world_camera))
+    except InputError as err:
+        raise PolicyError(f"'{rec.path}': {err} (frame {truth.grasped_frame})") from None
     try:
         c1 = policy.choose([before], 1)[0]
-        c2 = policy.choose([after], 2, tools=[after.held])[0]
-    except Exception as err:  # InputError: no candidate pair
+        c2 = policy.choose([carried], 2, tools=[carried.held])[0]
+    except InputError as err:  # no candidate pair
         raise PolicyError(f"'{rec.path}': {err}") from None
-    # The held tool's frame at frame 0 is its grasped-frame frame moved back by the lift; the object step 1
-    # chose must be that one (their origins within 5 cm).
-    M = _lift(-GRASPED_LIFT)
-    T_camera_world = np.linalg.inv(T_world_camera)
-    F_tool = M @ T_world_camera @ np.asarray(after.objects[c2.tool].T_camera_object, np.float64)
-    F_target = T_world_camera @ np.asarray(after.objects[c2.target].T_camera_object, np.float64)
-    chosen = np.asarray(before.objects[c1.target].T_camera_object, np.float64)
-    moved_back = T_camera_world @ F_tool
-    gap = float(np.linalg.norm(chosen[:3, 3] - moved_back[:3, 3]))
-    if gap > 0.05:
+    assert carried.held is not None
+    held = source_index(before, carried, carried.held)
+    if c1.target != held:
         raise PolicyError(
-            f"'{rec.path}': step 1 chose to grasp object {c1.target}, {100 * gap:.0f} cm from the object the "
-            "grasped frame shows held; a static scene cannot show what follows that grasp (run the policy "
-            "closed loop)"
+            f"'{rec.path}': step 1 chose to grasp object {c1.target}, the grasped frame shows object {held} held; "
+            "a static scene cannot show what follows another grasp (run the policy closed loop)"
         )
+    M = _lift(-GRASPED_LIFT)
+    F_tool = M @ T_world_camera @ np.asarray(carried.objects[c2.tool].T_camera_object, np.float64)
+    F_target = T_world_camera @ np.asarray(carried.objects[c2.target].T_camera_object, np.float64)
+    chosen = np.asarray(before.objects[c1.target].T_camera_object, np.float64)
     G_world = T_world_camera @ chosen @ c1.decision.T_target_tool
     from catmanip.learn.evaluate import gripper_state
 
@@ -136,7 +133,10 @@ def decide_scene(policy: Any, path: str | Path) -> SceneDecisions:
         grasp=grasp,
         place=place,
         frames={TOOL: F_tool, TARGET: F_target},
-        pixels={TOOL: before.pixels[c1.target], TARGET: after.pixels[c2.target]},
+        pixels={
+            TOOL: before.pixels[c1.target],
+            TARGET: before.pixels[source_index(before, carried, c2.target)],
+        },
         gripper_pixels=before.pixels[before.hand],
         scores=(float(c1.decision.score or 0.0), float(c2.decision.score or 0.0)),
         symmetry=observed_symmetry(policy.task, F_tool, T_world_tcp),

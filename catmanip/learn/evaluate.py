@@ -3,7 +3,11 @@
 
 A test scene of ``catmanip generate --split test`` holds two frames: the scene before the grasp (step 1
 is decided on it) and the gripper holding the tool at the ideal grasp, lifted (step 2 is decided on it;
-truth's ``grasped`` names the frame). The policy sees each frame as :func:`observe_test_frame` makes it:
+truth's ``grasped`` names the frame). Step 2's scene is :func:`catmanip.learn.observe.carried_scene`: the
+gripper as the second frame shows it, the other objects as the first showed them, the held one moved by the
+lift (what the robot knows of its own motion). Step 2's scene is :func:`catmanip.learn.observe.carried_scene`: the
+gripper as the second frame shows it, the other objects as the first showed them, the held one moved by the
+lift (what the robot knows of its own motion). The policy sees each frame as :func:`observe_test_frame` makes it:
 the RGB-D image and the robot's own gripper state (its pose and geometry, which a real robot knows from its
 joint states and its URDF; here read from the gripper's entry of ``truth.json``, the only entry of it the
 policy's input uses). Everything else of ``truth.json`` and the instance masks are read here to judge:
@@ -45,7 +49,7 @@ from catmanip.exceptions import CatmanipError, DataFileError, InputError
 from catmanip.io.recording import Recording, open_recording
 from catmanip.io.truth import SceneTruth
 from catmanip.labelling.types import LabellingParams
-from catmanip.learn.observe import ObservedScene, observe_scene_records
+from catmanip.learn.observe import ObservedScene, carried_scene, observe_scene_records, source_index
 
 #: A decided grasp counts as accurate within this distance of the ideal grasp (metres) ...
 GRASP_TOLERANCE_M = 0.02
@@ -190,11 +194,27 @@ def load_test_scene(path: str | Path, params: LabellingParams | None = None) -> 
             f"'{rec.path}': the scene has no grasped frame (written by an older catmanip, before step 2 was "
             "evaluated on the gripper holding the tool); generate the test scenes again"
         )
-    frames = (
-        observe_test_frame(rec, truth, 0, params),
-        observe_test_frame(rec, truth, truth.grasped_frame, params),
+    first = observe_test_frame(rec, truth, 0, params)
+    grasped = observe_test_frame(rec, truth, truth.grasped_frame, params)
+    carried = carried_scene(first.observed, grasped.observed, lift_motion(first.T_world_camera))
+    owners = tuple(
+        grasped.owners[grasped.observed.hand]
+        if k == carried.hand
+        else first.owners[source_index(first.observed, carried, k)]
+        for k in range(len(carried.objects))
     )
-    return EvalScene(rec.path, truth, frames, _same_category(truth))
+    second = EvalFrame(rec.path.name, truth.grasped_frame, carried, owners, first.T_world_camera)
+    return EvalScene(rec.path, truth, (first, second), _same_category(truth))
+
+
+def lift_motion(T_world_camera: np.ndarray) -> np.ndarray:
+    """(4, 4) camera-frame motion of the gripper between a test scene's two frames: straight up by
+    :data:`catmanip.sim.demos.GRASPED_LIFT` (the robot's own motion after its grasp)."""
+    from catmanip.sim.demos import GRASPED_LIFT
+
+    up = np.eye(4)
+    up[2, 3] = GRASPED_LIFT
+    return np.asarray(np.linalg.inv(T_world_camera) @ up @ T_world_camera)
 
 
 def scene_dirs(folder: str | Path) -> list[Path]:

@@ -136,3 +136,49 @@ def observe_scene_records(
     return ObservedScene(
         objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy(), held=held
     )
+
+
+def carried_scene(before: ObservedScene, after: ObservedScene, T_motion: np.ndarray) -> ObservedScene:
+    """The scene after a grasp, as the robot knows it: the gripper as seen now (``after``), every other object
+    as seen before the grasp (``before``: whole, not occluded by the gripper or the lifted tool), the grasped
+    one moved by the gripper's motion since the grasp (``T_motion``, (4, 4) camera frame, from the robot's own
+    joint states). The grasped object is the record of ``before`` whose moved origin is nearest the object
+    ``after`` sees held.
+
+    Raises:
+        InputError: the gripper holds nothing in ``after``.
+    """
+    if after.held is None:
+        raise InputError("carried_scene: the gripper holds nothing in the frame after the grasp")
+    M = np.asarray(T_motion, dtype=np.float64)
+    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+        raise InputError(f"carried_scene: expected a finite (4, 4) T_motion, got {M.shape}")
+    held_at = np.asarray(after.objects[after.held].T_camera_object)[:3, 3]
+    others = [k for k in range(len(before.objects)) if k != before.hand]
+    if not others:
+        raise InputError("carried_scene: nothing but the gripper was seen before the grasp")
+    moved = {k: M @ np.asarray(before.objects[k].T_camera_object, dtype=np.float64) for k in others}
+    grasped = min(others, key=lambda k: float(np.linalg.norm(moved[k][:3, 3] - held_at)))
+    records = [after.objects[after.hand]]
+    pixels = [after.pixels[after.hand]]
+    held = None
+    for k in others:
+        o = before.objects[k]
+        if k == grasped:
+            pts = (np.asarray(o.points, dtype=np.float64) @ M[:3, :3].T + M[:3, 3]).astype(np.float32)
+            o = LabelledObject(
+                track_id=o.track_id, points=pts, colors=o.colors, crop=o.crop, T_camera_object=moved[k],
+                extents=o.extents, num_points=o.num_points, is_hand=False,
+            )  # fmt: skip
+            held = len(records)
+        records.append(o)
+        pixels.append(before.pixels[k])
+    return ObservedScene(objects=tuple(records), hand=0, pixels=tuple(pixels), plane=after.plane, held=held)
+
+
+def source_index(before: ObservedScene, carried: ObservedScene, index: int) -> int:
+    """The index in ``before`` of object ``index`` of :func:`carried_scene`'s result (the hand: ``before``'s)."""
+    if index == carried.hand:
+        return before.hand
+    others = [k for k in range(len(before.objects)) if k != before.hand]
+    return others[index - 1]
