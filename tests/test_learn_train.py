@@ -347,3 +347,18 @@ def test_keypose_loss_is_blind_to_the_targets_symmetry() -> None:
     Rz = np.eye(4)
     Rz[:2, :2] = [[0.0, -1.0], [1.0, 0.0]]
     np.testing.assert_allclose(keypose_matrix(quarter[0].numpy()), Rz @ K, atol=1e-6)
+
+
+def test_a_grasp_is_learnt_up_to_a_half_turn_of_the_hand() -> None:
+    from catmanip.learn.networks import half_turned_tool, keypose_loss
+
+    rng = np.random.default_rng(9)
+    label = torch.tensor(np.array([keypose_vector(keypose_matrix(np.r_[rng.normal(size=3), rng.normal(size=4)]))
+                                   for _ in range(4)]))  # fmt: skip
+    flipped = half_turned_tool(label)
+    K, F = keypose_matrix(label[0].numpy()), keypose_matrix(flipped[0].numpy())
+    np.testing.assert_allclose(F, K @ np.diag([-1.0, -1.0, 1.0, 1.0]), atol=1e-6)  # K @ Rz(pi)
+    none = torch.zeros(4, dtype=torch.long)
+    assert float(keypose_loss(flipped, label, none)) > 0.1
+    assert float(keypose_loss(flipped, label, none, torch.ones(4, dtype=torch.bool))) < 1e-10
+    assert float(keypose_loss(flipped, label, none, torch.zeros(4, dtype=torch.bool))) > 0.1

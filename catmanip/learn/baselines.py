@@ -105,5 +105,5 @@ class PoolingBaseline(nn.Module):
         ce = nn.functional.cross_entropy(self.tool(h), tool) + nn.functional.cross_entropy(
             self.target(h), target
         )
-        key = keypose_loss(self._keypose(h), batch.keypose, batch.key_symmetry)
+        key = keypose_loss(self._keypose(h), batch.keypose, batch.key_symmetry, batch.key_tool_flip)
         return ce + key, {"pair_nll": float(ce.detach()), "keypose": float(key.detach())}

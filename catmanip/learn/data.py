@@ -338,6 +338,7 @@ class Batch:
         label_pair: (B,) each scene's labelled pair, an index into all pairs (-1 unlabelled).
         keypose: (B, 7) labelled keyposes.
         key_symmetry: (B,) the labelled target's footprint symmetry (keyposes are learnt up to it).
+        key_tool_flip: (B,) whether the labelled tool is the hand (a grasp is learnt up to a half turn).
         offsets: (B + 1,) the first object of each scene, and the total.
     """
 
@@ -351,6 +352,7 @@ class Batch:
     keypose: Tensor
     offsets: Tensor
     key_symmetry: Tensor | None = None
+    key_tool_flip: Tensor | None = None
 
     @property
     def num_scenes(self) -> int:
@@ -379,6 +381,7 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
     ps: list[int] = []
     label: list[int] = []
     sym: list[int] = []
+    flip: list[bool] = []
     offsets = [0]
     for b, s in enumerate(scenes):
         base = offsets[-1]
@@ -413,4 +416,5 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
         keypose=torch.stack(keys),
         offsets=torch.tensor(offsets),
         key_symmetry=torch.tensor(sym, dtype=torch.long),
+        key_tool_flip=torch.tensor(flip, dtype=torch.bool),
     )

@@ -67,5 +67,7 @@ class StepModel(nn.Module):
             raise ValueError("StepModel.loss: a scene of the batch has no labelled pair among its candidates")
         tool_d, target_d, logp = self._scored(batch)
         nll = -logp[lab].mean()
-        key = keypose_loss(self.keypose(tool_d[lab], target_d[lab]), batch.keypose, batch.key_symmetry)
+        key = keypose_loss(
+            self.keypose(tool_d[lab], target_d[lab]), batch.keypose, batch.key_symmetry, batch.key_tool_flip
+        )
         return nll + key, {"pair_nll": float(nll.detach()), "keypose": float(key.detach())}

@@ -215,7 +215,40 @@ def _per_sample(pred: Tensor, target: Tensor) -> Tensor:
     return pos + torch.minimum(qa, qb)
 
 
-def keypose_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None = None) -> Tensor:
+def half_turned_tool(key: Tensor) -> Tensor:
+    """(B, 7) keyposes with the tool's frame turned half a turn about its z axis (a parallel-jaw grasp, the
+    same grasp): ``q * q_z(pi)``, the position unchanged."""
+    w, x, y, z = key[:, 3:].unbind(-1)
+    return torch.cat([key[:, :3], torch.stack([-z, y, -x, w], dim=-1)], dim=-1)
+
+
+def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Tensor:
+    loss = _per_sample(pred, target)
+    if symmetry is None or not bool((symmetry != 0).any()):
+        return loss
+    with torch.no_grad():
+        Rp, Rt = _quat_matrix(pred[:, 3:]), _quat_matrix(target[:, 3:])
+        a = torch.cat([target[:, None, :3], Rt.transpose(1, 2)], dim=1)  # (B, 4, 3): position, axes
+        b = torch.cat([pred[:, None, :3], Rp.transpose(1, 2)], dim=1)
+        sin = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(dim=1)
+        cos = (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]).sum(dim=1)
+        best = torch.atan2(sin, cos)
+    any_turn = symmetry == -1
+    if bool(any_turn.any()):
+        loss = torch.where(any_turn, _per_sample(pred, turned_about_z(target, best)), loss)
+    quarter = symmetry == 4
+    if bool(quarter.any()):
+        options = [loss]
+        for k in (1, 2, 3):
+            angle = torch.full_like(best, k * math.pi / 2)
+            options.append(_per_sample(pred, turned_about_z(target, angle)))
+        loss = torch.where(quarter, torch.stack(options).min(dim=0).values, loss)
+    return loss
+
+
+def keypose_loss(
+    pred: Tensor, target: Tensor, symmetry: Tensor | None = None, tool_flip: Tensor | None = None
+) -> Tensor:
     """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
     q and -q (the same rotation) counted.
 
@@ -223,11 +256,15 @@ def keypose_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None = None) -
     :data:`~catmanip.learn.data.ANY_TURN`): the labelled keypose is first turned about the target's
     vertical axis to the symmetric copy nearest the prediction (the nearest quarter turn; for any turn, the
     angle that best aligns the position and the rotation's axes, in closed form), so that a round or square
-    target's keypose is learnt up to what its shape cannot tell.
+    target's keypose is learnt up to what its shape cannot tell. ``tool_flip`` (B,) marks keyposes whose
+    tool is the hand: a grasp turned half a turn about its approach is the same grasp (a demonstrator's
+    hand is estimated with either sense of its closing direction), so the nearer of the two counts.
     """
-    loss = _per_sample(pred, target)
-    if symmetry is None or not bool((symmetry != 0).any()):
-        return loss.mean()
+    loss = _symmetric_loss(pred, target, symmetry)
+    if tool_flip is not None and bool(tool_flip.any()):
+        flipped = _symmetric_loss(pred, half_turned_tool(target), symmetry)
+        loss = torch.where(tool_flip, torch.minimum(loss, flipped), loss)
+    return loss.mean()
     with torch.no_grad():
         Rp, Rt = _quat_matrix(pred[:, 3:]), _quat_matrix(target[:, 3:])
         a = torch.cat([target[:, None, :3], Rt.transpose(1, 2)], dim=1)  # (B, 4, 3): position, axes
