@@ -400,6 +400,7 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
         sym.append(
             int(s.symmetry[s.target]) if s.symmetry is not None and 0 <= s.target < s.num_objects else 0
         )
+        flip.append(s.tool == s.hand and s.tool >= 0)
         keys.append(s.keypose if s.keypose is not None else torch.zeros(7))
         pts.append(s.points)
         crops.append(s.crops)
@@ -416,5 +417,5 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
         keypose=torch.stack(keys),
         offsets=torch.tensor(offsets),
         key_symmetry=torch.tensor(sym, dtype=torch.long),
-        key_tool_flip=torch.tensor(flip, dtype=torch.bool),
+        key_tool_flip=torch.tensor(flip, dtype=torch.bool).reshape(-1),
     )
