@@ -188,3 +188,22 @@ def test_bench_dgcnn_quick() -> None:
     )
     positive(m.group(1)), positive(m.group(2)), positive(m.group(3))
     assert float(m.group(4)) < 1e-4 and float(m.group(5)) < 1e-3  # the two forms agree
+
+
+def test_bench_learn_quick() -> None:
+    lines = _run("bench_learn.py", "--threads", "1")
+    m = result_line(
+        lines, r"RESULT epoch: (\d+) demos, fast EdgeConv (\S+) s, direct EdgeConv (\S+) s, speed-up (\S+)x"
+    )
+    assert int(m.group(1)) == 3
+    positive(m.group(2)), positive(m.group(3)), positive(m.group(4))
+    for method in ("proposed", "avgpool"):
+        m = result_line(
+            lines,
+            rf"RESULT train {method}: (\S+) s for 3 demos \((\d+) \+ (\d+) epochs\); pair (\S+)/(\S+), "
+            r"keypose (\S+)/(\S+), task success (\S+)",
+        )
+        assert int(m.group(2)) == 1 and int(m.group(3)) == 1  # --quick: one epoch a step
+        assert all(0.0 <= float(m.group(k)) <= 1.0 for k in range(4, 9))
+    m = result_line(lines, r"RESULT decision: (\d+) objects, (\S+) ms on one core")
+    assert int(m.group(1)) >= 2 and float(m.group(2)) > 0

@@ -362,3 +362,12 @@ def test_a_grasp_is_learnt_up_to_a_half_turn_of_the_hand() -> None:
     assert float(keypose_loss(flipped, label, none)) > 0.1
     assert float(keypose_loss(flipped, label, none, torch.ones(4, dtype=torch.bool))) < 1e-10
     assert float(keypose_loss(flipped, label, none, torch.zeros(4, dtype=torch.bool))) > 0.1
+
+
+def test_batches_mark_the_hand_as_a_grasps_tool() -> None:
+    steps = _dataset(4, 2)
+    for step, flag in ((1, True), (2, False)):
+        batch = make_batch([step_tensors(s, TINY.points) for s in steps if s.step == step], step)
+        assert batch.key_tool_flip is not None and batch.key_tool_flip.shape == (4,)
+        assert bool((batch.key_tool_flip == flag).all())
+        assert batch.key_symmetry is not None and batch.key_symmetry.shape == (4,)
