@@ -254,8 +254,11 @@ def _box_points(rng, size, T, n=400):
 
 
 def _cylinder_points(rng, radius, height, T, n=600):
-    a = rng.uniform(0, 2 * np.pi, n)
-    side = np.column_stack([radius * np.cos(a), radius * np.sin(a), rng.uniform(0, height, n)])
+    """The side facing the camera (at the origin) and the top of an upright cylinder: a half arc and a disc."""
+    a = rng.uniform(0, 2 * np.pi, 3 * n)
+    normal = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)]) @ T[:3, :3].T
+    a = a[normal @ -T[:3, 3] > 0][:n]
+    side = np.column_stack([radius * np.cos(a), radius * np.sin(a), rng.uniform(0, height, len(a))])
     r = radius * np.sqrt(rng.uniform(0, 1, n // 2))
     b = rng.uniform(0, 2 * np.pi, n // 2)
     top = np.column_stack([r * np.cos(b), r * np.sin(b), np.full(n // 2, height)])
@@ -293,21 +296,25 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
         )
         pts = _box_points(rng, size, B) if kind == "box" else _cylinder_points(rng, size[0], size[2], B)
         T = np.asarray(pca_frame(pts.astype(np.float32), up=up).T_camera_object, dtype=np.float64)
-        C, symmetry = learning_frame(pts, T, up)
-        L = T[:3, :3] @ C
+        O, symmetry = learning_frame(pts, T, up)
+        L = T[:3, :3] @ O[:3, :3]
+        origin = T[:3, 3] + T[:3, :3] @ O[:3, 3]
         np.testing.assert_allclose(L.T @ L, np.eye(3), atol=1e-9)
         assert np.linalg.det(L) == pytest.approx(1.0)
         np.testing.assert_allclose(L[:, 2], up / np.linalg.norm(up), atol=1e-9)  # upright, whatever PCA's x
         toward = -T[:3, 3] - float(-T[:3, 3] @ up) * up
         toward /= np.linalg.norm(toward)
+        axis_offset = (origin - B[:3, 3]) - float((origin - B[:3, 3]) @ up) * up / float(up @ up)
         if kind == "cylinder":
             assert symmetry == ANY_TURN and float(L[:, 0] @ toward) > 0.999  # round: toward the camera
+            assert np.linalg.norm(axis_offset) < 0.004  # the origin on the axis
         elif max(size[:2]) / min(size[:2]) > 1.5:
             assert symmetry == NO_SYMMETRY
             assert abs(float(L[:, 0] @ B[:3, int(np.argmax(size[:2]))])) > 0.99  # the long side
         else:
             assert symmetry == QUARTER_TURNS
             assert max(abs(float(L[:, 0] @ B[:3, k])) for k in (0, 1)) > 0.99  # along a side
+            assert np.linalg.norm(axis_offset) < 0.004  # the origin on the vertical through the centre
             assert float(L[:, 0] @ toward) >= np.cos(np.pi / 4) - 1e-6  # the side facing the camera most
     # a labelled keypose goes in between learning frames and comes back between record frames
     frames = [np.eye(4) for _ in range(3)]
@@ -321,7 +328,7 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
     K = np.linalg.inv(frames[2]) @ frames[1]
     scene = scene_tensors(pts, [np.zeros((4, 4, 3), np.uint8)] * 3, frames, 0, num_points=64, tool=1,
                           target=2, T_target_tool=K, up=up)  # fmt: skip
-    np.testing.assert_allclose(scene.turns[0], np.eye(3))  # the hand keeps its grasp frame
+    np.testing.assert_allclose(scene.offsets[0], np.eye(4))  # the hand keeps its grasp frame
     back = record_keypose(scene, 1, 2, keypose_matrix(scene.keypose.numpy()))
     np.testing.assert_allclose(back, K, atol=1e-5)
 

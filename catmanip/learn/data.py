@@ -50,8 +50,8 @@ def _footprint_2d(points: np.ndarray, origin: np.ndarray, x: np.ndarray, y: np.n
 
 
 def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> tuple[np.ndarray, int]:
-    """``(C, symmetry)``: the (3, 3) rotation ``C`` that turns an object's record frame ``T`` (camera frame)
-    into the frame the networks learn in, ``T @ C`` (same origin), and the footprint's symmetry.
+    """``(O, symmetry)``: the (4, 4) rigid transform ``O`` that turns an object's record frame ``T`` (camera
+    frame) into the frame the networks learn in, ``T @ O``, and the footprint's symmetry.
 
     A record's PCA frame puts x on the largest spread whatever the object's shape, so a tall box has x
     vertical and a flat one z vertical, and a keypose in it means different things for different boxes.
@@ -65,10 +65,13 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     - otherwise, elongated (:data:`ELONGATED_RATIO`) or rectangular: x the major axis, its sense that of
       the PCA axis it is closest to (the PCA frame's sign rules: a brush's x toward its tip).
 
-    y = z x x. Without ``up`` the record frame is kept (identity, no symmetry).
+    y = z x x. The origin stays the record's (the centroid of what the camera sees), except for a round or a
+    square footprint, whose symmetry axis is elsewhere: the centre of the footprint's smallest enclosing
+    circle (the visible half of a bottle is an arc of its full circle) or rectangle, at the centroid's
+    height. Without ``up`` the record frame is kept (identity, no symmetry).
     """
     if up is None:
-        return np.eye(3), NO_SYMMETRY
+        return np.eye(4), NO_SYMMETRY
     n = np.asarray(up, dtype=np.float64)
     n = n / np.linalg.norm(n)
     R = np.asarray(T, dtype=np.float64)[:3, :3]
@@ -89,11 +92,16 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
         xy = _footprint_2d(points, origin, toward, side).astype(np.float32)
         (_, _), (rw, rh), angle = cv2.minAreaRect(xy)
         fill = float(cv2.contourArea(cv2.convexHull(xy))) / max(rw * rh, 1e-12)
+    centre = origin
     if fill < SQUARE_FILL:  # curved: a bottle's or a cup's visible half is an arc, not a major axis
         symmetry = ANY_TURN
         e1 = toward
+        (cu, cv), _ = cv2.minEnclosingCircle(xy)
+        centre = origin + float(cu) * toward + float(cv) * side
     elif ratio2 < ROUND_RATIO**2:  # a square box
         symmetry = QUARTER_TURNS
+        (ru, rv), _, _ = cv2.minAreaRect(xy)
+        centre = origin + float(ru) * toward + float(rv) * side
         a = np.radians(angle)
         edge = np.cos(a) * toward + np.sin(a) * side
         candidates = [edge, np.cross(n, edge), -edge, -np.cross(n, edge)]
@@ -104,7 +112,10 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     x = e1 - float(e1 @ n) * n
     x /= np.linalg.norm(x)
     Rl = np.column_stack([x, np.cross(n, x), n])
-    return R.T @ Rl, symmetry
+    O = np.eye(4)
+    O[:3, :3] = R.T @ Rl
+    O[:3, 3] = R.T @ (centre - origin)
+    return O, symmetry
 
 
 def keypose_vector(T: np.ndarray) -> np.ndarray:
@@ -135,9 +146,9 @@ class SceneTensors:
         target: Index of the labelled target, or -1.
         keypose: (7,) float32 labelled keypose (see the module docstring), zeros when unlabelled.
         up: (3,) float32 the support plane's unit normal toward the camera (camera frame), if known.
-        turns: (M, 3, 3) float64 per object the rotation from its record frame to its learning frame
+        offsets: (M, 4, 4) float64 per object its learning frame in its record frame
             (:func:`learning_frame`; identity for the hand): a keypose learnt ``K`` is
-            ``turns[target] @ K @ turns[tool].T`` between the records' frames.
+            ``offsets[target] @ K @ inv(offsets[tool])`` between the records' frames.
         symmetry: (M,) int64 each object's footprint symmetry (:func:`learning_frame`).
     """
 
@@ -149,7 +160,7 @@ class SceneTensors:
     target: int = -1
     keypose: Tensor | None = None
     up: Tensor | None = None
-    turns: np.ndarray | None = None
+    offsets: np.ndarray | None = None
     symmetry: np.ndarray | None = None
 
     @property
@@ -176,7 +187,7 @@ def recoloured(scene: SceneTensors, angles: Tensor) -> SceneTensors:
     test objects are not those of the training objects, so hue must not be what identifies an object)."""
     return SceneTensors(
         points=scene.points, crops=hue_rotated(scene.crops, angles), frames=scene.frames, hand=scene.hand,
-        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
+        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up, offsets=scene.offsets,
         symmetry=scene.symmetry,
     )  # fmt: skip
 
@@ -192,7 +203,7 @@ def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneT
     frames[index, :3, 3] += scene.up * (height / POINT_SCALE)
     return SceneTensors(
         points=scene.points, crops=scene.crops, frames=frames, hand=scene.hand, tool=scene.tool,
-        target=scene.target, keypose=scene.keypose, up=scene.up, turns=scene.turns,
+        target=scene.target, keypose=scene.keypose, up=scene.up, offsets=scene.offsets,
         symmetry=scene.symmetry,
     )  # fmt: skip
 
@@ -221,7 +232,7 @@ def scene_tensors(
         raise InputError(f"{what}: the hand's index {hand} is not among the {m} objects")
     local = np.empty((m, num_points, 3), dtype=np.float32)
     fr = np.empty((m, 4, 4), dtype=np.float32)
-    turns = np.repeat(np.eye(3)[None], m, axis=0)
+    offsets = np.repeat(np.eye(4)[None], m, axis=0)
     symmetry = np.zeros(m, dtype=np.int64)
     if up is not None:
         up = np.asarray(up, dtype=np.float64)
@@ -241,9 +252,8 @@ def scene_tensors(
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise InputError(f"{what}: object {k}: expected a finite (4, 4) frame, got shape {T.shape}")
         if k != hand:
-            turns[k], symmetry[k] = learning_frame(p, T, up)
-            T = T.copy()
-            T[:3, :3] = T[:3, :3] @ turns[k]
+            offsets[k], symmetry[k] = learning_frame(p, T, up)
+            T = T @ offsets[k]
         local[k] = ((p - T[:3, 3]) @ T[:3, :3]) / POINT_SCALE
         fr[k] = T
         fr[k, :3, 3] /= POINT_SCALE
@@ -256,9 +266,7 @@ def scene_tensors(
             raise InputError(
                 f"{what}: a keypose needs the tool's and the target's indices, got {tool}, {target}"
             )
-        K = np.asarray(T_target_tool, dtype=np.float64).copy()
-        K[:3, :3] = turns[target].T @ K[:3, :3] @ turns[tool]
-        K[:3, 3] = turns[target].T @ K[:3, 3]
+        K = np.linalg.inv(offsets[target]) @ np.asarray(T_target_tool, dtype=np.float64) @ offsets[tool]
         key = torch.from_numpy(keypose_vector(K))
     return SceneTensors(
         points=torch.from_numpy(local),
@@ -269,7 +277,7 @@ def scene_tensors(
         target=int(target),
         keypose=key,
         up=None if up is None else torch.as_tensor(np.asarray(up, dtype=np.float32)),
-        turns=turns,
+        offsets=offsets,
         symmetry=symmetry,
     )
 
@@ -277,13 +285,11 @@ def scene_tensors(
 def record_keypose(scene: SceneTensors, tool: int, target: int, K: np.ndarray) -> np.ndarray:
     """A keypose the networks put out between the learning frames of ``tool`` and ``target``, as the pose
     between their records' frames (what a :class:`catmanip.decision.Decision` holds)."""
-    if scene.turns is None:
+    if scene.offsets is None:
         return np.asarray(K, dtype=np.float64)
-    Ct, Cs = scene.turns[target], scene.turns[tool]
-    out = np.eye(4)
-    out[:3, :3] = Ct @ np.asarray(K)[:3, :3] @ Cs.T
-    out[:3, 3] = Ct @ np.asarray(K)[:3, 3]
-    return out
+    return np.asarray(
+        scene.offsets[target] @ np.asarray(K, dtype=np.float64) @ np.linalg.inv(scene.offsets[tool])
+    )
 
 
 def record_tensors(
