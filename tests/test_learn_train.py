@@ -296,9 +296,9 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
         )
         pts = _box_points(rng, size, B) if kind == "box" else _cylinder_points(rng, size[0], size[2], B)
         T = np.asarray(pca_frame(pts.astype(np.float32), up=up).T_camera_object, dtype=np.float64)
-        O, symmetry = learning_frame(pts, T, up)
-        L = T[:3, :3] @ O[:3, :3]
-        origin = T[:3, 3] + T[:3, :3] @ O[:3, 3]
+        offset, symmetry = learning_frame(pts, T, up)
+        L = T[:3, :3] @ offset[:3, :3]
+        origin = T[:3, 3] + T[:3, :3] @ offset[:3, 3]
         np.testing.assert_allclose(L.T @ L, np.eye(3), atol=1e-9)
         assert np.linalg.det(L) == pytest.approx(1.0)
         np.testing.assert_allclose(L[:, 2], up / np.linalg.norm(up), atol=1e-9)  # upright, whatever PCA's x

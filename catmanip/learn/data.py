@@ -112,10 +112,10 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     x = e1 - float(e1 @ n) * n
     x /= np.linalg.norm(x)
     Rl = np.column_stack([x, np.cross(n, x), n])
-    O = np.eye(4)
-    O[:3, :3] = R.T @ Rl
-    O[:3, 3] = R.T @ (centre - origin)
-    return O, symmetry
+    offset = np.eye(4)
+    offset[:3, :3] = R.T @ Rl
+    offset[:3, 3] = R.T @ (centre - origin)
+    return offset, symmetry
 
 
 def keypose_vector(T: np.ndarray) -> np.ndarray:
