@@ -382,20 +382,23 @@ def test_generate_refuses_objects_json_with_booleans_or_strings(tmp_path):
 #: listed here must not name options (the Python API has none), and a message that names another command
 #: (``catmanip generate --split test``) is checked against that command.
 MESSAGE_COMMANDS = {
-    "cli/__init__.py": ("segment", "generate", "plan", "demo", "label"),
+    "cli/__init__.py": ("segment", "generate", "plan", "demo", "label", "train", "evaluate", "study"),
     "cli/common.py": ("segment", "demo"),  # the segmentation options and the outputs of both
     "cli/segment.py": ("segment",),
     "cli/generate.py": ("generate",),
     "cli/plan.py": ("plan",),
     "cli/demo.py": ("demo",),
     "cli/label.py": ("label",),
+    "cli/train.py": ("train",),
+    "cli/evaluate.py": ("evaluate",),
+    "cli/study.py": ("study",),
     "sim/generate.py": ("generate",),  # the engine of catmanip generate, whose options it checks
     "sim/demos.py": ("generate",),  # write_item, reached from generate only
     "io/outputs.py": ("generate", "demo", "label"),  # --overwrite: OutputFolder.check_writable, used by all
     "labelling/batch.py": ("label",),  # the engine of catmanip label
 }
 _OPTION = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
-_COMMAND = re.compile(r"\bcatmanip (segment|generate|plan|demo|label)\b")
+_COMMAND = re.compile(r"\bcatmanip (segment|generate|plan|demo|label|train|evaluate|study)\b")
 
 
 def _messages(tree: ast.AST) -> list[ast.Constant]:

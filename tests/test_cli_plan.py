@@ -75,7 +75,11 @@ def test_plan_prints_segments_and_success(scene, tmp_path, capsys):
 
 def test_plan_errors(scene, tmp_path, capsys):
     assert main(["plan", "--scene", str(scene), "--model", str(tmp_path / "m.pt")]) == 2
-    assert "no learned policies" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--model: checkpoint" in err and "does not exist; train one with catmanip train" in err
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    assert main(["plan", "--scene", str(scene), "--model", str(tmp_path / "bad.pt")]) == 2
+    assert "truncated or not a catmanip checkpoint" in capsys.readouterr().err
     assert main(["plan", "--scene", str(tmp_path / "nowhere"), "--truth"]) == 2
     assert "does not exist" in capsys.readouterr().err
     (tmp_path / "bad.json").write_text("[1, 2")

@@ -35,13 +35,17 @@ def run(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm
 
+    from catmanip.exceptions import CheckpointError
     from catmanip.io.outputs import OutputSet
     from catmanip.learn.evaluate import evaluate_policy, format_table, load_test_scenes, scene_dirs, summarize
     from catmanip.learn.policy import Policy
 
     with OutputSet() as outputs:
         tmp = outputs.file(args.json, "--json") if args.json else None
-        policy = Policy.load(args.model)
+        try:
+            policy = Policy.load(args.model)
+        except CheckpointError as err:
+            raise CheckpointError(f"--model: {err}") from None
         dirs = scene_dirs(args.scenes)
         bar = tqdm(total=len(dirs), unit="scene", desc="observe", disable=args.quiet)
         try:

@@ -67,9 +67,13 @@ def run(args: argparse.Namespace) -> int:
 
     policy = None
     if args.model is not None:
+        from catmanip.exceptions import CheckpointError
         from catmanip.learn.policy import Policy
 
-        policy = Policy.load(args.model)
+        try:
+            policy = Policy.load(args.model)
+        except CheckpointError as err:
+            raise CheckpointError(f"--model: {err}") from None
         if args.frame != 0:
             raise InputError(
                 "--frame: with --model the plan starts from frame 0 (step 2 is decided on the scene's grasped "
