@@ -28,6 +28,8 @@ from catmanip.perception import depth_to_cloud, fit_plane, pca_frame, segment_ob
 
 #: Points within this distance of the gripper's geometry (metres) are the gripper's.
 GRIPPER_MARGIN = 0.008
+#: An object with points this close to the tcp (metres) is held, when no segment joins it to the gripper.
+HELD_DISTANCE = 0.03
 #: The gripper counts as upright (its approach within this angle of straight down into the table, degrees)
 #: when its frame is estimated from its points alone.
 UPRIGHT_DEGREES = 20.0
@@ -43,7 +45,8 @@ class ObservedScene:
         pixels: Per object, its (K,) row-major pixel indices (for evaluation).
         plane: (4,) the support plane (unit normal toward the camera, offset).
         held: Index of the object the gripper holds (the largest rest of a segment the gripper's points
-            were part of), or None when the gripper's segments hold nothing else.
+            were part of; else the object with points within :data:`HELD_DISTANCE` of the tcp, nearest
+            first), or None when it holds nothing.
     """
 
     objects: tuple[LabelledObject, ...]
@@ -133,6 +136,11 @@ def observe_scene_records(
             held, held_size = len(records) - 1, len(pix)
     if len(records) < 2:
         raise InputError("observe_scene_records: no object in view but the gripper: nothing to manipulate")
+    if held is None:  # held apart from the gripper's segment (a brush's thin handle between the pads)
+        gaps = [float(np.min(np.linalg.norm(r.points - T[:3, 3], axis=1))) for r in records[1:]]
+        nearest = int(np.argmin(gaps))
+        if gaps[nearest] <= HELD_DISTANCE:
+            held = nearest + 1
     return ObservedScene(
         objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy(), held=held
     )
