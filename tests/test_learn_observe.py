@@ -77,3 +77,13 @@ def test_bad_observations(scene) -> None:
         observe_scene_records(RGBDFrame(depth=image.depth, intrinsics=image.intrinsics), T, boxes)
     with pytest.raises(InputError, match=r"\(4, 4\)"):
         observe_scene_records(image, np.full((4, 4), np.nan), boxes)
+
+
+def test_the_held_brush_is_found_apart_from_the_gripper(tmp_path) -> None:
+    folder = tmp_path / "paint"
+    write_item("paint", "test", 3, 0, folder)
+    image, T, boxes, mask, names, truth = _setup(folder, 1)
+    obs = observe_scene_records(image, T, boxes)
+    assert obs.held is not None
+    v, c = np.unique(mask[obs.pixels[obs.held]], return_counts=True)
+    assert names.get(int(v[np.argmax(c)])) == truth["grasped"]["tool"]
