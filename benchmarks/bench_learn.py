@@ -34,44 +34,7 @@ from catmanip.learn.evaluate import evaluate_policy, load_test_scenes, scene_dir
 from catmanip.learn.networks import NetworkConfig
 from catmanip.learn.policy import Policy
 from catmanip.learn.train import METHODS, TrainConfig, load_checkpoint, save_checkpoint, train
-
-
-def _quick_data(root: Path) -> tuple[Path, Path]:
-    from catmanip.cli import main
-
-    demos, scenes, labels = root / "demos", root / "scenes", root / "labels"
-    for args in (
-        [
-            "generate",
-            "--task",
-            "pour",
-            "--split",
-            "train",
-            "--count",
-            "3",
-            "--seed",
-            "2",
-            "--out",
-            str(demos),
-        ],
-        [
-            "generate",
-            "--task",
-            "pour",
-            "--split",
-            "test",
-            "--count",
-            "2",
-            "--seed",
-            "2",
-            "--out",
-            str(scenes),
-        ],
-        ["label", str(demos), "--out", str(labels), "--points", "64"],
-    ):
-        if main([*args, "--quiet"]) != 0:
-            raise SystemExit(f"bench_learn: could not make the quick data ({args[0]})")
-    return labels, scenes
+from catmanip.testing import learning_data
 
 
 def _epoch_seconds(steps, network: NetworkConfig, config: TrainConfig, direct: bool) -> float:
@@ -115,8 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     network, config = NetworkConfig(), TrainConfig(threads=args.threads)
     if args.quick:
         tmp = tempfile.TemporaryDirectory()
-        labels, scenes_dir = _quick_data(Path(tmp.name))
-        args.data, args.scenes = str(labels), [str(scenes_dir)]
+        made = learning_data(tmp.name, seed=2)
+        args.data, args.scenes = str(made["labels"]), [str(made["scenes"])]
         network = replace(network, points=32, k=6, widths=(8, 8))
         config = replace(config, epochs=1)
         args.methods = ["proposed", "avgpool"]
@@ -132,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     dirs = [d for folder in args.scenes for d in scene_dirs(folder)]
     from catmanip.labelling.types import LabellingParams
 
-    params = LabellingParams(**{k: index["params"][k] for k in ("points", "crop_size", "min_height", "seed")})
+    params = LabellingParams.from_fingerprint(index["params"])
     t0 = time.perf_counter()
     scenes, skipped = load_test_scenes(dirs, params)
     observe_s = (time.perf_counter() - t0) / max(1, len(dirs))

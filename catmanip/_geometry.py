@@ -33,8 +33,19 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def rotation_angle(R: np.ndarray) -> float:
-    """Angle of the (3, 3) rotation ``R``, radians in [0, pi]."""
-    return math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1) / 2)))
+    """Angle of the (3, 3) rotation ``R``, radians in [0, pi] (atan2 of its sine and cosine: exact for small
+    angles too, where acos of the trace loses half the digits)."""
+    c = (float(np.trace(R)) - 1.0) / 2.0
+    s = 0.5 * float(np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
+    return math.atan2(s, c)
+
+
+def half_turn_z(T: np.ndarray) -> np.ndarray:
+    """``T`` turned half a turn about its own z axis (x and y reversed): the same parallel-jaw grasp."""
+    out = np.array(T, dtype=np.float64)
+    out[:3, 0] *= -1.0
+    out[:3, 1] *= -1.0
+    return out
 
 
 def translated(T: np.ndarray, d: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ import torch
 
 from catmanip.cli.train import METHOD_CHOICES
 from catmanip.learn.train import METHODS
+from catmanip.testing import learning_data
 
 TINY = ["--points", "32", "--k", "6", "--widths", "8,8", "--threads", "1"]
 
@@ -31,40 +32,7 @@ def test_method_choices_are_the_methods() -> None:
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("learn")
-    demos, scenes, labels = root / "demos", root / "scenes", root / "labels"
-    for args in (
-        (
-            "generate",
-            "--task",
-            "pour",
-            "--split",
-            "train",
-            "--count",
-            "3",
-            "--seed",
-            "4",
-            "--out",
-            str(demos),
-        ),
-        (
-            "generate",
-            "--task",
-            "pour",
-            "--split",
-            "test",
-            "--count",
-            "2",
-            "--seed",
-            "4",
-            "--out",
-            str(scenes),
-        ),
-        ("label", str(demos), "--out", str(labels), "--points", "64"),
-    ):
-        proc = catmanip(*args, "--quiet")
-        assert proc.returncode == 0, proc.stderr
-    return {"root": root, "demos": demos, "scenes": scenes, "labels": labels}
+    return learning_data(tmp_path_factory.mktemp("learn"), seed=4)
 
 
 @pytest.mark.slow  # generates, labels, trains and evaluates (about a minute)

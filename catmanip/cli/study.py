@@ -82,9 +82,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if not out.exists():
         check_folder_target(out, "--out")
-    params = LabellingParams(
-        **{k: labelling[k] for k in ("points", "crop_size", "min_height", "seed") if k in labelling}
-    )
+    params = LabellingParams.from_fingerprint(labelling)
     scenes, skipped = load_test_scenes(dirs, params)
     for name, reason in skipped:
         print(f"skipped {name}: {reason}", file=sys.stderr)

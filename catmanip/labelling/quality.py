@@ -23,10 +23,12 @@ the labelling path calls it.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from catmanip._geometry import half_turn_z, rotation_angle
 from catmanip.exceptions import LabellingError
 from catmanip.labelling.sources import DemoSource
 from catmanip.labelling.types import DemoLabels
@@ -36,15 +38,7 @@ MIN_VOTE_PIXELS = 20
 
 
 def _angle_deg(R: np.ndarray) -> float:
-    c = (float(np.trace(R)) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
-def _half_turn(T: np.ndarray) -> np.ndarray:
-    out = T.copy()
-    out[:3, 0] *= -1.0
-    out[:3, 1] *= -1.0
-    return out
+    return math.degrees(rotation_angle(R))
 
 
 def evaluate_demo(labels: DemoLabels, source: DemoSource) -> dict[str, Any]:
@@ -126,7 +120,7 @@ def evaluate_demo(labels: DemoLabels, source: DemoSource) -> dict[str, Any]:
             err_deg.append(None)
             continue
         true_K = np.linalg.inv(offset(target_id)) @ tstep.T_target_tool @ offset(tool_id)
-        candidates = [step.T_target_tool] + ([_half_turn(step.T_target_tool)] if step.step == 1 else [])
+        candidates = [step.T_target_tool] + ([half_turn_z(step.T_target_tool)] if step.step == 1 else [])
         best = min(
             (
                 (

@@ -12,6 +12,7 @@ where an object is held, as :mod:`catmanip.tasks` defines it.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -203,6 +204,13 @@ class LabellingParams:
         if isinstance(h, bool) or not isinstance(h, numbers.Real) or not 0.0 <= float(h) < 0.1:
             raise InputError(f"LabellingParams.min_height: expected metres in [0, 0.1), got {h!r}")
         object.__setattr__(self, "min_height", float(h))
+
+    @classmethod
+    def from_fingerprint(cls, settings: Mapping[str, Any]) -> LabellingParams:
+        """The settings of a :meth:`fingerprint` (a dataset's ``index.json`` ``params``, a checkpoint's
+        ``labelling``); keys it lacks take their defaults."""
+        keys = ("points", "crop_size", "min_height", "seed")
+        return cls(**{k: settings[k] for k in keys if k in settings})
 
     def fingerprint(self) -> dict[str, Any]:
         """The settings that change the records (a re-run with the same fingerprint skips a demo)."""

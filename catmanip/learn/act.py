@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from catmanip._geometry import translated
 from catmanip.decision import HAND, Decision
 from catmanip.exceptions import DataFileError, InputError, PolicyError
 from catmanip.io.recording import open_recording
-from catmanip.learn.evaluate import lift_motion, observe_frame
+from catmanip.learn.evaluate import gripper_state, lift_motion, observe_frame
 from catmanip.learn.observe import carried_scene, source_index
 
 #: The names the decisions give the tool and the target.
@@ -68,12 +69,6 @@ def observed_symmetry(task: str, F_tool: np.ndarray, T_world_tcp: np.ndarray) ->
     return ToolSymmetry(axis, point, turns.grasp_angles, turns.place_angles)
 
 
-def _lift(height: float) -> np.ndarray:
-    T = np.eye(4)
-    T[2, 3] = height
-    return T
-
-
 def decide_scene(policy: Any, path: str | Path) -> SceneDecisions:
     """Decides both steps of a test scene (see the module docstring).
 
@@ -113,16 +108,15 @@ def decide_scene(policy: Any, path: str | Path) -> SceneDecisions:
             f"'{rec.path}': step 1 chose to grasp object {c1.target}, the grasped frame shows object {held} held; "
             "a static scene cannot show what follows another grasp (run the policy closed loop)"
         )
-    M = _lift(-GRASPED_LIFT)
-    F_tool = M @ T_world_camera @ np.asarray(carried.objects[c2.tool].T_camera_object, np.float64)
+    # the held tool's frame is its frame-0 record's (the carried scene moved that record by the lift), the
+    # one step 1's keypose is in: both decisions are in frame-0 frames as they stand
+    F_tool = T_world_camera @ np.asarray(before.objects[held].T_camera_object, np.float64)
     F_target = T_world_camera @ np.asarray(carried.objects[c2.target].T_camera_object, np.float64)
-    chosen = np.asarray(before.objects[c1.target].T_camera_object, np.float64)
-    G_world = T_world_camera @ chosen @ c1.decision.T_target_tool
-    from catmanip.learn.evaluate import gripper_state
-
-    T_world_tcp = M @ gripper_state(truth, truth.grasped_frame)[0]
+    T_world_tcp = translated(
+        gripper_state(truth, truth.grasped_frame)[0], np.array([0.0, 0.0, -GRASPED_LIFT])
+    )
     grasp = Decision(
-        task=policy.task, step=1, tool=HAND, target=TOOL, T_target_tool=np.linalg.inv(F_tool) @ G_world,
+        task=policy.task, step=1, tool=HAND, target=TOOL, T_target_tool=c1.decision.T_target_tool,
         score=c1.decision.score,
     )  # fmt: skip
     place = Decision(

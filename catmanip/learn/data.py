@@ -16,7 +16,7 @@ quaternion (w, x, y, z) with w >= 0.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import cv2
@@ -185,11 +185,7 @@ def hue_rotated(crops: Tensor, angles: Tensor) -> Tensor:
 def recoloured(scene: SceneTensors, angles: Tensor) -> SceneTensors:
     """The scene with every object's crop hue-rotated by its angle (training augmentation: colours of the
     test objects are not those of the training objects, so hue must not be what identifies an object)."""
-    return SceneTensors(
-        points=scene.points, crops=hue_rotated(scene.crops, angles), frames=scene.frames, hand=scene.hand,
-        tool=scene.tool, target=scene.target, keypose=scene.keypose, up=scene.up, offsets=scene.offsets,
-        symmetry=scene.symmetry,
-    )  # fmt: skip
+    return replace(scene, crops=hue_rotated(scene.crops, angles))
 
 
 def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneTensors:
@@ -201,11 +197,7 @@ def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneT
     frames = scene.frames.clone()
     index = torch.as_tensor(list(objects), dtype=torch.long)
     frames[index, :3, 3] += scene.up * (height / POINT_SCALE)
-    return SceneTensors(
-        points=scene.points, crops=scene.crops, frames=frames, hand=scene.hand, tool=scene.tool,
-        target=scene.target, keypose=scene.keypose, up=scene.up, offsets=scene.offsets,
-        symmetry=scene.symmetry,
-    )  # fmt: skip
+    return replace(scene, frames=frames)
 
 
 def scene_tensors(

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from catmanip import tasks
+from catmanip._geometry import half_turn_z, rotation_about, rotation_angle
 from catmanip.exceptions import CatmanipError, DataFileError, InputError
 from catmanip.io.recording import Recording, open_recording
 from catmanip.io.truth import SceneTruth
@@ -60,17 +61,7 @@ SQUARE_BOX_RATIO = 1.25
 
 
 def _angle_deg(R: np.ndarray) -> float:
-    """The rotation angle of R in degrees (atan2 of its sine and cosine: exact for small angles too)."""
-    c = (float(np.trace(R)) - 1.0) / 2.0
-    s = 0.5 * float(np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
-    return float(np.degrees(np.arctan2(s, c)))
-
-
-def _half_turn(T: np.ndarray) -> np.ndarray:
-    out = np.array(T, dtype=np.float64)
-    out[:3, 0] *= -1.0
-    out[:3, 1] *= -1.0
-    return out
+    return math.degrees(rotation_angle(R))
 
 
 def gripper_boxes(params: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -324,12 +315,6 @@ def _ideal_grasp(truth: SceneTruth, tool: str) -> np.ndarray | None:
     return grasp_pose(truth.task, model, np.asarray(poses[tool]), np.asarray(poses[truth.steps[1].target]))
 
 
-def _rotation_about(u: np.ndarray, angle: float) -> np.ndarray:
-    u = np.asarray(u, dtype=np.float64) / np.linalg.norm(u)
-    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
-
-
 def _about_axis(truth: SceneTruth, name: str, G_true: np.ndarray, G: np.ndarray) -> np.ndarray:
     """For a bottle (round about its axis, base to opening), the ideal grasp turned about the bottle's axis
     to the side the decided grasp is on: a grasp from any side holds it the same way."""
@@ -349,7 +334,7 @@ def _about_axis(truth: SceneTruth, name: str, G_true: np.ndarray, G: np.ndarray)
     if np.linalg.norm(a) < 1e-6 or np.linalg.norm(b) < 1e-6:
         return G_true
     angle = math.atan2(float(np.cross(a, b) @ u), float(a @ b))
-    R = _rotation_about(u, angle)
+    R = rotation_about(u, angle)
     out = np.eye(4)
     out[:3, :3] = R @ G_true[:3, :3]
     out[:3, 3] = R @ (G_true[:3, 3] - base) + base
@@ -370,16 +355,16 @@ def _judge_grasp(scene: EvalScene, choice: Any, out: SceneResult) -> None:
     T_world_target_obs = tf.T_world_camera @ np.asarray(tf.observed.objects[j].T_camera_object, np.float64)
     G = T_world_target_obs @ choice.decision.T_target_tool
     G_true = _about_axis(truth, str(chosen), G_true, G)
-    options = [G_true, _half_turn(G_true)]
+    options = [G_true, half_turn_z(G_true)]
     o = truth.object(str(chosen))
     if o.category == "box" and {"sx", "sy"} <= set(o.params):
         sx, sy = float(o.params["sx"]), float(o.params["sy"])
         if max(sx, sy) < SQUARE_BOX_RATIO * min(sx, sy):  # a quarter turn closes across the other side
             up = np.asarray(truth.poses(0)[str(chosen)])[:3, 2]
-            Q = _rotation_about(up, math.pi / 2)
+            Q = rotation_about(up, math.pi / 2)
             quarter = G_true.copy()
             quarter[:3, :3] = Q @ G_true[:3, :3]
-            options += [quarter, _half_turn(quarter)]
+            options += [quarter, half_turn_z(quarter)]
     errs = [(_angle_deg(Gt[:3, :3].T @ G[:3, :3]), Gt) for Gt in options]
     deg, Gt = min(errs, key=lambda e: e[0])
     mm = 1000.0 * float(np.linalg.norm(G[:3, 3] - Gt[:3, 3]))

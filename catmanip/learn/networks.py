@@ -265,22 +265,3 @@ def keypose_loss(
         flipped = _symmetric_loss(pred, half_turned_tool(target), symmetry)
         loss = torch.where(tool_flip, torch.minimum(loss, flipped), loss)
     return loss.mean()
-    with torch.no_grad():
-        Rp, Rt = _quat_matrix(pred[:, 3:]), _quat_matrix(target[:, 3:])
-        a = torch.cat([target[:, None, :3], Rt.transpose(1, 2)], dim=1)  # (B, 4, 3): position, axes
-        b = torch.cat([pred[:, None, :3], Rp.transpose(1, 2)], dim=1)
-        sin = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(dim=1)
-        cos = (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]).sum(dim=1)
-        best = torch.atan2(sin, cos)
-    any_turn = symmetry == -1
-    if bool(any_turn.any()):
-        turned = _per_sample(pred, turned_about_z(target, best))
-        loss = torch.where(any_turn, turned, loss)
-    quarter = symmetry == 4
-    if bool(quarter.any()):
-        options = [loss]
-        for k in (1, 2, 3):
-            angle = torch.full_like(best, k * math.pi / 2)
-            options.append(_per_sample(pred, turned_about_z(target, angle)))
-        loss = torch.where(quarter, torch.stack(options).min(dim=0).values, loss)
-    return loss.mean()

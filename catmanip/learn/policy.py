@@ -68,9 +68,7 @@ class Policy:
     @property
     def labelling_params(self) -> LabellingParams:
         """The records' settings of the dataset it was trained on (scenes are observed with them)."""
-        given = self.checkpoint.get("labelling") or {}
-        keys = ("points", "crop_size", "min_height", "seed")
-        return LabellingParams(**{k: given[k] for k in keys if k in given})
+        return LabellingParams.from_fingerprint(self.checkpoint.get("labelling") or {})
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, method: str | None = None) -> Policy:

@@ -30,6 +30,7 @@ __all__ = [
     "SHARED_DATA",
     "color_mask",
     "depth_points",
+    "learning_data",
     "planar_pose",
     "positive",
     "result_line",
@@ -100,3 +101,28 @@ def color_mask(image: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     norm = np.linalg.norm(img, axis=-1)
     cos = (img @ rgb) / np.maximum(norm * np.linalg.norm(rgb), 1e-9)
     return (cos > 0.985) & (norm > 80) & (img[..., 0] > img[..., 1] + 40)
+
+
+def learning_data(root: str | Path, *, seed: int, task: str = "pour", demos: int = 3, scenes: int = 2,
+                  points: int = 64) -> dict[str, Path]:  # fmt: skip
+    """A tiny learning dataset made with the commands themselves under ``root``: ``demos`` generated and
+    labelled (``points`` a record) demonstrations and ``scenes`` test scenes of ``task``. Returns the folders
+    ``{"demos", "scenes", "labels"}``.
+
+    Raises:
+        RuntimeError: a command failed (its exit status).
+    """
+    from catmanip.cli import main
+
+    root = Path(root)
+    out = {"demos": root / "demos", "scenes": root / "scenes", "labels": root / "labels"}
+    for split, count, folder in (("train", demos, out["demos"]), ("test", scenes, out["scenes"])):
+        args = ["generate", "--task", task, "--split", split, "--count", str(count), "--seed", str(seed)]
+        if main([*args, "--out", str(folder), "--quiet"]) != 0:
+            raise RuntimeError(f"learning_data: catmanip generate --split {split} failed")
+    if (
+        main(["label", str(out["demos"]), "--out", str(out["labels"]), "--points", str(points), "--quiet"])
+        != 0
+    ):
+        raise RuntimeError("learning_data: catmanip label failed")
+    return out
