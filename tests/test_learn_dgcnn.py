@@ -34,6 +34,8 @@ def test_edgeconv_fast_equals_direct_outputs_and_gradients() -> None:
     assert a.shape == (3, 64, 7)
     torch.testing.assert_close(a, b, rtol=0, atol=1e-12)
     assert (a > 0).float().mean() > 0.2  # the ReLU passes a good share: the comparison means something
+    with torch.no_grad():  # a decision's path: the minimum's value, no arg-min
+        torch.testing.assert_close(fast(x, idx), b.detach(), rtol=0, atol=1e-12)
     g = torch.randn_like(a)
     ga = torch.autograd.grad(a, [x, *fast.parameters()], g)
     gb = torch.autograd.grad(b, [x, *direct.parameters()], g)

@@ -305,16 +305,17 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
         toward = -T[:3, 3] - float(-T[:3, 3] @ up) * up
         toward /= np.linalg.norm(toward)
         axis_offset = (origin - B[:3, 3]) - float((origin - B[:3, 3]) @ up) * up / float(up @ up)
+        assert np.linalg.norm(axis_offset) < 0.004  # the origin on the vertical through the centre ...
+        bottom = B[:3, 3] - size[2] / 2 * up / np.linalg.norm(up)
+        assert abs(float((origin - bottom) @ up) / np.linalg.norm(up)) < 0.004  # ... at the lowest point
         if kind == "cylinder":
             assert symmetry == ANY_TURN and float(L[:, 0] @ toward) > 0.999  # round: toward the camera
-            assert np.linalg.norm(axis_offset) < 0.004  # the origin on the axis
         elif max(size[:2]) / min(size[:2]) > 1.5:
             assert symmetry == NO_SYMMETRY
             assert abs(float(L[:, 0] @ B[:3, int(np.argmax(size[:2]))])) > 0.99  # the long side
         else:
             assert symmetry == QUARTER_TURNS
             assert max(abs(float(L[:, 0] @ B[:3, k])) for k in (0, 1)) > 0.99  # along a side
-            assert np.linalg.norm(axis_offset) < 0.004  # the origin on the vertical through the centre
             assert float(L[:, 0] @ toward) >= np.cos(np.pi / 4) - 1e-6  # the side facing the camera most
     # a labelled keypose goes in between learning frames and comes back between record frames
     frames = [np.eye(4) for _ in range(3)]

@@ -71,6 +71,10 @@ class EdgeConv(nn.Module):
             return self._direct(x, idx)
         proj = self.theta(x)  # theta . x, per point
         centre = proj - self.phi(x)  # (theta - phi) . x_i - c
+        if not (torch.is_grad_enabled() and proj.requires_grad):
+            # no gradient to route: the minimum's value will do, and a reduction that returns no
+            # indices is some 25x faster on the CPU than one that does
+            return torch.relu(centre - _gather_points(proj, idx).amin(dim=2))
         with torch.no_grad():
             which = _gather_points(proj, idx).min(dim=2).indices  # (B, N, c_out): the arg-min neighbour
             chosen = idx.gather(2, which)  # its point index, per channel

@@ -33,8 +33,9 @@ from catmanip.learn.networks import NetworkConfig
 
 #: What a catmanip policy checkpoint says it is.
 CHECKPOINT_FORMAT = "catmanip-policy"
-#: Version of the checkpoint's layout.
-CHECKPOINT_VERSION = 1
+#: Version of the checkpoint's layout and of what its keyposes mean (2: learning frames on the object's
+#: vertical axis at its lowest point, :func:`catmanip.learn.data.learning_frame`).
+CHECKPOINT_VERSION = 2
 #: The methods: the proposed pair scorer, the same without the DGCNN (image features only), and the
 #: paper's aggregation baselines (:mod:`catmanip.learn.baselines`).
 METHODS = ("proposed", "image_only", "avgpool", "maxpool", "attention")
