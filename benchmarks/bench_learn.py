@@ -13,6 +13,7 @@
 
     python benchmarks/bench_learn.py --data LABELS --scenes SCENES [SCENES ...] [--methods ...]
     python benchmarks/bench_learn.py --quick        # generates and labels a tiny dataset itself
+    python benchmarks/bench_learn.py --model M.pt --decision-scenes SCENES   # the decision's time only
 """
 
 from __future__ import annotations
@@ -64,6 +65,26 @@ def _epoch_seconds(steps, network: NetworkConfig, config: TrainConfig, direct: b
     return total
 
 
+def _decision_ms(policy: Policy, scenes) -> tuple[int, float, float]:
+    """(objects, step-1 ms, step-2 ms): the medians of 20 decisions (after one warm-up) of the scene with the
+    most objects in view, on one core: step 1 on its first frame, step 2 on its carried scene, the held
+    object as the tool."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    biggest = max(scenes, key=lambda s: len(s.frames[0].observed.objects))
+    out = []
+    for step, obs in ((1, biggest.frames[0].observed), (2, biggest.frames[1].observed)):
+        tools = [obs.held] if step == 2 else None
+        times = []
+        for _ in range(21):
+            t = time.perf_counter()
+            policy.choose([obs], step, tools=tools)
+            times.append(time.perf_counter() - t)
+        out.append(1000 * statistics.median(times[1:]))
+    torch.set_num_threads(threads)
+    return len(biggest.frames[0].observed.objects), out[0], out[1]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", help="labelled dataset of one task (catmanip label --out)")
@@ -72,6 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--epochs", type=int, default=None, help="most epochs (the default config's)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads for training (2)")
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument(
+        "--decision-scenes",
+        nargs="+",
+        help="test scene folders for the decision's timing "
+        "(default: --scenes); the scene with the most objects is timed",
+    )
+    ap.add_argument("--model", help="time the decision of this checkpoint only (no training, no quality)")
     ap.add_argument("--quick", action="store_true", help="a tiny generated dataset, tiny networks, 1 epoch")
     args = ap.parse_args(argv)
     tmp = None
@@ -83,6 +111,16 @@ def main(argv: list[str] | None = None) -> int:
         network = replace(network, points=32, k=6, widths=(8, 8))
         config = replace(config, epochs=1)
         args.methods = ["proposed", "avgpool"]
+    if args.model:
+        if not (args.decision_scenes or args.scenes):
+            ap.error("--model needs --decision-scenes or --scenes")
+        policy = Policy.load(args.model)
+        dirs = [d for folder in (args.decision_scenes or args.scenes) for d in scene_dirs(folder)]
+        t0 = time.perf_counter()
+        scenes, _ = load_test_scenes(dirs, policy.labelling_params)
+        observe_ms = 1000 * (time.perf_counter() - t0) / max(1, 2 * len(scenes))
+        _print_decision(*_decision_ms(policy, scenes), observe_ms)
+        return 0
     if not args.data or not args.scenes:
         ap.error("--data and --scenes are needed (or --quick)")
     if args.epochs is not None:
@@ -139,22 +177,13 @@ def main(argv: list[str] | None = None) -> int:
             **{k: v for k, v in summary.items() if k != "per_scene"},
         }
         if method == "proposed":
-            torch.set_num_threads(1)
-            biggest = max(scenes, key=lambda s: len(s.frames[0].observed.objects))
-            obs = biggest.frames[0].observed
-            times = []
-            for _ in range(21):
-                t = time.perf_counter()
-                policy.choose([obs], 1)
-                times.append(time.perf_counter() - t)
-            decide_ms = 1000 * statistics.median(times[1:])
-            print(
-                f"RESULT decision: {len(obs.objects)} objects, {decide_ms:.1f} ms on one core (median of 20); "
-                f"observing the frame {1000 * observe_s / 2:.0f} ms; decision / observation "
-                f"{decide_ms / (500 * observe_s):.2f}"
-            )
-            figures["decision_ms"] = decide_ms
-            torch.set_num_threads(args.threads)
+            timed = scenes
+            if args.decision_scenes:
+                more = [d for folder in args.decision_scenes for d in scene_dirs(folder)]
+                timed, _ = load_test_scenes(more, params)
+            objects, one, two = _decision_ms(policy, timed)
+            _print_decision(objects, one, two, 1000 * observe_s / 2)
+            figures["decision_ms"] = {"objects": objects, "step1": one, "step2": two}
     if args.json:
         Path(args.json).write_text(
             json.dumps(
@@ -166,6 +195,15 @@ def main(argv: list[str] | None = None) -> int:
     if tmp is not None:
         tmp.cleanup()
     return 0
+
+
+def _print_decision(objects: int, one: float, two: float, observe_ms: float) -> None:
+    for step, ms in ((1, one), (2, two)):
+        print(
+            f"RESULT decision step {step}: {objects} objects in view (the gripper one of them), {ms:.1f} ms on "
+            f"one core (median of 20); observing a frame {observe_ms:.0f} ms; decision / observation "
+            f"{ms / observe_ms:.2f}"
+        )
 
 
 if __name__ == "__main__":
