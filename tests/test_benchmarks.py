@@ -206,5 +206,7 @@ def test_bench_learn_quick() -> None:
         assert int(m.group(2)) == 1 and int(m.group(3)) == 1  # --quick: one epoch a step
         assert all(0.0 <= float(m.group(k)) <= 1.0 for k in range(4, 9))
     for step in (1, 2):
-        m = result_line(lines, rf"RESULT decision step {step}: (\d+) objects in view .*, (\S+) ms on one core")
+        m = result_line(
+            lines, rf"RESULT decision step {step}: (\d+) objects in view .*, (\S+) ms on one core"
+        )
         assert int(m.group(1)) >= 3 and float(m.group(2)) > 0
