@@ -159,7 +159,7 @@ def test_bad_datasets_checkpoints_and_scenes(data, tmp_path) -> None:
     other = tmp_path / "other.pt"
     torch.save(blob, other)
     cases.append(
-        (("evaluate", "--model", str(other), "--scenes", str(data["scenes"])), "not of the model's task")
+        (("evaluate", "--model", str(other), "--scenes", str(data["scenes"])), "are not of task 'paint'")
     )
     for args, message in cases:
         proc = catmanip(*args)

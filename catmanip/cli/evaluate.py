@@ -37,7 +37,14 @@ def run(args: argparse.Namespace) -> int:
 
     from catmanip.exceptions import CheckpointError
     from catmanip.io.outputs import OutputSet
-    from catmanip.learn.evaluate import evaluate_policy, format_table, load_test_scenes, scene_dirs, summarize
+    from catmanip.learn.evaluate import (
+        check_task,
+        evaluate_policy,
+        format_table,
+        load_test_scenes,
+        scene_dirs,
+        summarize,
+    )
     from catmanip.learn.policy import Policy
 
     with OutputSet() as outputs:
@@ -56,14 +63,7 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         for name, reason in skipped:
             print(f"skipped {name}: {reason}", file=sys.stderr)
-        other = [s.name for s in scenes if s.truth.task != policy.task]
-        if other:
-            from catmanip.exceptions import InputError
-
-            raise InputError(
-                f"--scenes: {len(other)} scenes are not of the model's task {policy.task!r} ({other[0]}, ...); "
-                "evaluate on test scenes of its task"
-            )
+        check_task(scenes, policy.task, "--scenes (the model's task)")
         if not scenes:
             print("no scene could be evaluated", file=sys.stderr)
             return 1

@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from catmanip.cli.train import configs, dataset_steps
     from catmanip.io.outputs import check_folder_target
     from catmanip.labelling.types import LabellingParams
-    from catmanip.learn.evaluate import load_test_scenes, scene_dirs
+    from catmanip.learn.evaluate import check_task, load_test_scenes, scene_dirs
     from catmanip.learn.study import METRICS, run_study
 
     sizes = _sizes(args.demos)
@@ -86,9 +86,7 @@ def run(args: argparse.Namespace) -> int:
     scenes, skipped = load_test_scenes(dirs, params)
     for name, reason in skipped:
         print(f"skipped {name}: {reason}", file=sys.stderr)
-    other = [s.name for s in scenes if s.truth.task != args.task]
-    if other:
-        raise InputError(f"--scenes: {len(other)} scenes are not of task {args.task!r} ({other[0]}, ...)")
+    check_task(scenes, args.task)
     bar = tqdm(
         total=len(args.methods) * len(set(sizes)) * args.seeds, unit="run", desc="study", disable=args.quiet
     )

@@ -378,7 +378,14 @@ def label_demo(
         hand_pts = hand_points0 if frame == 0 else moving_points[frame]
         colors = first_colors if frame == 0 else _colors(src, frame)
         entries = [
-            (hand_id, hand_pix, hand_pts, hand_frames[frame], _extents(hand_pts, hand_frames[frame]), True)
+            (
+                hand_id,
+                hand_pix,
+                hand_pts,
+                hand_frames[frame],
+                frame_extents(hand_pts, hand_frames[frame]),
+                True,
+            )
         ]
         for o in objects:
             if o in hand_parts or o.first_frame > frame:
@@ -397,7 +404,7 @@ def label_demo(
         for tid, pix, pts, T, ext, is_hand in entries:
             if len(pix) < MIN_RECORD_PIXELS:
                 continue
-            objs.append(_record(tid, pix, pts, colors[pix], T, ext, is_hand, image_size, colors, params))
+            objs.append(make_record(tid, pix, pts, colors[pix], T, ext, is_hand, image_size, colors, params))
             ids.append(tid)
         for needed, role in ((tool_id, "tool"), (target_id, "target"), (hand_id, "hand")):
             if needed not in ids:
@@ -519,7 +526,9 @@ def _gap(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.min(d))
 
 
-def _extents(points: np.ndarray, T: np.ndarray) -> np.ndarray:
+def frame_extents(points: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(3,) the extents of (N, 3) camera-frame ``points`` along the axes of frame ``T`` (non-finite points
+    left out; zeros for none)."""
     local = transform(inverse(T), points[np.isfinite(points).all(axis=1)])
     return np.ptp(local, axis=0) if len(local) else np.zeros(3)
 
@@ -532,7 +541,12 @@ def _colors(src: DemoSource, frame: int) -> np.ndarray:
     return np.asarray(colors).reshape(-1, 3)
 
 
-def _record(tid, pix, pts, cols, T, ext, is_hand, image_size, colors, params) -> LabelledObject:
+def make_record(tid, pix, pts, cols, T, ext, is_hand, image_size, colors, params) -> LabelledObject:
+    """The record of one object in one frame, as the labels and the policies' observations hold it: its
+    (K,) row-major pixel indices ``pix`` with their camera-frame points ``pts`` and colours ``cols``, its
+    frame ``T`` and extents ``ext``; ``params.points`` farthest-point-sampled points (finite ones only) and a
+    ``params.crop_size`` square crop of the (W, H) ``image_size`` frame's ``colors`` (N, 3) around its
+    pixels."""
     ok = np.isfinite(pts).all(axis=1)
     pix, pts, cols = pix[ok], pts[ok].astype(np.float32), cols[ok]
     pick = farthest_point_sampling(np.ascontiguousarray(pts), params.points)

@@ -498,6 +498,17 @@ def load_test_scenes(
     return scenes, skipped
 
 
+def check_task(scenes: Sequence[EvalScene], task: str, what: str = "--scenes") -> None:
+    """Raises InputError unless every scene is of ``task`` (a model judged on another task's scenes would
+    be judged by the wrong rule)."""
+    other = [s.name for s in scenes if s.truth.task != task]
+    if other:
+        raise InputError(
+            f"{what}: {len(other)} of {len(scenes)} scenes are not of task {task!r} (first: {other[0]}, of "
+            f"{scenes[[s.name for s in scenes].index(other[0])].truth.task!r}); give test scenes of that task"
+        )
+
+
 def format_table(summary: dict[str, Any]) -> list[str]:
     """The summary as lines of text for the terminal."""
 

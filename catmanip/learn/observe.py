@@ -22,7 +22,7 @@ import numpy as np
 from catmanip.exceptions import InputError
 from catmanip.io.images import RGBDFrame
 from catmanip.labelling.hand import agent_grasp_frame, grasp_frame_with_axes
-from catmanip.labelling.labeller import MIN_RECORD_PIXELS, MIN_SEGMENT_PIXELS, _extents, _record
+from catmanip.labelling.labeller import MIN_RECORD_PIXELS, MIN_SEGMENT_PIXELS, frame_extents, make_record
 from catmanip.labelling.types import LabelledObject, LabellingParams
 from catmanip.perception import depth_to_cloud, fit_plane, pca_frame, segment_objects
 
@@ -114,7 +114,9 @@ def observe_scene_records(
         G = grasp_frame_with_axes(hand_pts, T[:3, :3])
     size = (width, height)
     records = [
-        _record(0, hand_pix, hand_pts, colors[hand_pix], G, _extents(hand_pts, G), True, size, colors, params)
+        make_record(
+            0, hand_pix, hand_pts, colors[hand_pix], G, frame_extents(hand_pts, G), True, size, colors, params
+        )
     ]
     pixels = [hand_pix]
     touching = set(np.unique(flat[hand_pix]).tolist())
@@ -127,7 +129,7 @@ def observe_scene_records(
         pca = pca_frame(p.astype(np.float32), up=plane.normal)
         Tobj = np.asarray(pca.T_camera_object, dtype=np.float64)
         records.append(
-            _record(
+            make_record(
                 len(records), pix, p, colors[pix], Tobj, np.asarray(pca.extents), False, size, colors, params
             )
         )
