@@ -128,7 +128,17 @@ def test_training_learns_the_target_and_is_reproducible(tmp_path) -> None:
     z = key[batch.label_pair][:, 2].numpy() * 0.1  # metres
     assert np.all(np.abs(z - 0.05) < 0.02)
     hist = res.history[1]
-    assert hist["val"][hist["best_epoch"] - 1] == min(hist["val"]) and hist["train"][-1] < hist["train"][0]
+    best = hist["best_epoch"] - 1  # early stopping keeps the best validation score, not the lowest loss
+    assert hist["val_score"][best] == min(hist["val_score"]) == hist["best_score"]
+    assert hist["best_val"] == hist["val"][best] and hist["train"][-1] < hist["train"][0]
+    from catmanip.learn.train import _validation
+
+    scenes = [step_tensors(s, TINY.points) for s in test]
+    loss, score = _validation(res.models[1], scenes, 1, 4)
+    with torch.no_grad():
+        full, parts = res.models[1].loss(batch)
+    assert loss == pytest.approx(float(full), rel=1e-5)
+    assert score == pytest.approx((10 - right) / 10 + parts["keypose"], rel=1e-5)  # wrong pairs + keypose
     # Checkpoint round trip, then damaged files.
     path = save_checkpoint(
         tmp_path / "m.pt",
@@ -379,3 +389,72 @@ def test_batches_mark_the_hand_as_a_grasps_tool() -> None:
         assert batch.key_tool_flip is not None and batch.key_tool_flip.shape == (4,)
         assert bool((batch.key_tool_flip == flag).all())
         assert batch.key_symmetry is not None and batch.key_symmetry.shape == (4,)
+
+
+def test_object_descriptors_hold_the_bounding_box_and_the_paper_s_size() -> None:
+    from catmanip.learn.networks import ObjectEncoder
+
+    paper = NetworkConfig(extents=False)
+    assert paper.descriptor_dim == 1024 + 512 + 12 == 1548  # the paper's Phi_{j->i}
+    assert NetworkConfig().descriptor_dim == 1554
+    assert NetworkConfig(use_shape=False).descriptor_dim == 1024 + 12  # image only: no shape, no box
+    torch.manual_seed(0)
+    config = NetworkConfig(points=16, k=4, widths=(8, 8), rgb_dim=16, shape_dim=8)
+    encoder = ObjectEncoder(config)
+    points = torch.randn(3, 16, 3)
+    out = encoder(points, torch.rand(3, 3, 64, 64))
+    assert out.shape == (3, config.object_dim) == (3, 16 + 8 + 6)
+    torch.testing.assert_close(out[:, -6:-3], points.amin(dim=1))  # lowest coordinates, then highest
+    torch.testing.assert_close(out[:, -3:], points.amax(dim=1))
+
+
+def test_step_two_is_learnt_on_the_scene_a_robot_decides_on() -> None:
+    from dataclasses import replace
+
+    from catmanip.learn.data import carried_step
+
+    @dataclass(frozen=True)
+    class Rec:
+        track_id: int
+        points: np.ndarray
+
+    whole = {tid: Rec(tid, np.full((4, 3), float(tid))) for tid in (0, 1, 2, 3)}  # 0: the hand
+    hidden = Rec(1, np.zeros((2, 3)))  # the tool, half hidden by the hand at the grasp frame
+    s1 = _Step("d", "paint", 1, (whole[0], whole[1], whole[2], whole[3]), 0, 0, 1, np.eye(4))
+    K = np.eye(4)
+    K[:3, 3] = [0.0, 0.0, 0.1]
+    hand2 = Rec(0, np.ones((3, 3)))
+    new = Rec(7, np.ones((5, 3)))  # seen only at the grasp frame
+    s2 = _Step("d", "paint", 2, (hidden, hand2, whole[2], new), 1, 0, 2, K)  # track 3 hidden at step 2
+    c = carried_step(s2, s1)
+    assert [o.track_id for o in c.objects] == [1, 0, 2, 7, 3]  # indices kept, the unseen one added
+    assert c.objects[0] is whole[1] and c.objects[1] is hand2 and c.objects[3] is new
+    assert (c.hand, c.tool, c.target) == (1, 0, 2) and c.T_target_tool is K
+    with pytest.raises(InputError, match="its step 1"):
+        carried_step(s2, replace(s1, demo="other"))
+
+
+def test_the_extent_path_extrapolates_a_position_linear_in_a_size() -> None:
+    from catmanip.learn.networks import EXTENT_DIM, KeyposeHead
+
+    config = NetworkConfig(rgb_dim=8, shape_dim=8)
+    torch.manual_seed(0)
+    head = KeyposeHead(config, hand_tool=True)
+    assert head.extent_path is not None and head.extent_path.in_features == EXTENT_DIM
+    assert not head.extent_path.weight.detach().any()  # starts as the paper's head
+    two = KeyposeHead(config, hand_tool=False)
+    assert two.extent_path is not None and two.extent_path.in_features == 2 * EXTENT_DIM
+    assert KeyposeHead(NetworkConfig(extent_path=False)).extent_path is None
+    d = config.descriptor_dim
+    tool = torch.randn(3, d)
+    target = torch.randn(3, d)
+    top = config.object_dim - 1  # the target's highest z, the last number of its box
+    target[:, top] = torch.tensor([0.5, 1.0, 3.0])  # a top far above any seen in training
+    with torch.no_grad():
+        before = head(tool, target)
+    with torch.no_grad():
+        head.extent_path.weight[2, 5] = 1.0  # z follows the target's top
+        after = head(tool, target)
+    torch.testing.assert_close(after[:, 2] - before[:, 2], target[:, top])  # exactly, however high
+    torch.testing.assert_close(after[:, :2], before[:, :2])
+    torch.testing.assert_close(after[:, 3:], before[:, 3:])

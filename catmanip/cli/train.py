@@ -37,7 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--widths", default=None, help="the DGCNN's EdgeConv widths, comma-separated (32,32,64,128)"
     )
-    p.add_argument("--patience", type=int, default=None, help="epochs without a better validation loss (15)")
+    p.add_argument("--patience", type=int, default=None, help="epochs without a better validation score (15)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -166,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
         h = result.history[step]
         print(
             f"step {step}: {h['train_scenes']} training and {h['val_scenes']} validation scenes, best epoch "
-            f"{h['best_epoch']} of {len(h['train'])}, validation loss {h['best_val']:.4f}"
+            f"{h['best_epoch']} of {len(h['train'])}, validation loss {h['best_val']:.4f}, score {h['best_score']:.4f}"
         )
     print(f"{args.method} on {task}: {len(demos)} demos, trained in {seconds:.1f} s; wrote {args.out}")
     sys.stdout.flush()

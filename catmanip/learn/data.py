@@ -338,6 +338,30 @@ def record_tensors(
     )
 
 
+def carried_step(step2: Any, step1: Any) -> Any:
+    """A labelled step 2 as a robot decides it (:func:`catmanip.learn.observe.carried_scene`): every object
+    but the hand as recorded in the same demo's step 1 (the first frame, where nothing has moved and the
+    hand hides nothing yet), the hand as recorded in step 2. Objects step 1 did not see keep their step-2
+    record; objects step 1 saw and step 2 did not are added after the others. The keypose is between the
+    tracks' frames, which are the same in both records, so it holds unchanged.
+
+    The labeller records step 2 at the grasp frame, where the hand covers part of the tool (a brush's
+    handle, a box's top): its visible footprint, and with it its learning frame, moves by centimetres from
+    demo to demo, and a robot deciding step 2 sees the tool whole, as it saw it before the grasp.
+    """
+    if step2.step != 2 or step1.step != 1 or step1.demo != step2.demo:
+        raise InputError(f"carried_step: expected demo {step2.demo!r}'s step 2 and its step 1")
+
+    def track(o: Any) -> Any:
+        return getattr(o, "track_id", None)
+
+    first = {track(o): o for k, o in enumerate(step1.objects) if k != step1.hand and track(o) is not None}
+    objects = [o if k == step2.hand else first.get(track(o), o) for k, o in enumerate(step2.objects)]
+    seen = {track(o) for o in step2.objects}
+    objects += [o for tid, o in first.items() if tid not in seen]
+    return replace(step2, objects=tuple(objects))
+
+
 def step_tensors(step: Any, num_points: int) -> SceneTensors:
     """The tensors of a labelled step (:class:`catmanip.labelling.LabelledStep`)."""
     return record_tensors(

@@ -34,14 +34,15 @@ def scene_log_softmax(logits: Tensor, scene: Tensor, num_scenes: int) -> Tensor:
 
 
 class StepModel(nn.Module):
-    """The proposed method for one step: pair scores and keyposes of a :class:`~catmanip.learn.data.Batch`."""
+    """The proposed method for one step: pair scores and keyposes of a :class:`~catmanip.learn.data.Batch`
+    (in step 1 the tool is the hand)."""
 
-    def __init__(self, config: NetworkConfig) -> None:
+    def __init__(self, config: NetworkConfig, step: int = 2) -> None:
         super().__init__()
         self.config = config
         self.encoder = ObjectEncoder(config)
         self.scorer = PairScorer(config)
-        self.keypose = KeyposeHead(config)
+        self.keypose = KeyposeHead(config, hand_tool=step == 1)
 
     def features(self, batch: Batch) -> Tensor:
         """(M, F) every object's features, once."""

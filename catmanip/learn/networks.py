@@ -5,7 +5,9 @@
   Fast-RCNN features, which need pretrained weights that cannot be downloaded here), ``rgb_dim`` features
   (1024 by default, as the paper's).
 - :class:`ObjectEncoder`: an object's descriptor ``[Phi_I(I), Phi_P(P)]``, the RGB features and the
-  :class:`~catmanip.learn.dgcnn.DGCNN` shape features (512), computed once per object of a scene.
+  :class:`~catmanip.learn.dgcnn.DGCNN` shape features (512), computed once per object of a scene; with
+  ``extents`` (the default), ``Phi_P`` also holds the six numbers of the points' bounding box in the
+  object's learning frame (a deviation from the paper: see :class:`NetworkConfig`).
 - :func:`pair_transform`: ``T_{j->i}``, object j's frame in object i's, as 12 numbers (the rotation's nine,
   row by row, then the translation).
 - :class:`PairTrunk`: the shared trunk of both policies: separate fully connected encoders (256, 128) of the
@@ -27,6 +29,9 @@ from torch import Tensor, nn
 
 from catmanip.learn.dgcnn import DGCNN
 
+#: Numbers of an object's bounding box in its learning frame (see ``NetworkConfig.extents``).
+EXTENT_DIM = 6
+
 
 @dataclass(frozen=True)
 class NetworkConfig:
@@ -43,6 +48,17 @@ class NetworkConfig:
         encoder: Widths of the descriptor encoders (paper: 256, 128).
         hidden: Hidden layer after the concatenation (paper: 128).
         keypose_hidden: The keypose head's layer (paper: 64).
+        use_shape, use_rgb: Which features an object has (the image-only baseline: no shape).
+        extents: The shape features end with the object's bounding box in its learning frame (lowest and
+            highest coordinate along x, y, z; 6 numbers). Not in the paper: a keypose's position is mostly
+            sizes (a bottle grasped at half its body's height, a box placed on a top as high as the box), and
+            a max-pooled descriptor learns a size only slowly from some 70 demos (measured: paint's step-2
+            keypose fitted its own training demos to 4 cm without them).
+        extent_path: With ``extents``, the keypose's position also gets a linear term of the target's
+            bounding box (and in step 2 the tool's; in step 1 the tool is the hand, whose box is a human
+            hand's in the demos and a gripper's on the robot). The test split's objects are larger than any
+            in training (novel sizes by design); a position that is linear in a size (a box's grasp 1.5 cm
+            below its top) is then extrapolated by that term exactly, where the ReLU layers flatten out.
     """
 
     points: int = 128
@@ -56,11 +72,19 @@ class NetworkConfig:
     keypose_hidden: int = 64
     use_shape: bool = True
     use_rgb: bool = True
+    extents: bool = True
+    extent_path: bool = True
+
+    @property
+    def object_dim(self) -> int:
+        """Size of an object's descriptor ``[Phi_I, Phi_P]``."""
+        shape = self.shape_dim + (EXTENT_DIM if self.extents else 0) if self.use_shape else 0
+        return (self.rgb_dim if self.use_rgb else 0) + shape
 
     @property
     def descriptor_dim(self) -> int:
-        """Size of a pair descriptor ``Phi_{j->i}`` (1548 with the paper's sizes)."""
-        return (self.rgb_dim if self.use_rgb else 0) + (self.shape_dim if self.use_shape else 0) + 12
+        """Size of a pair descriptor ``Phi_{j->i}`` (1548 with the paper's sizes, 1554 with the extents)."""
+        return self.object_dim + 12
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -71,6 +95,8 @@ class NetworkConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> NetworkConfig:
         d = dict(d)
+        d.setdefault("extents", False)  # written before the extents were
+        d.setdefault("extent_path", False)
         d["widths"] = tuple(d["widths"])
         d["encoder"] = tuple(d["encoder"])
         return cls(**d)
@@ -110,6 +136,8 @@ class ObjectEncoder(nn.Module):
             parts.append(self.rgb(crops))
         if self.shape is not None:
             parts.append(self.shape(points))
+            if self.config.extents:
+                parts += [points.amin(dim=1), points.amax(dim=1)]
         return torch.cat(parts, dim=-1)
 
 
@@ -166,16 +194,30 @@ class PairScorer(nn.Module):
 
 class KeyposeHead(nn.Module):
     """The intermediate policy: the trunk, a 64-unit layer, then (P, 7): the tool's position in the target's
-    frame (metres) and a unit quaternion (w, x, y, z) of its rotation."""
+    frame (metres) and a unit quaternion (w, x, y, z) of its rotation; with ``config.extent_path``, plus a
+    linear term of the bounding boxes (the target's, and the tool's unless ``hand_tool``) on the position,
+    zero at the start."""
 
-    def __init__(self, config: NetworkConfig) -> None:
+    def __init__(self, config: NetworkConfig, *, hand_tool: bool = False) -> None:
         super().__init__()
         self.trunk = PairTrunk(config)
         self.hidden = _mlp([config.hidden, config.keypose_hidden])
         self.out = nn.Linear(config.keypose_hidden, 7)
+        self.extent_path: nn.Linear | None = None
+        self.hand_tool = hand_tool
+        if config.use_shape and config.extents and config.extent_path:
+            self._box = slice(config.object_dim - EXTENT_DIM, config.object_dim)
+            self.extent_path = nn.Linear(EXTENT_DIM * (1 if hand_tool else 2), 3, bias=False)
+            nn.init.zeros_(self.extent_path.weight)
 
     def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
-        return unit_keypose(self.out(self.hidden(self.trunk(tool_desc, target_desc))))
+        y = self.out(self.hidden(self.trunk(tool_desc, target_desc)))
+        if self.extent_path is not None:
+            boxes = target_desc[:, self._box]
+            if not self.hand_tool:
+                boxes = torch.cat([boxes, tool_desc[:, self._box]], dim=-1)
+            y = torch.cat([y[:, :3] + self.extent_path(boxes), y[:, 3:]], dim=-1)
+        return unit_keypose(y)
 
 
 def unit_keypose(y: Tensor) -> Tensor:

@@ -5,7 +5,8 @@ One :class:`~catmanip.learn.model.StepModel` per step of the task (step 1: the h
 step 2: the grasped object and its target), each trained on its step's records with Adam (the paper's
 learning rate 1e-4, 10 scenes a batch, up to 100 epochs; all of it in :class:`TrainConfig`). A share of the
 training demos is held out (whole demos, by a seeded draw) to stop early: the weights kept are those of the
-epoch with the lowest validation loss, and training stops after ``patience`` epochs without a better one.
+epoch with the best validation score (the share of wrong pairs plus the keypose loss), and training stops
+after ``patience`` epochs without a better one.
 The same seed gives the same weights on the CPU.
 
 A checkpoint (``torch.save`` of plain containers, read back with ``torch.load(weights_only=True)``) holds
@@ -27,7 +28,15 @@ import torch
 
 from catmanip.exceptions import CheckpointError, InputError
 from catmanip.learn.baselines import PoolingBaseline
-from catmanip.learn.data import SceneTensors, candidate_pairs, lifted, make_batch, recoloured, step_tensors
+from catmanip.learn.data import (
+    SceneTensors,
+    candidate_pairs,
+    carried_step,
+    lifted,
+    make_batch,
+    recoloured,
+    step_tensors,
+)
 from catmanip.learn.model import StepModel
 from catmanip.learn.networks import NetworkConfig
 
@@ -41,14 +50,14 @@ CHECKPOINT_VERSION = 2
 METHODS = ("proposed", "image_only", "avgpool", "maxpool", "attention")
 
 
-def make_model(method: str, network: NetworkConfig) -> StepModel | PoolingBaseline:
-    """A fresh step model of ``method`` (for ``image_only`` the network's shape features are off)."""
+def make_model(method: str, network: NetworkConfig, step: int = 2) -> StepModel | PoolingBaseline:
+    """A fresh model of ``method`` for ``step`` (for ``image_only`` the network's shape features are off)."""
     if method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if method == "image_only":
-        return StepModel(replace(network, use_shape=False))
+        return StepModel(replace(network, use_shape=False), step)
     if method == "proposed":
-        return StepModel(network)
+        return StepModel(network, step)
     return PoolingBaseline(network, method)
 
 
@@ -63,7 +72,7 @@ class TrainConfig:
         seed: Seed of the initial weights, the held-out draw and the batch order.
         val_fraction: Share of the training demos held out for early stopping (at least one demo when
             there are two or more).
-        patience: Epochs without a better validation loss before stopping.
+        patience: Epochs without a better validation score (wrong pairs plus keypose loss) before stopping.
         threads: torch threads (0: leave torch's default).
         lift: Step 2's augmentation: in every batch the tool and the hand of each scene are raised by a
             seeded draw in [0, lift] metres along the plane normal (the labelled step-2 scene is the grasp,
@@ -71,6 +80,8 @@ class TrainConfig:
             scenes). 0: off.
         recolour: Hue-rotate every object's crop by a seeded random angle in every batch (the test objects'
             colours are not the training objects'; hue must not be what identifies an object).
+        carried: Learn step 2 on the carried scene (:func:`catmanip.learn.data.carried_step`: the objects
+            as step 1 saw them, the hand as step 2 did), as a robot decides it.
     """
 
     epochs: int = 100
@@ -82,6 +93,7 @@ class TrainConfig:
     threads: int = 0
     lift: float = 0.12
     recolour: bool = True
+    carried: bool = True
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_scenes < 1 or not self.lr > 0 or self.patience < 1:
@@ -130,16 +142,30 @@ def select_demos(steps: Sequence[Any], count: int | None, seed: int) -> list[Any
     return [s for s in steps if s.demo in keep]
 
 
-def _epoch_loss(model: Any, scenes: list[SceneTensors], step: int, batch: int) -> float:
+def _validation(model: Any, scenes: list[SceneTensors], step: int, batch: int) -> tuple[float, float]:
+    """``(loss, score)`` over held-out scenes: the training loss, and what early stopping watches, the share
+    of scenes whose best-scored pair is not the labelled one plus the keypose loss. The likelihood of the
+    labelled pair is left out of the score: where the label is a coin toss (which of two bottles a
+    demonstrator took), it keeps falling on the training demos and rising on the held-out ones while the
+    choices and the keyposes still improve (measured on pour: the validation loss was lowest at epoch 10 of
+    100, the grasps 2 cm off)."""
     model.eval()
-    total, n = 0.0, 0
+    loss_sum = key_sum = wrong = 0.0
+    n = 0
     with torch.no_grad():
         for k in range(0, len(scenes), batch):
             chunk = scenes[k : k + batch]
-            loss, _ = model.loss(make_batch(chunk, step))
-            total += float(loss) * len(chunk)
+            b = make_batch(chunk, step)
+            loss, parts = model.loss(b)
+            logp, _ = model(b)
+            for i in range(len(chunk)):
+                sel = (b.pair_scene == i).nonzero().squeeze(-1)
+                wrong += float(int(sel[int(torch.argmax(logp[sel]))]) != int(b.label_pair[i]))
+            loss_sum += float(loss) * len(chunk)
+            key_sum += parts["keypose"] * len(chunk)
             n += len(chunk)
-    return total / max(n, 1)
+    n = max(n, 1)
+    return loss_sum / n, (wrong + key_sum) / n
 
 
 def train(
@@ -174,10 +200,13 @@ def train(
     make_model(method, network)  # an unknown method fails before any work
     train_demos, _ = split_demos([s.demo for s in steps], config.val_fraction, config.seed)
     result = TrainResult(models={}, method=method)
+    firsts = {s.demo: s for s in steps if s.step == 1}
     for step in (1, 2):
         mine = [s for s in steps if s.step == step]
         if not mine:
             raise InputError(f"train: no labelled step {step}")
+        if step == 2 and config.carried:
+            mine = [carried_step(s, firsts[s.demo]) if s.demo in firsts else s for s in mine]
         tr: list[SceneTensors] = []
         va: list[SceneTensors] = []
         for s in mine:
@@ -189,11 +218,11 @@ def train(
                 )
             (tr if s.demo in train_demos else va).append(scene)
         torch.manual_seed(config.seed + step)
-        model = make_model(method, network)
+        model = make_model(method, network, step)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
         gen = torch.Generator().manual_seed(config.seed * 1000 + step)
         best, best_state, best_epoch, since = math.inf, None, 0, 0
-        curve: dict[str, list[float]] = {"train": [], "val": []}
+        curve: dict[str, list[float]] = {"train": [], "val": [], "val_score": []}
         for epoch in range(1, config.epochs + 1):
             model.train()
             order = torch.randperm(len(tr), generator=gen).tolist()
@@ -214,13 +243,16 @@ def train(
                 opt.step()
                 total += float(loss.detach()) * len(chunk)
             train_loss = total / len(tr)
-            val_loss = _epoch_loss(model, va, step, config.batch_scenes) if va else train_loss
+            val_loss, score = (
+                _validation(model, va, step, config.batch_scenes) if va else (train_loss, train_loss)
+            )
             curve["train"].append(train_loss)
             curve["val"].append(val_loss)
+            curve["val_score"].append(score)
             if progress is not None:
                 progress(f"step {step}", epoch, config.epochs, {"train": train_loss, "val": val_loss})
-            if val_loss < best:
-                best, best_epoch, since = val_loss, epoch, 0
+            if score < best:
+                best, best_epoch, since = score, epoch, 0
                 best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
             else:
                 since += 1
@@ -233,7 +265,8 @@ def train(
         result.history[step] = {
             **curve,
             "best_epoch": best_epoch,
-            "best_val": best,
+            "best_val": curve["val"][best_epoch - 1],
+            "best_score": best,
             "train_scenes": len(tr),
             "val_scenes": len(va),
         }
@@ -319,7 +352,7 @@ def load_checkpoint(path: str | os.PathLike[str], *, method: str | None = None) 
         network = NetworkConfig.from_dict(blob["network"])
         models = {}
         for step in (1, 2):
-            m = make_model(str(blob.get("method")), network)
+            m = make_model(str(blob.get("method")), network, step)
             m.load_state_dict(blob["state"][str(step)])
             m.eval()
             models[step] = m
