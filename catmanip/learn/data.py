@@ -45,20 +45,83 @@ ROUND_RATIO = 1.25
 NO_SYMMETRY, QUARTER_TURNS, ANY_TURN = 0, 4, -1
 
 
-#: A point whose third-nearest neighbour is farther than this many times the median such distance is a
-#: stray (a flying pixel at a depth edge, a speck of the table): the footprint leaves it out. A farthest-point
-#: sample takes strays first, and one of them turns a box's outline round or moves its lowest point.
-STRAY_FACTOR = 3.0
+#: An object's footprint is that of its largest connected part: points linked when nearer than this many
+#: times the median distance to a point's third-nearest neighbour. A segment can carry a streak of
+#: something else (seen here: a strip of pixels 2-6 cm behind a bottle, part of its segment), and a
+#: farthest-point sample takes such strays first; one of them turns a box's outline round, moves a bottle's
+#: axis by 2 cm or its lowest point.
+LINK_FACTOR = 2.5
+#: Points of a record the learning frame is computed from (the first of its farthest-point order; the
+#: networks may read fewer).
+FRAME_POINTS = 256
 
 
-def _without_strays(points: np.ndarray) -> np.ndarray:
+def _main_part(points: np.ndarray) -> np.ndarray:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
     p = np.asarray(points, dtype=np.float64)
     if len(p) < 8:
         return p
-    d2 = ((p[:, None, :] - p[None, :, :]) ** 2).sum(-1)
-    third = np.sqrt(np.partition(d2, 3, axis=1)[:, 3])
-    keep = third <= STRAY_FACTOR * float(np.median(third))
+    tree = cKDTree(p)
+    d, _ = tree.query(p, k=4)
+    link = LINK_FACTOR * float(np.median(d[:, 3]))
+    pairs = tree.query_pairs(link, output_type="ndarray")
+    n = len(p)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    keep = labels == int(np.argmax(np.bincount(labels)))
     return p[keep] if keep.sum() >= 8 else p
+
+
+#: The part of a round object's height whose points are taken for its side: above the foot (a rounded
+#: base), below the top (a bottle's shoulder and neck, a cup's rim and inside).
+SIDE_BAND = (0.1, 0.6)
+
+
+#: A round side's circle: RANSAC over this many triples of points (seeded: the same points give the same
+#: frame), a point on the circle when within this distance of it (metres).
+CIRCLE_TRIES, CIRCLE_INLIER = 64, 0.003
+
+
+def _circle(p: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Least-squares circle (centre, radius) through (N, 2) points, or None."""
+    A = np.column_stack([p, np.ones(len(p))])
+    sol, *_ = np.linalg.lstsq(A, (p**2).sum(axis=1), rcond=None)
+    c = sol[:2] / 2.0
+    r2 = float(sol[2] + c @ c)
+    return (c, float(np.sqrt(r2))) if r2 > 0 else None
+
+
+def _round_centre(xy: np.ndarray, heights: np.ndarray) -> tuple[float, float]:
+    """The axis of a round footprint: the circle through most points of the object's side
+    (:data:`SIDE_BAND` of its height), which lie on its full circle however little of it the camera sees,
+    found by RANSAC and refitted on its inliers; the smallest enclosing circle of the footprint where there
+    are too few side points or no plausible circle. (The enclosing circle of an arc seen from one side is
+    off the axis by up to 2 cm: the silhouette's edge pixels, part object part background, trail behind it
+    and stay connected to it.)"""
+    (cu, cv), r_enc = cv2.minEnclosingCircle(xy)
+    lo, hi = float(heights.min()), float(heights.max())
+    band = (heights > lo + SIDE_BAND[0] * (hi - lo)) & (heights < lo + SIDE_BAND[1] * (hi - lo))
+    p = np.asarray(xy, dtype=np.float64)[band]
+    if len(p) < 12:
+        return float(cu), float(cv)
+    rng = np.random.default_rng(0)
+    best: np.ndarray | None = None
+    for _ in range(CIRCLE_TRIES):
+        fit = _circle(p[rng.choice(len(p), 3, replace=False)])
+        if fit is None or not 0.3 * r_enc <= fit[1] <= 1.5 * r_enc:
+            continue
+        inliers = np.abs(np.linalg.norm(p - fit[0], axis=1) - fit[1]) < CIRCLE_INLIER
+        if best is None or inliers.sum() > best.sum():
+            best = inliers
+    if best is None or best.sum() < 8:
+        return float(cu), float(cv)
+    fit = _circle(p[best])
+    if fit is None or not 0.3 * r_enc <= fit[1] <= 1.5 * r_enc:
+        return float(cu), float(cv)
+    return float(fit[0][0]), float(fit[0][1])
 
 
 def _footprint_2d(points: np.ndarray, origin: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -96,9 +159,10 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     n = n / np.linalg.norm(n)
     R = np.asarray(T, dtype=np.float64)[:3, :3]
     origin = np.asarray(T, dtype=np.float64)[:3, 3]
-    points = _without_strays(points)
+    points = _main_part(points)
     q = points - origin
-    lowest = float(np.min(q @ n))
+    q_up = q @ n
+    lowest = float(np.min(q_up))
     q = q - np.outer(q @ n, n)
     w, V = np.linalg.eigh(q.T @ q / max(len(q), 1))
     e1 = V[:, 2]
@@ -118,8 +182,8 @@ def learning_frame(points: np.ndarray, T: np.ndarray, up: np.ndarray | None) -> 
     if fill < SQUARE_FILL:  # curved: a bottle's or a cup's visible half is an arc, not a major axis
         symmetry = ANY_TURN
         e1 = toward
-        (cu, cv), _ = cv2.minEnclosingCircle(xy)
-        centre = origin + float(cu) * toward + float(cv) * side
+        cu, cv = _round_centre(xy, q_up)
+        centre = origin + cu * toward + cv * side
     elif ratio2 < ROUND_RATIO**2:  # a square box
         symmetry = QUARTER_TURNS
         a = np.radians(angle)
@@ -264,14 +328,15 @@ def scene_tensors(
                 f"{what}: object {k}: expected at least {num_points} (N, 3) points, got shape {p.shape}; "
                 "label the demos with at least as many points per object as the network takes"
             )
-        p = p[:num_points].astype(np.float64)
-        if not np.all(np.isfinite(p)):
+        frame_points = p[: max(num_points, FRAME_POINTS)].astype(np.float64)
+        p = frame_points[:num_points]
+        if not np.all(np.isfinite(frame_points)):
             raise InputError(f"{what}: object {k}: its points hold NaN or infinite values")
         T = np.asarray(T, dtype=np.float64)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise InputError(f"{what}: object {k}: expected a finite (4, 4) frame, got shape {T.shape}")
         if k != hand:
-            offsets[k], symmetry[k] = learning_frame(p, T, up)
+            offsets[k], symmetry[k] = learning_frame(frame_points, T, up)
             T = T @ offsets[k]
         local[k] = ((p - T[:3, 3]) @ T[:3, :3]) / POINT_SCALE
         fr[k] = T
