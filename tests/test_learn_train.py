@@ -458,3 +458,38 @@ def test_the_extent_path_extrapolates_a_position_linear_in_a_size() -> None:
     torch.testing.assert_close(after[:, 2] - before[:, 2], target[:, top])  # exactly, however high
     torch.testing.assert_close(after[:, :2], before[:, :2])
     torch.testing.assert_close(after[:, 3:], before[:, 3:])
+
+
+def test_the_extent_path_starts_at_the_size_trend_of_the_labels() -> None:
+    """Known answer: keyposes 3 cm above the target's top, for targets of many heights (and one mislabelled
+    scene): the path starts with weight 1 on the top's height and none elsewhere."""
+    from catmanip.learn.data import SceneTensors
+    from catmanip.learn.train import _fit_extent_path, make_model
+
+    rng = np.random.default_rng(4)
+    scenes = []
+    for k in range(60):
+        pts = rng.uniform(-1.0, 1.0, (3, 32, 3)).astype(np.float32)
+        pts[:, :, 2] = np.abs(pts[:, :, 2]) * rng.uniform(0.3, 0.7, (3, 1))  # from the lowest point up
+        pts[:, 0, 2] = 0.0
+        top = float(pts[2, :, 2].max())
+        key = np.array([0.1, -0.2, top + 0.3 + (2.0 if k == 7 else 0.0), 1.0, 0.0, 0.0, 0.0], np.float32)
+        scenes.append(
+            SceneTensors(
+                points=torch.from_numpy(pts),
+                crops=torch.zeros(3, 3, 8, 8),
+                frames=torch.eye(4).repeat(3, 1, 1),
+                hand=0,
+                tool=0,
+                target=2,
+                keypose=torch.from_numpy(key),
+                symmetry=np.zeros(3, np.int64),
+            )
+        )
+    model = make_model("proposed", NetworkConfig(points=32, k=4, widths=(8, 8)), 1)
+    _fit_extent_path(model, scenes, 1)
+    W = model.keypose.extent_path.weight.detach().numpy()
+    assert W.shape == (3, 6)
+    assert W[2, 5] == pytest.approx(1.0, abs=0.02)  # the height follows the top, the outlier left out
+    assert np.abs(np.delete(W[2], 5)).max() < 0.02 and np.abs(W[:2]).max() < 0.02
+    assert W[2, 2] == 0.0  # the lowest point does not vary: left out

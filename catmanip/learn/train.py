@@ -168,6 +168,60 @@ def _validation(model: Any, scenes: list[SceneTensors], step: int, batch: int) -
     return loss_sum / n, (wrong + key_sum) / n
 
 
+#: The extent path's start: sizes that spread less than this over the training scenes (in the networks'
+#: units, 0.1 m: 2 mm) are left out, and the ridge on the standardised sizes.
+MIN_EXTENT_SPREAD, EXTENT_RIDGE = 0.02, 0.01
+
+
+def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
+    """Starts the keypose head's linear path from the bounding boxes (``NetworkConfig.extent_path``) at the
+    least-squares fit of the labelled positions on the boxes (ridge, an intercept the network keeps to
+    itself), so that the position's trend with size is linear from the first step and the layers learn
+    what is left: fitted on sizes seen, a ReLU network levels off beyond them, and the test objects are
+    larger. Refitted twice without the scenes more than three robust deviations (at least 5 mm) off.
+    Heights are fitted on every scene, horizontal positions on scenes whose target has no
+    symmetry about the vertical (for the others they are defined only up to a turn)."""
+    head: Any = getattr(model, "keypose", None)
+    path = getattr(head, "extent_path", None)
+    if path is None or not scenes:
+        return
+    rows, keys, free = [], [], []
+    for sc in scenes:
+        boxes = [sc.points[sc.target].amin(0), sc.points[sc.target].amax(0)]
+        if not head.hand_tool:
+            boxes += [sc.points[sc.tool].amin(0), sc.points[sc.tool].amax(0)]
+        rows.append(torch.cat(boxes))
+        assert sc.keypose is not None
+        keys.append(sc.keypose[:3])
+        free.append(sc.symmetry is not None and int(sc.symmetry[sc.target]) != 0)
+    X = torch.stack(rows).double()
+    Y = torch.stack(keys).double()
+    # standardised, so that the ridge weighs every size alike; a coordinate that hardly varies (the lowest
+    # point, the frame's origin) is left out: its weight would fit noise and blow up beyond the range seen
+    mean, scale = X.mean(0), X.std(0)
+    varies = scale >= MIN_EXTENT_SPREAD
+    Z = ((X - mean) / scale.clamp_min(1e-9)) * varies
+    X1 = torch.cat([Z, torch.ones(len(X), 1, dtype=X.dtype)], dim=1)
+    ridge = EXTENT_RIDGE * torch.eye(X1.shape[1], dtype=X.dtype)
+    ridge[-1, -1] = 0.0
+    W = torch.zeros(X.shape[1], 3, dtype=X.dtype)
+    fixed = ~torch.tensor(free)
+    for c in range(3):
+        sel = torch.ones(len(X), dtype=torch.bool) if c == 2 else fixed.clone()
+        for _ in range(3):  # refitted without the outliers (a mislabelled demo is centimetres off)
+            if int(sel.sum()) <= 3 * X1.shape[1]:  # too few scenes to fit it: left at zero
+                break
+            A = X1[sel]
+            w = torch.linalg.solve(A.T @ A + ridge * len(A), A.T @ Y[sel, c])
+            W[:, c] = w[:-1]
+            r = Y[:, c] - X1 @ w
+            mad = float((r[sel] - r[sel].median()).abs().median())
+            sel = sel & ((r - r[sel].median()).abs() <= max(3.0 * 1.4826 * mad, 0.05))
+    W = W * varies[:, None] / scale.clamp_min(1e-9)[:, None]
+    with torch.no_grad():
+        path.weight.copy_(W.T.to(path.weight.dtype))
+
+
 def train(
     steps: Sequence[Any],
     network: NetworkConfig | None = None,
@@ -219,6 +273,7 @@ def train(
             (tr if s.demo in train_demos else va).append(scene)
         torch.manual_seed(config.seed + step)
         model = make_model(method, network, step)
+        _fit_extent_path(model, tr, step)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
         gen = torch.Generator().manual_seed(config.seed * 1000 + step)
         best, best_state, best_epoch, since = math.inf, None, 0, 0
