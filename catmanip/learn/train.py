@@ -196,6 +196,8 @@ def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
         free.append(sc.symmetry is not None and int(sc.symmetry[sc.target]) != 0)
     X = torch.stack(rows).double()
     Y = torch.stack(keys).double()
+    if len(X) <= 3 * (X.shape[1] + 1):  # too few scenes to fit anything: the path starts at zero
+        return
     # standardised, so that the ridge weighs every size alike; a coordinate that hardly varies (the lowest
     # point, the frame's origin) is left out: its weight would fit noise and blow up beyond the range seen
     mean, scale = X.mean(0), X.std(0)
