@@ -94,6 +94,20 @@ def _circle(p: np.ndarray) -> tuple[np.ndarray, float] | None:
     return (c, float(np.sqrt(r2))) if r2 > 0 else None
 
 
+def _circumcircles(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (T, 2) and radii (T,) of the circles through (T, 3, 2) point triples (inf for collinear)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    d = 2.0 * (a[:, 0] * (b[:, 1] - c[:, 1]) + b[:, 0] * (c[:, 1] - a[:, 1]) + c[:, 0] * (a[:, 1] - b[:, 1]))
+    sa, sb, sc = (a**2).sum(1), (b**2).sum(1), (c**2).sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = (sa * (b[:, 1] - c[:, 1]) + sb * (c[:, 1] - a[:, 1]) + sc * (a[:, 1] - b[:, 1])) / d
+        uy = (sa * (c[:, 0] - b[:, 0]) + sb * (a[:, 0] - c[:, 0]) + sc * (b[:, 0] - a[:, 0])) / d
+    centres = np.column_stack([ux, uy])
+    radii = np.linalg.norm(a - centres, axis=1)
+    radii[~np.isfinite(radii) | (np.abs(d) < 1e-15)] = np.inf
+    return centres, radii
+
+
 def _round_centre(xy: np.ndarray, heights: np.ndarray) -> tuple[float, float]:
     """The axis of a round footprint: the circle through most points of the object's side
     (:data:`SIDE_BAND` of its height), which lie on its full circle however little of it the camera sees,
@@ -108,14 +122,14 @@ def _round_centre(xy: np.ndarray, heights: np.ndarray) -> tuple[float, float]:
     if len(p) < 12:
         return float(cu), float(cv)
     rng = np.random.default_rng(0)
+    tri = p[np.stack([rng.choice(len(p), 3, replace=False) for _ in range(CIRCLE_TRIES)])]  # (T, 3, 2)
+    centres, radii = _circumcircles(tri)
+    ok = np.isfinite(radii) & (radii >= 0.3 * r_enc) & (radii <= 1.5 * r_enc)
     best: np.ndarray | None = None
-    for _ in range(CIRCLE_TRIES):
-        fit = _circle(p[rng.choice(len(p), 3, replace=False)])
-        if fit is None or not 0.3 * r_enc <= fit[1] <= 1.5 * r_enc:
-            continue
-        inliers = np.abs(np.linalg.norm(p - fit[0], axis=1) - fit[1]) < CIRCLE_INLIER
-        if best is None or inliers.sum() > best.sum():
-            best = inliers
+    if ok.any():
+        dist = np.linalg.norm(p[None, :, :] - centres[ok][:, None, :], axis=2)  # (T', N)
+        inliers = np.abs(dist - radii[ok][:, None]) < CIRCLE_INLIER
+        best = inliers[int(np.argmax(inliers.sum(axis=1)))]  # the first of the most supported
     if best is None or best.sum() < 8:
         return float(cu), float(cv)
     fit = _circle(p[best])
