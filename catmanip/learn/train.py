@@ -171,6 +171,8 @@ def _validation(model: Any, scenes: list[SceneTensors], step: int, batch: int) -
 #: The extent path's start: sizes that spread less than this over the training scenes (in the networks'
 #: units, 0.1 m: 2 mm) are left out, and the ridge on the standardised sizes.
 MIN_EXTENT_SPREAD, EXTENT_RIDGE = 0.02, 0.01
+#: Where the target's top (its box's highest z) is among the boxes of a pair.
+TARGET_TOP = 5
 
 
 def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
@@ -179,7 +181,10 @@ def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
     itself), so that the position's trend with size is linear from the first step and the layers learn
     what is left: fitted on sizes seen, a ReLU network levels off beyond them, and the test objects are
     larger. Refitted twice without the scenes more than three robust deviations (at least 5 mm) off.
-    Heights are fitted on every scene, horizontal positions on scenes whose target has no
+    In step 2 the height starts at the target's top plus that fit of the rest: what step 2 does is put
+    the tool on or above the target, and the demos' targets vary too little in height for a fit to find
+    that slope under the labels' noise (on paint it found 0.3; the taller test boxes then had the brush's
+    tip 3 cm into them). Heights are fitted on every scene, horizontal positions on scenes whose target has no
     symmetry about the vertical (for the others they are defined only up to a turn)."""
     head: Any = getattr(model, "keypose", None)
     path = getattr(head, "extent_path", None)
@@ -207,19 +212,27 @@ def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
     ridge = EXTENT_RIDGE * torch.eye(X1.shape[1], dtype=X.dtype)
     ridge[-1, -1] = 0.0
     W = torch.zeros(X.shape[1], 3, dtype=X.dtype)
+    if not head.hand_tool:  # step 2 puts the tool on or above its target: heights start at its top
+        Y = Y.clone()
+        Y[:, 2] -= X[:, TARGET_TOP]
     fixed = ~torch.tensor(free)
     for c in range(3):
         sel = torch.ones(len(X), dtype=torch.bool) if c == 2 else fixed.clone()
+        cols = torch.ones(X1.shape[1], dtype=X.dtype)
+        if c == 2 and not head.hand_tool:
+            cols[TARGET_TOP] = 0.0  # its weight is the 1 above
         for _ in range(3):  # refitted without the outliers (a mislabelled demo is centimetres off)
             if int(sel.sum()) <= 3 * X1.shape[1]:  # too few scenes to fit it: left at zero
                 break
-            A = X1[sel]
+            A = X1[sel] * cols
             w = torch.linalg.solve(A.T @ A + ridge * len(A), A.T @ Y[sel, c])
             W[:, c] = w[:-1]
-            r = Y[:, c] - X1 @ w
+            r = Y[:, c] - (X1 * cols) @ w
             mad = float((r[sel] - r[sel].median()).abs().median())
             sel = sel & ((r - r[sel].median()).abs() <= max(3.0 * 1.4826 * mad, 0.05))
     W = W * varies[:, None] / scale.clamp_min(1e-9)[:, None]
+    if not head.hand_tool:
+        W[TARGET_TOP, 2] += 1.0
     with torch.no_grad():
         path.weight.copy_(W.T.to(path.weight.dtype))
 
