@@ -487,7 +487,7 @@ def test_the_extent_path_starts_at_the_size_trend_of_the_labels() -> None:
             )
         )
     model = make_model("proposed", NetworkConfig(points=32, k=4, widths=(8, 8)), 1)
-    _fit_extent_path(model, scenes, 1)
+    _fit_extent_path(model, scenes)
     W = model.keypose.extent_path.weight.detach().numpy()
     assert W.shape == (3, 6)
     assert W[2, 5] == pytest.approx(1.0, abs=0.02)  # the height follows the top, the outlier left out

@@ -38,7 +38,7 @@ from catmanip.learn.data import (
     step_tensors,
 )
 from catmanip.learn.model import StepModel
-from catmanip.learn.networks import NetworkConfig
+from catmanip.learn.networks import EXTENT_DIM, NetworkConfig
 
 #: What a catmanip policy checkpoint says it is.
 CHECKPOINT_FORMAT = "catmanip-policy"
@@ -171,11 +171,12 @@ def _validation(model: Any, scenes: list[SceneTensors], step: int, batch: int) -
 #: The extent path's start: sizes that spread less than this over the training scenes (in the networks'
 #: units, 0.1 m: 2 mm) are left out, and the ridge on the standardised sizes.
 MIN_EXTENT_SPREAD, EXTENT_RIDGE = 0.02, 0.01
-#: Where the target's top (its box's highest z) is among the boxes of a pair.
-TARGET_TOP = 5
+#: Where the target's top (its box's highest z) is among the boxes of a pair: the target's box comes first,
+#: its lowest x, y, z then its highest (:class:`catmanip.learn.networks.ObjectEncoder`).
+TARGET_TOP = EXTENT_DIM // 2 + 2
 
 
-def _fit_extent_path(model: Any, scenes: list[SceneTensors], step: int) -> None:
+def _fit_extent_path(model: Any, scenes: list[SceneTensors]) -> None:
     """Starts the keypose head's linear path from the bounding boxes (``NetworkConfig.extent_path``) at the
     least-squares fit of the labelled positions on the boxes (ridge, an intercept the network keeps to
     itself), so that the position's trend with size is linear from the first step and the layers learn
@@ -288,7 +289,7 @@ def train(
             (tr if s.demo in train_demos else va).append(scene)
         torch.manual_seed(config.seed + step)
         model = make_model(method, network, step)
-        _fit_extent_path(model, tr, step)
+        _fit_extent_path(model, tr)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
         gen = torch.Generator().manual_seed(config.seed * 1000 + step)
         best, best_state, best_epoch, since = math.inf, None, 0, 0
