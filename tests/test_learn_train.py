@@ -344,20 +344,29 @@ def test_learning_frames_are_upright_and_keyposes_round_trip() -> None:
     np.testing.assert_allclose(back, K, atol=1e-5)
 
 
+def _random_keys(seed: int, n: int) -> torch.Tensor:
+    rng = np.random.default_rng(seed)
+    return torch.tensor(np.array([keypose_vector(keypose_matrix(np.r_[rng.normal(size=3), rng.normal(size=4)]))
+                                  for _ in range(n)]))  # fmt: skip
+
+
 def test_keypose_loss_is_blind_to_the_targets_symmetry() -> None:
-    from catmanip.learn.networks import keypose_loss, turned_about_z
+    from catmanip.learn.networks import canonical_keypose, keypose_loss, turned_about_z
 
     rng = np.random.default_rng(8)
-    keys = []
-    for _ in range(6):
-        q = rng.normal(size=4)
-        keys.append(keypose_vector(keypose_matrix(np.concatenate([rng.normal(size=3), q]))))
-    label = torch.tensor(np.array(keys))
+    label = _random_keys(8, 6)
     quarter = turned_about_z(label, torch.full((6,), np.pi / 2))
     anyturn = turned_about_z(label, torch.tensor(rng.uniform(-np.pi, np.pi, 6)))
     none, four, free = (torch.full((6,), v) for v in (0, 4, -1))
     assert float(keypose_loss(quarter, label, none)) > 0.1
-    assert float(keypose_loss(quarter, label, four)) < 1e-10
+    # a square target: every quarter turn of a label is learnt as the same value, its canonical copy
+    canon = canonical_keypose(label, four)
+    for k in range(4):
+        turned = turned_about_z(label, torch.full((6,), k * np.pi / 2))
+        same = canonical_keypose(turned, four)
+        for a, b in zip(same, canon, strict=True):  # the same pose (q or -q)
+            np.testing.assert_allclose(keypose_matrix(a.numpy()), keypose_matrix(b.numpy()), atol=1e-6)
+        assert float(keypose_loss(canon, turned, four)) < 1e-10
     assert float(keypose_loss(anyturn, label, four)) > 1e-3
     assert float(keypose_loss(anyturn, label, free)) < 1e-10
     # turning is a rotation of the pose: the keypose matrix turned equals Rz @ K
@@ -367,19 +376,48 @@ def test_keypose_loss_is_blind_to_the_targets_symmetry() -> None:
     np.testing.assert_allclose(keypose_matrix(quarter[0].numpy()), Rz @ K, atol=1e-6)
 
 
-def test_a_grasp_is_learnt_up_to_a_half_turn_of_the_hand() -> None:
-    from catmanip.learn.networks import half_turned_tool, keypose_loss
+def test_the_canonical_copy_of_a_top_down_grasp_heads_within_an_eighth_turn() -> None:
+    from catmanip.learn.networks import canonical_keypose
 
-    rng = np.random.default_rng(9)
-    label = torch.tensor(np.array([keypose_vector(keypose_matrix(np.r_[rng.normal(size=3), rng.normal(size=4)]))
-                                   for _ in range(4)]))  # fmt: skip
+    # top-down grasps (tool z down) turned by known headings: the canonical copy's tool x heads the
+    # heading reduced to [-45, 45] degrees for a square target, to [-90, 90] for a grasp of a plain one
+    headings = np.radians([0.0, 30.0, 80.0, 100.0, 170.0, -130.0])
+    keys = []
+    for h in headings:
+        K = np.eye(4)
+        K[:3, :3] = np.array([[np.cos(h), np.sin(h), 0.0], [np.sin(h), -np.cos(h), 0.0], [0.0, 0.0, -1.0]])
+        K[:3, 3] = [0.001, 0.0, 0.05]
+        keys.append(keypose_vector(K))
+    keys_t = torch.tensor(np.array(keys))
+    flip = torch.ones(6, dtype=torch.bool)
+    for sym, period in ((4, 90.0), (0, 180.0)):
+        out = canonical_keypose(keys_t, torch.full((6,), sym), flip)
+        got = [np.degrees(np.arctan2(*keypose_matrix(o.numpy())[1::-1, 0])) for o in out]
+        want = [(np.degrees(h) + period / 2) % period - period / 2 for h in headings]
+        np.testing.assert_allclose(got, want, atol=1e-4)
+        for o in out:  # still a top-down grasp, its position on the target's axis kept
+            M = keypose_matrix(o.numpy())
+            np.testing.assert_allclose(M[:3, 2], [0.0, 0.0, -1.0], atol=1e-6)
+            assert abs(np.linalg.norm(M[:2, 3]) - 0.001) < 1e-6 and abs(M[2, 3] - 0.05) < 1e-6
+
+
+def test_a_grasp_is_learnt_up_to_a_half_turn_of_the_hand() -> None:
+    from catmanip.learn.networks import canonical_keypose, half_turned_tool, keypose_loss
+
+    label = _random_keys(9, 4)
     flipped = half_turned_tool(label)
     K, F = keypose_matrix(label[0].numpy()), keypose_matrix(flipped[0].numpy())
     np.testing.assert_allclose(F, K @ np.diag([-1.0, -1.0, 1.0, 1.0]), atol=1e-6)  # K @ Rz(pi)
-    none = torch.zeros(4, dtype=torch.long)
+    none, free = torch.zeros(4, dtype=torch.long), torch.full((4,), -1)
+    yes, no = torch.ones(4, dtype=torch.bool), torch.zeros(4, dtype=torch.bool)
     assert float(keypose_loss(flipped, label, none)) > 0.1
-    assert float(keypose_loss(flipped, label, none, torch.ones(4, dtype=torch.bool))) < 1e-10
-    assert float(keypose_loss(flipped, label, none, torch.zeros(4, dtype=torch.bool))) > 0.1
+    assert float(keypose_loss(flipped, label, none, no)) > 0.1
+    # a grasp: the label and its half turn are learnt as one value
+    canon = canonical_keypose(label, none, yes)
+    assert float(keypose_loss(canon, label, none, yes)) < 1e-10
+    assert float(keypose_loss(canon, flipped, none, yes)) < 1e-10
+    # a grasp of a round target counts the nearer sense
+    assert float(keypose_loss(flipped, label, free, yes)) < 1e-10
 
 
 def test_batches_mark_the_hand_as_a_grasps_tool() -> None:
@@ -396,14 +434,16 @@ def test_object_descriptors_hold_the_bounding_box_and_the_paper_s_size() -> None
 
     paper = NetworkConfig(extents=False)
     assert paper.descriptor_dim == 1024 + 512 + 12 == 1548  # the paper's Phi_{j->i}
-    assert NetworkConfig().descriptor_dim == 1554
+    assert NetworkConfig(context=False).descriptor_dim == 1554  # with the bounding box
+    assert NetworkConfig().descriptor_dim == 1554 + 7  # and the scene context
     assert NetworkConfig(use_shape=False).descriptor_dim == 1024 + 12  # image only: no shape, no box
     torch.manual_seed(0)
     config = NetworkConfig(points=16, k=4, widths=(8, 8), rgb_dim=16, shape_dim=8)
     encoder = ObjectEncoder(config)
     points = torch.randn(3, 16, 3)
     out = encoder(points, torch.rand(3, 3, 64, 64))
-    assert out.shape == (3, config.object_dim) == (3, 16 + 8 + 6)
+    assert out.shape == (3, config.encoded_dim) == (3, 16 + 8 + 6)
+    assert config.box_slice == slice(24, 30) and config.object_dim == 30 + 7
     torch.testing.assert_close(out[:, -6:-3], points.amin(dim=1))  # lowest coordinates, then highest
     torch.testing.assert_close(out[:, -3:], points.amax(dim=1))
 
@@ -448,7 +488,7 @@ def test_the_extent_path_extrapolates_a_position_linear_in_a_size() -> None:
     d = config.descriptor_dim
     tool = torch.randn(3, d)
     target = torch.randn(3, d)
-    top = config.object_dim - 1  # the target's highest z, the last number of its box
+    top = config.box_slice.stop - 1  # the target's highest z, the last number of its box
     target[:, top] = torch.tensor([0.5, 1.0, 3.0])  # a top far above any seen in training
     with torch.no_grad():
         before = head(tool, target)
@@ -493,3 +533,39 @@ def test_the_extent_path_starts_at_the_size_trend_of_the_labels() -> None:
     assert W[2, 5] == pytest.approx(1.0, abs=0.02)  # the height follows the top, the outlier left out
     assert np.abs(np.delete(W[2], 5)).max() < 0.02 and np.abs(W[:2]).max() < 0.02
     assert W[2, 2] == 0.0  # the lowest point does not vary: left out
+
+
+def test_the_scene_context_compares_an_object_with_its_likes_in_its_own_scene() -> None:
+    from catmanip.learn.networks import CONTEXT_DIM, SceneContext
+
+    config = NetworkConfig(rgb_dim=4, shape_dim=4)
+    ctx = SceneContext(config)
+    box = config.box_slice
+    # scene 0: hand, A, B, C; scene 1: hand, D (alone with the hand)
+    feats = torch.zeros(6, config.encoded_dim)
+    sizes = torch.tensor([[9.0] * 6, [1.0] * 6, [2.0] * 6, [4.0] * 6, [7.0] * 6, [5.0] * 6])
+    feats[:, box] = sizes
+    offsets, hands = torch.tensor([0, 4, 6]), torch.tensor([0, 4])
+    with torch.no_grad():
+        ctx.embed.weight.zero_()
+        ctx.embed.bias.zero_()
+        out = ctx(feats, offsets, hands)  # every object alike: an even mean over the scene's others
+    assert out.shape == (6, CONTEXT_DIM)
+    assert not out[[0, 4, 5]].any()  # the hands, and an object with no other
+    torch.testing.assert_close(out[1, :6], torch.full((6,), 1.0 - 3.0))  # A against the mean of B, C
+    torch.testing.assert_close(out[3, :6], torch.full((6,), 4.0 - 1.5))
+    torch.testing.assert_close(out[1:4, 6], torch.ones(3))  # likeness of the nearest: identical
+    # an embedding that tells C from A and B: A is compared with B alone
+    with torch.no_grad():
+        ctx.embed.weight.zero_()
+        ctx.embed.bias.zero_()
+        ctx.embed.weight[0, box.start] = 10.0  # the lowest x of the box, 1, 2, 4: A and B near, C far
+        out = ctx(feats, offsets, hands)
+    torch.testing.assert_close(out[1, :6], torch.full((6,), -1.0), atol=1e-3, rtol=0)
+    torch.testing.assert_close(out[2, :6], torch.full((6,), 1.0), atol=1e-3, rtol=0)
+    assert float(out[3, 6]) < 1e-6  # C's nearest is 20 units of embedding away
+    # gradients reach the embedding and the descriptors
+    feats.requires_grad_(True)
+    ctx(feats, offsets, hands).sum().backward()
+    assert ctx.embed.weight.grad is not None and torch.isfinite(ctx.embed.weight.grad).all()
+    assert feats.grad is not None and torch.isfinite(feats.grad).all()

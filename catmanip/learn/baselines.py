@@ -18,10 +18,11 @@ from torch import Tensor, nn
 
 from catmanip.exceptions import InputError
 from catmanip.learn.data import Batch
-from catmanip.learn.model import scene_log_softmax
+from catmanip.learn.model import scene_log_softmax, with_context
 from catmanip.learn.networks import (
     NetworkConfig,
     ObjectEncoder,
+    SceneContext,
     _mlp,
     keypose_loss,
     pair_transform,
@@ -44,6 +45,7 @@ class PoolingBaseline(nn.Module):
         self.config = config
         self.aggregation = aggregation
         self.encoder = ObjectEncoder(config)
+        self.context = SceneContext(config) if config.has_context else None
         d = config.descriptor_dim + MAX_OBJECTS
         self.object = _mlp([d, *config.encoder])
         self.attend = nn.Linear(config.encoder[-1], 1) if aggregation == "attention" else None
@@ -60,7 +62,7 @@ class PoolingBaseline(nn.Module):
                 f"the {self.aggregation} baseline takes scenes of at most {MAX_OBJECTS} objects (its heads have "
                 f"{MAX_OBJECTS} units), got one of {max(counts)}; the proposed method has no such limit"
             )
-        feats = self.encoder(batch.points, batch.crops)
+        feats = with_context(self.encoder(batch.points, batch.crops), self.context, batch)
         out = []
         for b, n in enumerate(counts):
             lo = int(batch.offsets[b])

@@ -468,6 +468,7 @@ class Batch:
         key_symmetry: (B,) the labelled target's footprint symmetry (keyposes are learnt up to it).
         key_tool_flip: (B,) whether the labelled tool is the hand (a grasp is learnt up to a half turn).
         offsets: (B + 1,) the first object of each scene, and the total.
+        hands: (B,) global index of each scene's hand.
     """
 
     points: Tensor
@@ -481,6 +482,7 @@ class Batch:
     offsets: Tensor
     key_symmetry: Tensor | None = None
     key_tool_flip: Tensor | None = None
+    hands: Tensor | None = None
 
     @property
     def num_scenes(self) -> int:
@@ -510,6 +512,7 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
     label: list[int] = []
     sym: list[int] = []
     flip: list[bool] = []
+    hands: list[int] = []
     offsets = [0]
     for b, s in enumerate(scenes):
         base = offsets[-1]
@@ -529,6 +532,7 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
             int(s.symmetry[s.target]) if s.symmetry is not None and 0 <= s.target < s.num_objects else 0
         )
         flip.append(s.tool == s.hand and s.tool >= 0)
+        hands.append(base + s.hand)
         keys.append(s.keypose if s.keypose is not None else torch.zeros(7))
         pts.append(s.points)
         crops.append(s.crops)
@@ -546,4 +550,5 @@ def make_batch(scenes: Sequence[SceneTensors], step: int) -> Batch:
         offsets=torch.tensor(offsets),
         key_symmetry=torch.tensor(sym, dtype=torch.long),
         key_tool_flip=torch.tensor(flip, dtype=torch.bool).reshape(-1),
+        hands=torch.tensor(hands, dtype=torch.long),
     )

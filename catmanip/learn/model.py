@@ -18,9 +18,20 @@ from catmanip.learn.networks import (
     NetworkConfig,
     ObjectEncoder,
     PairScorer,
+    SceneContext,
     keypose_loss,
     pair_descriptors,
 )
+
+
+def with_context(features: Tensor, context: SceneContext | None, batch: Batch) -> Tensor:
+    """The objects' descriptors followed by their :class:`~catmanip.learn.networks.SceneContext` (as they
+    are without one)."""
+    if context is None:
+        return features
+    if batch.hands is None:
+        raise ValueError("with_context: the batch does not say which objects are the hands")
+    return torch.cat([features, context(features, batch.offsets, batch.hands)], dim=-1)
 
 
 def scene_log_softmax(logits: Tensor, scene: Tensor, num_scenes: int) -> Tensor:
@@ -41,12 +52,13 @@ class StepModel(nn.Module):
         super().__init__()
         self.config = config
         self.encoder = ObjectEncoder(config)
+        self.context = SceneContext(config) if config.has_context else None
         self.scorer = PairScorer(config)
         self.keypose = KeyposeHead(config, hand_tool=step == 1)
 
     def features(self, batch: Batch) -> Tensor:
         """(M, F) every object's features, once."""
-        return self.encoder(batch.points, batch.crops)
+        return with_context(self.encoder(batch.points, batch.crops), self.context, batch)
 
     def _scored(self, batch: Batch) -> tuple[Tensor, Tensor, Tensor]:
         """Every pair's two descriptors and its log-probability within its scene."""

@@ -31,6 +31,10 @@ from catmanip.learn.dgcnn import DGCNN
 
 #: Numbers of an object's bounding box in its learning frame (see ``NetworkConfig.extents``).
 EXTENT_DIM = 6
+#: Numbers of an object's scene context (:class:`SceneContext`): a box difference and a likeness.
+CONTEXT_DIM = EXTENT_DIM + 1
+#: Size of the embedding in which :class:`SceneContext` finds an object's likes.
+CONTEXT_EMBED = 16
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,11 @@ class NetworkConfig:
             hand's in the demos and a gripper's on the robot). The test split's objects are larger than any
             in training (novel sizes by design); a position that is linear in a size (a box's grasp 1.5 cm
             below its top) is then extrapolated by that term exactly, where the ReLU layers flatten out.
+        context: With ``extents``, each object's descriptor ends with its size against the scene's other
+            objects (:class:`SceneContext`, 7 numbers). Not in the paper, whose scorer judges a pair by
+            the pair alone: a rule such as "the largest box" is then learnt as an absolute size, and on
+            the test split's larger objects a distractor box of a training target's size wins (measured:
+            paint's wrong step-2 pairs all chose a smaller box of a size seen in training).
     """
 
     points: int = 128
@@ -74,12 +83,28 @@ class NetworkConfig:
     use_rgb: bool = True
     extents: bool = True
     extent_path: bool = True
+    context: bool = True
+
+    @property
+    def has_context(self) -> bool:
+        """Whether descriptors end with the :class:`SceneContext` (it needs the bounding boxes)."""
+        return self.context and self.use_shape and self.extents
+
+    @property
+    def encoded_dim(self) -> int:
+        """Size of an object's own descriptor ``[Phi_I, Phi_P]`` (before any scene context)."""
+        shape = self.shape_dim + (EXTENT_DIM if self.extents else 0) if self.use_shape else 0
+        return (self.rgb_dim if self.use_rgb else 0) + shape
 
     @property
     def object_dim(self) -> int:
-        """Size of an object's descriptor ``[Phi_I, Phi_P]``."""
-        shape = self.shape_dim + (EXTENT_DIM if self.extents else 0) if self.use_shape else 0
-        return (self.rgb_dim if self.use_rgb else 0) + shape
+        """Size of an object's descriptor: its own, then its scene context where there is one."""
+        return self.encoded_dim + (CONTEXT_DIM if self.has_context else 0)
+
+    @property
+    def box_slice(self) -> slice:
+        """Where an object's bounding box sits in its descriptor (with ``extents``)."""
+        return slice(self.encoded_dim - EXTENT_DIM, self.encoded_dim)
 
     @property
     def descriptor_dim(self) -> int:
@@ -97,6 +122,7 @@ class NetworkConfig:
         d = dict(d)
         d.setdefault("extents", False)  # written before the extents were
         d.setdefault("extent_path", False)
+        d.setdefault("context", False)
         d["widths"] = tuple(d["widths"])
         d["encoder"] = tuple(d["encoder"])
         return cls(**d)
@@ -139,6 +165,37 @@ class ObjectEncoder(nn.Module):
             if self.config.extents:
                 parts += [points.amin(dim=1), points.amax(dim=1)]
         return torch.cat(parts, dim=-1)
+
+
+class SceneContext(nn.Module):
+    """(M, encoded_dim) descriptors of a batch's objects -> (M, :data:`CONTEXT_DIM`): each object's size
+    against the objects of its scene that look like it. A learnt embedding (``CONTEXT_EMBED``) of the
+    descriptors weighs the scene's other objects (the hand excluded) by ``softmax(-|e_i - e_k|^2)``;
+    the context is the weighted difference of the bounding boxes ``box_i - box_k`` and the likeness of the
+    nearest, ``max_k exp(-|e_i - e_k|^2)``. Zero for the hand and for an object alone with it."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.embed = nn.Linear(config.encoded_dim, CONTEXT_EMBED)
+        self._box = config.box_slice
+
+    def forward(self, features: Tensor, offsets: Tensor, hands: Tensor) -> Tensor:
+        m = features.shape[0]
+        counts = offsets[1:] - offsets[:-1]
+        scene = torch.repeat_interleave(torch.arange(len(counts)), counts)
+        is_hand = torch.zeros(m, dtype=torch.bool)
+        is_hand[hands] = True
+        e = self.embed(features)
+        d2 = (e[:, None, :] - e[None, :, :]).square().sum(dim=-1)  # (M, M)
+        other = (scene[:, None] == scene[None, :]) & ~torch.eye(m, dtype=torch.bool) & ~is_hand[None, :]
+        d2 = d2.masked_fill(~other, torch.inf)
+        has = other.any(dim=1) & ~is_hand
+        w = torch.softmax(torch.where(has[:, None], -d2, torch.zeros_like(d2)), dim=1) * other
+        box = features[:, self._box]
+        diff = box - w @ box  # sum_k w_ik (box_i - box_k), the weights summing to one
+        like = torch.exp(-d2.amin(dim=1).clamp_max(1e4))
+        out = torch.cat([diff, like[:, None]], dim=-1)
+        return torch.where(has[:, None], out, torch.zeros_like(out))
 
 
 def pair_transform(frames: Tensor, i: Tensor, j: Tensor) -> Tensor:
@@ -206,7 +263,7 @@ class KeyposeHead(nn.Module):
         self.extent_path: nn.Linear | None = None
         self.hand_tool = hand_tool
         if config.use_shape and config.extents and config.extent_path:
-            self._box = slice(config.object_dim - EXTENT_DIM, config.object_dim)
+            self._box = config.box_slice
             self.extent_path = nn.Linear(EXTENT_DIM * (1 if hand_tool else 2), 3, bias=False)
             nn.init.zeros_(self.extent_path.weight)
 
@@ -264,9 +321,44 @@ def half_turned_tool(key: Tensor) -> Tensor:
     return torch.cat([key[:, :3], torch.stack([-z, y, -x, w], dim=-1)], dim=-1)
 
 
+def _turn_angle(key: Tensor) -> Tensor:
+    """(B,) the heading of each keypose's tool about the target's z axis: the angle in the target's xy plane
+    of the tool's x axis, or of its y axis where x is within 30 degrees of the vertical (a tool's x pointing
+    straight down has no heading). A turn of the pose about the target's z adds to it; a half turn of the
+    tool about its own z adds pi. (Which axis is used does not change under either.)"""
+    R = _quat_matrix(key[:, 3:])
+    x, y = R[:, :, 0], R[:, :, 1]
+    use_x = x[:, :2].norm(dim=-1) >= 0.5
+    axis = torch.where(use_x[:, None], x, y)
+    return torch.atan2(axis[:, 1], axis[:, 0])
+
+
+def canonical_keypose(key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None) -> Tensor:
+    """(B, 7) one representative of each keypose's symmetric copies: those of a square target (quarter turns
+    about its z) and, where ``tool_flip``, of a hand's grasp (a half turn about the tool's z), the copy
+    whose heading (:func:`_turn_angle`) is nearest zero. All copies of a label give the same
+    representative, so every label of a symmetric target is learnt as one value. (A loss that takes the
+    copy nearest the prediction lets similar scenes settle on different copies, and a smooth network then
+    predicts between them: measured on stack-small's square boxes, grasp headings 7 degrees off the labels
+    at the median and 28 at the 90th percentile on its own training demos.) Round targets (any turn)
+    are returned as they are: the loss turns their labels to the prediction."""
+    out = key
+    if symmetry is not None:
+        quarter = symmetry == 4
+        if bool(quarter.any()):
+            turns = torch.round(-_turn_angle(key) / (math.pi / 2))
+            out = torch.where(quarter[:, None], turned_about_z(key, turns * (math.pi / 2)), out)
+    if tool_flip is not None:
+        half = tool_flip if symmetry is None else tool_flip & (symmetry == 0)
+        if bool(half.any()):
+            back = _turn_angle(out).abs() > math.pi / 2
+            out = torch.where((half & back)[:, None], half_turned_tool(out), out)
+    return out
+
+
 def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Tensor:
     loss = _per_sample(pred, target)
-    if symmetry is None or not bool((symmetry != 0).any()):
+    if symmetry is None or not bool((symmetry == -1).any()):
         return loss
     with torch.no_grad():
         Rp, Rt = _quat_matrix(pred[:, 3:]), _quat_matrix(target[:, 3:])
@@ -275,17 +367,7 @@ def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Te
         sin = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(dim=1)
         cos = (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]).sum(dim=1)
         best = torch.atan2(sin, cos)
-    any_turn = symmetry == -1
-    if bool(any_turn.any()):
-        loss = torch.where(any_turn, _per_sample(pred, turned_about_z(target, best)), loss)
-    quarter = symmetry == 4
-    if bool(quarter.any()):
-        options = [loss]
-        for k in (1, 2, 3):
-            angle = torch.full_like(best, k * math.pi / 2)
-            options.append(_per_sample(pred, turned_about_z(target, angle)))
-        loss = torch.where(quarter, torch.stack(options).min(dim=0).values, loss)
-    return loss
+    return torch.where(symmetry == -1, _per_sample(pred, turned_about_z(target, best)), loss)
 
 
 def keypose_loss(
@@ -295,15 +377,17 @@ def keypose_loss(
     q and -q (the same rotation) counted.
 
     ``symmetry`` (B,) gives each target's footprint symmetry (:data:`catmanip.learn.data.QUARTER_TURNS`,
-    :data:`~catmanip.learn.data.ANY_TURN`): the labelled keypose is first turned about the target's
-    vertical axis to the symmetric copy nearest the prediction (the nearest quarter turn; for any turn, the
-    angle that best aligns the position and the rotation's axes, in closed form), so that a round or square
-    target's keypose is learnt up to what its shape cannot tell. ``tool_flip`` (B,) marks keyposes whose
-    tool is the hand: a grasp turned half a turn about its approach is the same grasp (a demonstrator's
-    hand is estimated with either sense of its closing direction), so the nearer of the two counts.
+    :data:`~catmanip.learn.data.ANY_TURN`) and ``tool_flip`` (B,) marks keyposes whose tool is the hand (a
+    grasp turned half a turn about its approach is the same grasp; a demonstrator's hand is estimated with
+    either sense of its closing direction). A square target's label and a grasp are first replaced by
+    their :func:`canonical_keypose`, the one copy all their symmetric copies share; a round target's label
+    is turned about the target's vertical axis by the angle that best aligns the position and the
+    rotation's axes with the prediction (closed form), and a grasp of it counts the nearer of its two
+    senses: a keypose is learnt up to what the target's shape and the hand cannot tell.
     """
+    target = canonical_keypose(target, symmetry, tool_flip)
     loss = _symmetric_loss(pred, target, symmetry)
-    if tool_flip is not None and bool(tool_flip.any()):
+    if tool_flip is not None and symmetry is not None and bool((tool_flip & (symmetry == -1)).any()):
         flipped = _symmetric_loss(pred, half_turned_tool(target), symmetry)
-        loss = torch.where(tool_flip, torch.minimum(loss, flipped), loss)
+        loss = torch.where(tool_flip & (symmetry == -1), torch.minimum(loss, flipped), loss)
     return loss.mean()
