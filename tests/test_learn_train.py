@@ -390,10 +390,11 @@ def test_the_canonical_copy_of_a_top_down_grasp_heads_within_an_eighth_turn() ->
         keys.append(keypose_vector(K))
     keys_t = torch.tensor(np.array(keys))
     flip = torch.ones(6, dtype=torch.bool)
-    for sym, period in ((4, 90.0), (0, 180.0)):
-        out = canonical_keypose(keys_t, torch.full((6,), sym), flip)
+    for sym, period, centre in ((4, 90.0, 0.0), (0, 180.0, 0.0), (0, 180.0, 90.0), (4, 90.0, 20.0)):
+        centres = (np.radians(centre), 0.0) if sym == 4 else (0.0, np.radians(centre))
+        out = canonical_keypose(keys_t, torch.full((6,), sym), flip, centres)
         got = [np.degrees(np.arctan2(*keypose_matrix(o.numpy())[1::-1, 0])) for o in out]
-        want = [(np.degrees(h) + period / 2) % period - period / 2 for h in headings]
+        want = [(np.degrees(h) - centre + period / 2) % period - period / 2 + centre for h in headings]
         np.testing.assert_allclose(got, want, atol=1e-4)
         for o in out:  # still a top-down grasp, its position on the target's axis kept
             M = keypose_matrix(o.numpy())
@@ -569,3 +570,104 @@ def test_the_scene_context_compares_an_object_with_its_likes_in_its_own_scene() 
     ctx(feats, offsets, hands).sum().backward()
     assert ctx.embed.weight.grad is not None and torch.isfinite(ctx.embed.weight.grad).all()
     assert feats.grad is not None and torch.isfinite(feats.grad).all()
+
+
+def test_distinct_triples_are_distinct_and_uniform() -> None:
+    from catmanip.learn.data import distinct_triples
+
+    t = distinct_triples(5, 20000, np.random.default_rng(1))
+    assert t.shape == (20000, 3) and t.min() == 0 and t.max() == 4
+    assert bool((t[:, 0] != t[:, 1]).all() & (t[:, 0] != t[:, 2]).all() & (t[:, 1] != t[:, 2]).all())
+    counts = np.bincount(t.ravel(), minlength=5) / t.size
+    np.testing.assert_allclose(counts, 0.2, atol=0.01)  # every index as often, in every position
+    for col in range(3):
+        np.testing.assert_allclose(np.bincount(t[:, col], minlength=5) / len(t), 0.2, atol=0.015)
+    sets = {tuple(sorted(r)) for r in t.tolist()}
+    assert len(sets) == 10  # all C(5, 3) triples occur
+    np.testing.assert_array_equal(t, distinct_triples(5, 20000, np.random.default_rng(1)))  # seeded
+
+
+def test_pairs_scored_from_the_objects_equal_the_paper_s_pair_descriptors() -> None:
+    """The encoders' first layers applied once per object give what they give on every pair's
+    ``[Phi, T]`` (outputs and gradients)."""
+    from catmanip.learn.networks import KeyposeHead, PairScorer, _quat_matrix, pair_descriptors
+
+    torch.manual_seed(3)
+    config = NetworkConfig(rgb_dim=8, shape_dim=8)
+    feats = torch.randn(7, config.object_dim, requires_grad=True)
+    frames = torch.eye(4).repeat(7, 1, 1)
+    frames[:, :3, 3] = torch.randn(7, 3)
+    frames[:, :3, :3] = _quat_matrix(torch.randn(7, 4))
+    tool = torch.tensor([0, 0, 1, 2, 3, 6, 5])
+    target = torch.tensor([1, 2, 0, 4, 6, 3, 5])
+    for head in (PairScorer(config), KeyposeHead(config), KeyposeHead(config, hand_tool=True)):
+        if isinstance(head, KeyposeHead) and head.extent_path is not None:
+            with torch.no_grad():
+                head.extent_path.weight.normal_()
+        a = head(*pair_descriptors(feats, frames, tool, target))
+        b = head.from_objects(feats, frames, tool, target)
+        torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
+        ga = torch.autograd.grad(a.square().sum(), [feats, *head.parameters()])
+        gb = torch.autograd.grad(b.square().sum(), [feats, *head.parameters()])
+        for x, y in zip(ga, gb, strict=True):
+            torch.testing.assert_close(x, y, atol=1e-4, rtol=1e-4)
+
+
+def test_the_largest_part_matches_a_connected_components_reference() -> None:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    from catmanip.learn import data as D
+
+    rng = np.random.default_rng(12)
+    for trial in range(20):
+        body = rng.normal(0.0, 0.02, (200, 3))  # an object
+        streak = np.column_stack([np.linspace(0.08, 0.2, 40), np.zeros(40), np.zeros(40)])  # a stray strip
+        streak += rng.normal(0.0, 0.001, streak.shape)
+        far = rng.normal(0.0, 0.005, (16, 3)) + [0.0, 0.3, 0.0]  # something else
+        p = np.concatenate([body, streak, far])[rng.permutation(256)]
+        got = D._main_part(p)
+        # reference: every pair within the link distance, scipy's components
+        tree = cKDTree(p)
+        d, _ = tree.query(p, k=4)
+        pairs = tree.query_pairs(D.LINK_FACTOR * float(np.median(d[:, 3])), output_type="ndarray")
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(256, 256))
+        _, labels = connected_components(graph, directed=False)
+        want = p[labels == np.argmax(np.bincount(labels))]
+        assert got.shape == want.shape, trial
+        np.testing.assert_array_equal(np.sort(got, axis=0), np.sort(want, axis=0))
+        assert len(got) >= 190  # the body kept (but for a stray point of its own)
+        assert not np.any(np.linalg.norm(got - [0.0, 0.3, 0.0], axis=1) < 0.03)  # the far part dropped
+
+
+def test_the_canonical_copies_are_centred_on_the_labels() -> None:
+    """Grasps across long boxes head about a quarter turn from the box's x, either way: centred on zero,
+    the cut between a grasp and its half turn would fall among them; centred on the labels it does not."""
+    from catmanip.learn.networks import _turn_angle, canonical_keypose, label_headings
+
+    rng = np.random.default_rng(5)
+    keys = []
+    for h in np.radians(rng.choice([-1.0, 1.0], 40) * 90.0 + rng.normal(0.0, 4.0, 40)):
+        K = np.eye(4)
+        K[:3, :3] = np.array([[np.cos(h), np.sin(h), 0.0], [np.sin(h), -np.cos(h), 0.0], [0.0, 0.0, -1.0]])
+        keys.append(keypose_vector(K))
+    key = torch.tensor(np.array(keys))
+    none, flip = torch.zeros(40, dtype=torch.long), torch.ones(40, dtype=torch.bool)
+    c4, c2 = label_headings(key, none, flip)
+    assert c4 == 0.0 and abs(abs(np.degrees(c2)) - 90.0) < 3.0
+    heads = np.degrees(_turn_angle(canonical_keypose(key, none, flip, (c4, c2))).numpy())
+    assert np.ptp(heads) < 30.0  # one value for all (the labels' own spread)
+    zero = np.degrees(_turn_angle(canonical_keypose(key, none, flip)).numpy())
+    assert np.ptp(zero) > 150.0  # centred on zero: split between +90 and -90
+    # square targets: quarter-turn headings around 30 degrees
+    sq = torch.tensor(
+        np.array(
+            [
+                keypose_vector(keypose_matrix(np.r_[0.0, 0.0, 0.0, np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)]))
+                for a in np.radians(30.0 + 90.0 * rng.integers(0, 4, 20))
+            ]
+        )
+    )
+    c4, c2 = label_headings(sq, torch.full((20,), 4), torch.zeros(20, dtype=torch.bool))
+    assert abs(np.degrees(c4) - 30.0) < 1e-4 and c2 == 0.0

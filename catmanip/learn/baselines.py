@@ -54,6 +54,7 @@ class PoolingBaseline(nn.Module):
         self.target = nn.Linear(config.hidden, MAX_OBJECTS)
         self.key_hidden = _mlp([config.hidden, config.keypose_hidden])
         self.key_out = nn.Linear(config.keypose_hidden, 7)
+        self.key_headings: tuple[float, float] = (0.0, 0.0)  # as StepModel's
 
     def _scene_vectors(self, batch: Batch) -> Tensor:
         counts = (batch.offsets[1:] - batch.offsets[:-1]).tolist()
@@ -107,5 +108,7 @@ class PoolingBaseline(nn.Module):
         ce = nn.functional.cross_entropy(self.tool(h), tool) + nn.functional.cross_entropy(
             self.target(h), target
         )
-        key = keypose_loss(self._keypose(h), batch.keypose, batch.key_symmetry, batch.key_tool_flip)
+        key = keypose_loss(
+            self._keypose(h), batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_headings
+        )
         return ce + key, {"pair_nll": float(ce.detach()), "keypose": float(key.detach())}

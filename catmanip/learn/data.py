@@ -56,22 +56,34 @@ LINK_FACTOR = 2.5
 FRAME_POINTS = 256
 
 
+#: Neighbours a point links to (those nearer than the link distance) when finding the largest part.
+PART_NEIGHBOURS = 8
+
+
 def _main_part(points: np.ndarray) -> np.ndarray:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    """The points of the largest connected part (see :data:`LINK_FACTOR`), or all of them when that part
+    has fewer than 8. Each point is linked to those of its :data:`PART_NEIGHBOURS` nearest within the
+    link distance; the parts are found by spreading the smallest index along the links both ways with
+    pointer jumping (a few passes over (N, 8) arrays; a sparse-graph library call costs more than the
+    whole of it on 256 points)."""
     from scipy.spatial import cKDTree
 
     p = np.asarray(points, dtype=np.float64)
-    if len(p) < 8:
-        return p
-    tree = cKDTree(p)
-    d, _ = tree.query(p, k=4)
-    link = LINK_FACTOR * float(np.median(d[:, 3]))
-    pairs = tree.query_pairs(link, output_type="ndarray")
     n = len(p)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    keep = labels == int(np.argmax(np.bincount(labels)))
+    if n < 8:
+        return p
+    d, nb = cKDTree(p).query(p, k=min(PART_NEIGHBOURS + 1, n))
+    link = LINK_FACTOR * float(np.median(d[:, 3]))
+    nb = np.where(d <= link, nb, np.arange(n)[:, None])  # links beyond the distance point to the point
+    label = np.arange(n)
+    while True:
+        new = np.minimum(label, label[nb].min(axis=1))  # from its neighbours
+        np.minimum.at(new, nb.ravel(), np.repeat(new, nb.shape[1]))  # to them
+        new = new[new]  # pointer jumping
+        if np.array_equal(new, label):
+            break
+        label = new
+    keep = label == int(np.argmax(np.bincount(label)))
     return p[keep] if keep.sum() >= 8 else p
 
 
@@ -108,6 +120,18 @@ def _circumcircles(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return centres, radii
 
 
+def distinct_triples(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 3) indices of ``count`` triples of three distinct numbers of ``0..n-1`` (n >= 3), each drawn
+    uniformly, all at once: the second is the first plus 1..n-1 (mod n), the third one of the n-2 others."""
+    a = rng.integers(0, n, count)
+    b = (a + 1 + rng.integers(0, n - 1, count)) % n
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    c = rng.integers(0, n - 2, count)
+    c = c + (c >= lo)
+    c = c + (c >= hi)
+    return np.column_stack([a, b, c])
+
+
 def _round_centre(xy: np.ndarray, heights: np.ndarray) -> tuple[float, float]:
     """The axis of a round footprint: the circle through most points of the object's side
     (:data:`SIDE_BAND` of its height), which lie on its full circle however little of it the camera sees,
@@ -121,8 +145,7 @@ def _round_centre(xy: np.ndarray, heights: np.ndarray) -> tuple[float, float]:
     p = np.asarray(xy, dtype=np.float64)[band]
     if len(p) < 12:
         return float(cu), float(cv)
-    rng = np.random.default_rng(0)
-    tri = p[np.stack([rng.choice(len(p), 3, replace=False) for _ in range(CIRCLE_TRIES)])]  # (T, 3, 2)
+    tri = p[distinct_triples(len(p), CIRCLE_TRIES, np.random.default_rng(0))]  # (T, 3, 2)
     centres, radii = _circumcircles(tri)
     ok = np.isfinite(radii) & (radii >= 0.3 * r_enc) & (radii <= 1.5 * r_enc)
     best: np.ndarray | None = None

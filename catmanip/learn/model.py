@@ -20,7 +20,6 @@ from catmanip.learn.networks import (
     PairScorer,
     SceneContext,
     keypose_loss,
-    pair_descriptors,
 )
 
 
@@ -55,22 +54,24 @@ class StepModel(nn.Module):
         self.context = SceneContext(config) if config.has_context else None
         self.scorer = PairScorer(config)
         self.keypose = KeyposeHead(config, hand_tool=step == 1)
+        #: Centres of the labels' canonical copies (:func:`~catmanip.learn.networks.label_headings`),
+        #: set by training from its labels.
+        self.key_headings: tuple[float, float] = (0.0, 0.0)
 
     def features(self, batch: Batch) -> Tensor:
         """(M, F) every object's features, once."""
         return with_context(self.encoder(batch.points, batch.crops), self.context, batch)
 
-    def _scored(self, batch: Batch) -> tuple[Tensor, Tensor, Tensor]:
-        """Every pair's two descriptors and its log-probability within its scene."""
+    def _scored(self, batch: Batch) -> tuple[Tensor, Tensor]:
+        """Every object's features and every pair's log-probability within its scene."""
         feats = self.features(batch)
-        tool_d, target_d = pair_descriptors(feats, batch.frames, batch.pair_tool, batch.pair_target)
-        logp = scene_log_softmax(self.scorer(tool_d, target_d), batch.pair_scene, batch.num_scenes)
-        return tool_d, target_d, logp
+        logits = self.scorer.from_objects(feats, batch.frames, batch.pair_tool, batch.pair_target)
+        return feats, scene_log_softmax(logits, batch.pair_scene, batch.num_scenes)
 
     def forward(self, batch: Batch) -> tuple[Tensor, Tensor]:
         """Per pair of the batch: (P,) log-probabilities within its scene and (P, 7) keyposes."""
-        tool_d, target_d, logp = self._scored(batch)
-        return logp, self.keypose(tool_d, target_d)
+        feats, logp = self._scored(batch)
+        return logp, self.keypose.from_objects(feats, batch.frames, batch.pair_tool, batch.pair_target)
 
     def loss(self, batch: Batch) -> tuple[Tensor, dict[str, float]]:
         """Negative log-likelihood of the labelled pairs plus the keypose loss on them (the keypose head
@@ -78,9 +79,8 @@ class StepModel(nn.Module):
         lab = batch.label_pair
         if bool((lab < 0).any()):
             raise ValueError("StepModel.loss: a scene of the batch has no labelled pair among its candidates")
-        tool_d, target_d, logp = self._scored(batch)
+        feats, logp = self._scored(batch)
         nll = -logp[lab].mean()
-        key = keypose_loss(
-            self.keypose(tool_d[lab], target_d[lab]), batch.keypose, batch.key_symmetry, batch.key_tool_flip
-        )
+        keys = self.keypose.from_objects(feats, batch.frames, batch.pair_tool[lab], batch.pair_target[lab])
+        key = keypose_loss(keys, batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_headings)
         return nll + key, {"pair_nll": float(nll.detach()), "keypose": float(key.detach())}

@@ -228,6 +228,24 @@ class PairTrunk(nn.Module):
     def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
         return self.hidden(torch.cat([self.tool(tool_desc), self.target(target_desc)], dim=-1))
 
+    def from_objects(self, features: Tensor, frames: Tensor, tool: Tensor, target: Tensor) -> Tensor:
+        """The same as ``forward`` on :func:`pair_descriptors`, without building them: the encoders' first
+        layers are linear in ``[features, T]``, so their features' part is applied once per object (M rows)
+        and only the transform's 12 numbers per pair (P rows; a scene of m objects has m (m - 1) pairs)."""
+        a = _first_split(self.tool, features, tool, pair_transform(frames, target, tool))
+        b = _first_split(self.target, features, target, pair_transform(frames, tool, target))
+        return self.hidden(torch.cat([a, b], dim=-1))
+
+
+def _first_split(mlp: nn.Sequential, features: Tensor, index: Tensor, transform: Tensor) -> Tensor:
+    """``mlp(cat([features[index], transform]))`` with its first linear layer split between the two parts."""
+    first = mlp[0]
+    assert isinstance(first, nn.Linear)
+    f = features.shape[1]
+    h = nn.functional.linear(features, first.weight[:, :f])[index]
+    h = h + nn.functional.linear(transform, first.weight[:, f:], first.bias)
+    return mlp[2:](torch.relu(h))
+
 
 def pair_descriptors(features: Tensor, frames: Tensor, tool: Tensor, target: Tensor) -> tuple[Tensor, Tensor]:
     """``Phi_{tool->target}`` and ``Phi_{target->tool}`` of pairs: each object's features (computed once,
@@ -247,6 +265,10 @@ class PairScorer(nn.Module):
 
     def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
         return self.out(self.trunk(tool_desc, target_desc)).squeeze(-1)
+
+    def from_objects(self, features: Tensor, frames: Tensor, tool: Tensor, target: Tensor) -> Tensor:
+        """(P,) the scores of pairs from the objects' features (see :meth:`PairTrunk.from_objects`)."""
+        return self.out(self.trunk.from_objects(features, frames, tool, target)).squeeze(-1)
 
 
 class KeyposeHead(nn.Module):
@@ -268,11 +290,19 @@ class KeyposeHead(nn.Module):
             nn.init.zeros_(self.extent_path.weight)
 
     def forward(self, tool_desc: Tensor, target_desc: Tensor) -> Tensor:
-        y = self.out(self.hidden(self.trunk(tool_desc, target_desc)))
+        return self._keypose(self.trunk(tool_desc, target_desc), target_desc, tool_desc)
+
+    def from_objects(self, features: Tensor, frames: Tensor, tool: Tensor, target: Tensor) -> Tensor:
+        """(P, 7) the keyposes of pairs from the objects' features (see :meth:`PairTrunk.from_objects`)."""
+        h = self.trunk.from_objects(features, frames, tool, target)
+        return self._keypose(h, features[target], features[tool])
+
+    def _keypose(self, h: Tensor, target: Tensor, tool: Tensor) -> Tensor:
+        y = self.out(self.hidden(h))
         if self.extent_path is not None:
-            boxes = target_desc[:, self._box]
+            boxes = target[:, self._box]
             if not self.hand_tool:
-                boxes = torch.cat([boxes, tool_desc[:, self._box]], dim=-1)
+                boxes = torch.cat([boxes, tool[:, self._box]], dim=-1)
             y = torch.cat([y[:, :3] + self.extent_path(boxes), y[:, 3:]], dim=-1)
         return unit_keypose(y)
 
@@ -333,27 +363,58 @@ def _turn_angle(key: Tensor) -> Tensor:
     return torch.atan2(axis[:, 1], axis[:, 0])
 
 
-def canonical_keypose(key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None) -> Tensor:
+def canonical_keypose(
+    key: Tensor,
+    symmetry: Tensor | None,
+    tool_flip: Tensor | None = None,
+    headings: tuple[float, float] = (0.0, 0.0),
+) -> Tensor:
     """(B, 7) one representative of each keypose's symmetric copies: those of a square target (quarter turns
     about its z) and, where ``tool_flip``, of a hand's grasp (a half turn about the tool's z), the copy
-    whose heading (:func:`_turn_angle`) is nearest zero. All copies of a label give the same
+    whose heading (:func:`_turn_angle`) is within an eighth turn of ``headings[0]`` (square targets), a
+    quarter turn of ``headings[1]`` (grasps of others). All copies of a label give the same
     representative, so every label of a symmetric target is learnt as one value. (A loss that takes the
     copy nearest the prediction lets similar scenes settle on different copies, and a smooth network then
     predicts between them: measured on stack-small's square boxes, grasp headings 7 degrees off the labels
-    at the median and 28 at the 90th percentile on its own training demos.) Round targets (any turn)
-    are returned as they are: the loss turns their labels to the prediction."""
+    at the median and 28 at the 90th percentile on its own training demos.) The centres are those of the
+    labels (:func:`label_headings`), so that the cut between copies falls where there are no labels: a
+    grasp across a long box heads a quarter turn from its x, and a range centred on zero would cut there.
+    Round targets (any turn) are returned as they are: the loss turns their labels to the prediction."""
     out = key
     if symmetry is not None:
         quarter = symmetry == 4
         if bool(quarter.any()):
-            turns = torch.round(-_turn_angle(key) / (math.pi / 2))
+            turns = torch.round((headings[0] - _turn_angle(key)) / (math.pi / 2))
             out = torch.where(quarter[:, None], turned_about_z(key, turns * (math.pi / 2)), out)
     if tool_flip is not None:
         half = tool_flip if symmetry is None else tool_flip & (symmetry == 0)
         if bool(half.any()):
-            back = _turn_angle(out).abs() > math.pi / 2
-            out = torch.where((half & back)[:, None], half_turned_tool(out), out)
+            off = torch.remainder(_turn_angle(out) - headings[1] + math.pi, 2 * math.pi) - math.pi
+            out = torch.where((half & (off.abs() > math.pi / 2))[:, None], half_turned_tool(out), out)
     return out
+
+
+def label_headings(
+    key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None
+) -> tuple[float, float]:
+    """The centres for :func:`canonical_keypose` of labels (B, 7): the circular means of the headings of
+    those of square targets (over a quarter turn) and of the grasps of other targets (over a half turn),
+    zero where there are none."""
+    if len(key) == 0:
+        return 0.0, 0.0
+    angle = _turn_angle(key).double()
+    out = []
+    for period, sel in (
+        (4, symmetry == 4 if symmetry is not None else torch.zeros(len(key), dtype=torch.bool)),
+        (2, (tool_flip if tool_flip is not None else torch.zeros(len(key), dtype=torch.bool))
+         & (symmetry == 0 if symmetry is not None else torch.ones(len(key), dtype=torch.bool))),
+    ):  # fmt: skip
+        if not bool(sel.any()):
+            out.append(0.0)
+            continue
+        a = angle[sel] * period
+        out.append(float(torch.atan2(a.sin().mean(), a.cos().mean())) / period)
+    return out[0], out[1]
 
 
 def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Tensor:
@@ -371,7 +432,11 @@ def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Te
 
 
 def keypose_loss(
-    pred: Tensor, target: Tensor, symmetry: Tensor | None = None, tool_flip: Tensor | None = None
+    pred: Tensor,
+    target: Tensor,
+    symmetry: Tensor | None = None,
+    tool_flip: Tensor | None = None,
+    headings: tuple[float, float] = (0.0, 0.0),
 ) -> Tensor:
     """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
     q and -q (the same rotation) counted.
@@ -380,12 +445,13 @@ def keypose_loss(
     :data:`~catmanip.learn.data.ANY_TURN`) and ``tool_flip`` (B,) marks keyposes whose tool is the hand (a
     grasp turned half a turn about its approach is the same grasp; a demonstrator's hand is estimated with
     either sense of its closing direction). A square target's label and a grasp are first replaced by
-    their :func:`canonical_keypose`, the one copy all their symmetric copies share; a round target's label
+    their :func:`canonical_keypose` (about ``headings``), the one copy all their symmetric copies share;
+    a round target's label
     is turned about the target's vertical axis by the angle that best aligns the position and the
     rotation's axes with the prediction (closed form), and a grasp of it counts the nearer of its two
     senses: a keypose is learnt up to what the target's shape and the hand cannot tell.
     """
-    target = canonical_keypose(target, symmetry, tool_flip)
+    target = canonical_keypose(target, symmetry, tool_flip, headings)
     loss = _symmetric_loss(pred, target, symmetry)
     if tool_flip is not None and symmetry is not None and bool((tool_flip & (symmetry == -1)).any()):
         flipped = _symmetric_loss(pred, half_turned_tool(target), symmetry)
