@@ -655,7 +655,7 @@ def test_the_canonical_copies_are_centred_on_the_labels() -> None:
     key = torch.tensor(np.array(keys))
     none, flip = torch.zeros(40, dtype=torch.long), torch.ones(40, dtype=torch.bool)
     c4, c2 = label_headings(key, none, flip)
-    assert c4 == 0.0 and abs(abs(np.degrees(c2)) - 90.0) < 3.0
+    assert c4 == c2 and abs(abs(np.degrees(c2)) - 90.0) < 3.0  # one centre
     heads = np.degrees(_turn_angle(canonical_keypose(key, none, flip, (c4, c2))).numpy())
     assert np.ptp(heads) < 30.0  # one value for all (the labels' own spread)
     zero = np.degrees(_turn_angle(canonical_keypose(key, none, flip)).numpy())
@@ -670,4 +670,32 @@ def test_the_canonical_copies_are_centred_on_the_labels() -> None:
         )
     )
     c4, c2 = label_headings(sq, torch.full((20,), 4), torch.zeros(20, dtype=torch.bool))
-    assert abs(np.degrees(c4) - 30.0) < 1e-4 and c2 == 0.0
+    assert abs(np.degrees(c4) - 30.0) < 1e-4 and c2 == c4
+    # both: the oblong boxes' grasps set the centre, and a square box's copy is the one nearest it
+    both = torch.cat([key, sq])
+    sym = torch.cat([none, torch.full((20,), 4)])
+    fl = torch.cat([flip, torch.zeros(20, dtype=torch.bool)])
+    c4, c2 = label_headings(both, sym, fl)
+    assert c4 == c2 and abs(abs(np.degrees(c2)) - 90.0) < 3.0
+    out = np.degrees(_turn_angle(canonical_keypose(sq, torch.full((20,), 4), None, (c4, c2))).numpy())
+    assert np.all(np.abs(out - np.degrees(c2)) <= 45.0 + 1e-4)
+
+
+def test_a_scaled_scene_is_the_same_scene_larger() -> None:
+    from catmanip.learn.data import scaled
+    from catmanip.learn.networks import pair_transform
+
+    steps = _dataset(2, 3)
+    scene = step_tensors(next(s for s in steps if s.step == 2), TINY.points)
+    big = scaled(scene, 1.25)
+    assert scaled(scene, 1.0) is scene
+    torch.testing.assert_close(big.points, scene.points * 1.25)
+    i, j = torch.tensor([scene.tool]), torch.tensor([scene.target])
+    a, b = pair_transform(scene.frames, j, i), pair_transform(big.frames, j, i)
+    torch.testing.assert_close(b[:, :9], a[:, :9])  # the same relative rotation
+    torch.testing.assert_close(b[:, 9:], a[:, 9:] * 1.25)  # a longer way between them
+    assert scene.keypose is not None and big.keypose is not None
+    torch.testing.assert_close(big.keypose[:3], scene.keypose[:3] * 1.25)
+    torch.testing.assert_close(big.keypose[3:], scene.keypose[3:])
+    with pytest.raises(InputError, match="scale"):
+        TrainConfig(scale=-0.1)

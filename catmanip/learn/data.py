@@ -328,6 +328,20 @@ def lifted(scene: SceneTensors, objects: Sequence[int], height: float) -> SceneT
     return replace(scene, frames=frames)
 
 
+def scaled(scene: SceneTensors, factor: float) -> SceneTensors:
+    """The scene made ``factor`` times larger about the camera: every object's points and position and the
+    keypose's position (training augmentation: a size seen in training then says little by itself, and
+    what is left to learn is how sizes compare; the test objects are larger than the training ones)."""
+    if factor == 1.0:
+        return scene
+    frames = scene.frames.clone()
+    frames[:, :3, 3] *= factor
+    key = scene.keypose
+    if key is not None:
+        key = torch.cat([key[:3] * factor, key[3:]])
+    return replace(scene, points=scene.points * factor, frames=frames, keypose=key)
+
+
 def scene_tensors(
     points: Sequence[np.ndarray],
     crops: Sequence[np.ndarray],

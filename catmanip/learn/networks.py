@@ -397,9 +397,13 @@ def canonical_keypose(
 def label_headings(
     key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None
 ) -> tuple[float, float]:
-    """The centres for :func:`canonical_keypose` of labels (B, 7): the circular means of the headings of
-    those of square targets (over a quarter turn) and of the grasps of other targets (over a half turn),
-    zero where there are none."""
+    """The centres for :func:`canonical_keypose` of labels (B, 7), one heading for both: the circular mean
+    of the headings of the grasps of targets without symmetry (over a half turn), or where there are none,
+    of those of square targets (over a quarter turn); zero where there are neither. One centre: whether a
+    box is square or oblong is a threshold on its footprint, and the network cannot tell which side of it a
+    box near it fell; with a centre per class, a grasp across an oblong box was learnt a quarter turn from
+    that of a square one (measured on stack-small: headings 22 degrees off on the oblong boxes of its own
+    demos at the median, where the quarter turn was free)."""
     if len(key) == 0:
         return 0.0, 0.0
     angle = _turn_angle(key).double()
@@ -414,7 +418,12 @@ def label_headings(
             continue
         a = angle[sel] * period
         out.append(float(torch.atan2(a.sin().mean(), a.cos().mean())) / period)
-    return out[0], out[1]
+    quarter, half = out
+    has_half = tool_flip is not None and bool(
+        (tool_flip & (symmetry == 0 if symmetry is not None else torch.ones_like(tool_flip))).any()
+    )
+    centre = half if has_half else quarter
+    return centre, centre
 
 
 def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Tensor:

@@ -35,6 +35,7 @@ from catmanip.learn.data import (
     lifted,
     make_batch,
     recoloured,
+    scaled,
     step_tensors,
 )
 from catmanip.learn.model import StepModel
@@ -82,6 +83,10 @@ class TrainConfig:
             colours are not the training objects'; hue must not be what identifies an object).
         carried: Learn step 2 on the carried scene (:func:`catmanip.learn.data.carried_step`: the objects
             as step 1 saw them, the hand as step 2 did), as a robot decides it.
+        scale: Scale every scene of every batch by a seeded factor drawn log-uniformly in
+            [1 / (1 + scale), 1 + scale] (:func:`catmanip.learn.data.scaled`); 0: off. The test split's
+            objects are larger than the training ones, and a scorer that learnt a training target's size
+            picks a distractor of that size (see ``NetworkConfig.context``).
     """
 
     epochs: int = 100
@@ -94,6 +99,7 @@ class TrainConfig:
     lift: float = 0.12
     recolour: bool = True
     carried: bool = True
+    scale: float = 0.25
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_scenes < 1 or not self.lr > 0 or self.patience < 1:
@@ -102,6 +108,8 @@ class TrainConfig:
             )
         if not (math.isfinite(self.lift) and 0.0 <= self.lift <= 0.5):
             raise InputError(f"TrainConfig.lift: expected metres in [0, 0.5], got {self.lift}")
+        if not (math.isfinite(self.scale) and 0.0 <= self.scale <= 1.0):
+            raise InputError(f"TrainConfig.scale: expected a share in [0, 1], got {self.scale}")
         if not 0.0 <= self.val_fraction < 1.0:
             raise InputError(f"TrainConfig.val_fraction: expected 0 <= f < 1, got {self.val_fraction}")
 
@@ -307,6 +315,10 @@ def train(
                         recoloured(c, torch.rand(c.num_objects, generator=gen).mul(2.0 * math.pi))
                         for c in chunk
                     ]
+                if config.scale > 0:
+                    top = math.log1p(config.scale)
+                    factors = torch.rand(len(chunk), generator=gen).mul(2.0 * top).sub(top).exp().tolist()
+                    chunk = [scaled(c, f) for c, f in zip(chunk, factors, strict=True)]
                 if step == 2 and config.lift > 0:
                     heights = torch.rand(len(chunk), generator=gen).mul(config.lift).tolist()
                     chunk = [lifted(c, (c.tool, c.hand), h) for c, h in zip(chunk, heights, strict=True)]
