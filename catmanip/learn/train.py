@@ -86,7 +86,10 @@ class TrainConfig:
         scale: Scale every scene of every batch by a seeded factor drawn log-uniformly in
             [1 / (1 + scale), 1 + scale] (:func:`catmanip.learn.data.scaled`); 0: off. The test split's
             objects are larger than the training ones, and a scorer that learnt a training target's size
-            picks a distractor of that size (see ``NetworkConfig.context``).
+            picks a distractor of that size (see ``NetworkConfig.context``). Off by default: measured with
+            0.25 (one seed, 80 demos), task success fell from 85 to 65 % on paint and from 80 to 75 % on
+            stack-small (the keyposes' sizes are the objects', and a scene scaled as a whole is not one of
+            larger objects: the hand and the grasp's depth stay the size they are).
     """
 
     epochs: int = 100
@@ -99,7 +102,7 @@ class TrainConfig:
     lift: float = 0.12
     recolour: bool = True
     carried: bool = True
-    scale: float = 0.25
+    scale: float = 0.0
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_scenes < 1 or not self.lr > 0 or self.patience < 1:
