@@ -431,12 +431,15 @@ def test_batches_mark_the_hand_as_a_grasps_tool() -> None:
 
 
 def test_object_descriptors_hold_the_bounding_box_and_the_paper_s_size() -> None:
+    from dataclasses import replace
+
     from catmanip.learn.networks import ObjectEncoder
 
     paper = NetworkConfig(extents=False)
     assert paper.descriptor_dim == 1024 + 512 + 12 == 1548  # the paper's Phi_{j->i}
-    assert NetworkConfig(context=False).descriptor_dim == 1554  # with the bounding box
-    assert NetworkConfig().descriptor_dim == 1554 + 7  # and the scene context
+    assert NetworkConfig().descriptor_dim == 1554  # with the bounding box
+    assert NetworkConfig(context=True).descriptor_dim == 1554 + 7  # and the scene context
+    assert NetworkConfig(context=True, extents=False).descriptor_dim == 1548  # the context needs the box
     assert NetworkConfig(use_shape=False).descriptor_dim == 1024 + 12  # image only: no shape, no box
     torch.manual_seed(0)
     config = NetworkConfig(points=16, k=4, widths=(8, 8), rgb_dim=16, shape_dim=8)
@@ -444,7 +447,8 @@ def test_object_descriptors_hold_the_bounding_box_and_the_paper_s_size() -> None
     points = torch.randn(3, 16, 3)
     out = encoder(points, torch.rand(3, 3, 64, 64))
     assert out.shape == (3, config.encoded_dim) == (3, 16 + 8 + 6)
-    assert config.box_slice == slice(24, 30) and config.object_dim == 30 + 7
+    assert config.box_slice == slice(24, 30) and config.object_dim == 30
+    assert replace(config, context=True).object_dim == 30 + 7
     torch.testing.assert_close(out[:, -6:-3], points.amin(dim=1))  # lowest coordinates, then highest
     torch.testing.assert_close(out[:, -3:], points.amax(dim=1))
 
@@ -699,3 +703,26 @@ def test_a_scaled_scene_is_the_same_scene_larger() -> None:
     torch.testing.assert_close(big.keypose[3:], scene.keypose[3:])
     with pytest.raises(InputError, match="scale"):
         TrainConfig(scale=-0.1)
+
+
+def test_a_model_with_the_scene_context_scores_every_scene_s_pairs() -> None:
+    from dataclasses import replace
+
+    from catmanip.learn.model import StepModel
+
+    steps = _dataset(3, 4)
+    config = replace(TINY, context=True)
+    torch.manual_seed(0)
+    for step in (1, 2):
+        scenes = [step_tensors(s, config.points) for s in steps if s.step == step]
+        batch = make_batch(scenes, step)
+        model = StepModel(config, step)
+        assert model.context is not None
+        logp, keys = model(batch)
+        total = torch.zeros(batch.num_scenes).index_add(0, batch.pair_scene, logp.exp())
+        torch.testing.assert_close(total, torch.ones(batch.num_scenes))  # a distribution per scene
+        assert keys.shape == (len(logp), 7) and torch.isfinite(keys).all()
+        loss, parts = model.loss(batch)
+        assert parts["pair_nll"] > 0 and parts["keypose"] > 0
+        loss.backward()
+        assert model.context.embed.weight.grad is not None and model.context.embed.weight.grad.abs().sum() > 0

@@ -66,8 +66,11 @@ class NetworkConfig:
         context: With ``extents``, each object's descriptor ends with its size against the scene's other
             objects (:class:`SceneContext`, 7 numbers). Not in the paper, whose scorer judges a pair by
             the pair alone: a rule such as "the largest box" is then learnt as an absolute size, and on
-            the test split's larger objects a distractor box of a training target's size wins (measured:
-            paint's wrong step-2 pairs all chose a smaller box of a size seen in training).
+            the test split's larger objects a distractor box of a training target's size wins (paint's
+            wrong step-2 pairs chose a smaller box of a size seen in training). Off by default: measured
+            (one seed, 80 demos, 40 test scenes), task success with / without it 82.5 / 92.5 % on pour
+            (bowls taken for cups), 85 / 87.5 % on paint; the absolute size still explains every training
+            demo, and the context only adds ways to overfit them.
     """
 
     points: int = 128
@@ -83,7 +86,7 @@ class NetworkConfig:
     use_rgb: bool = True
     extents: bool = True
     extent_path: bool = True
-    context: bool = True
+    context: bool = False
 
     @property
     def has_context(self) -> bool:
