@@ -219,6 +219,7 @@ def plot_curves(studies: Sequence[dict[str, Any]], path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FixedLocator, NullLocator
 
     rows, cols = len(studies), len(METRICS)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
@@ -232,6 +233,10 @@ def plot_curves(studies: Sequence[dict[str, Any]], path: str | Path) -> Path:
                 (line,) = ax.plot(xs, mean, marker="o", ms=3, label=method)
                 ax.fill_between(xs, mean - std, mean + std, color=line.get_color(), alpha=0.15, lw=0)
             ax.set_xscale("log")
+            sizes = sorted({row["demos"] for data in st["methods"].values() for row in data})
+            ax.xaxis.set_major_locator(FixedLocator(sizes))  # the sizes studied, as plain numbers
+            ax.xaxis.set_minor_locator(NullLocator())
+            ax.set_xticklabels([str(n) for n in sizes])
             ax.set_ylim(-0.02, 1.02)
             if r == 0:
                 ax.set_title(title, fontsize=9)
