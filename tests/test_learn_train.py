@@ -391,8 +391,7 @@ def test_the_canonical_copy_of_a_top_down_grasp_heads_within_an_eighth_turn() ->
     keys_t = torch.tensor(np.array(keys))
     flip = torch.ones(6, dtype=torch.bool)
     for sym, period, centre in ((4, 90.0, 0.0), (0, 180.0, 0.0), (0, 180.0, 90.0), (4, 90.0, 20.0)):
-        centres = (np.radians(centre), 0.0) if sym == 4 else (0.0, np.radians(centre))
-        out = canonical_keypose(keys_t, torch.full((6,), sym), flip, centres)
+        out = canonical_keypose(keys_t, torch.full((6,), sym), flip, float(np.radians(centre)))
         got = [np.degrees(np.arctan2(*keypose_matrix(o.numpy())[1::-1, 0])) for o in out]
         want = [(np.degrees(h) - centre + period / 2) % period - period / 2 + centre for h in headings]
         np.testing.assert_allclose(got, want, atol=1e-4)
@@ -589,6 +588,10 @@ def test_distinct_triples_are_distinct_and_uniform() -> None:
     sets = {tuple(sorted(r)) for r in t.tolist()}
     assert len(sets) == 10  # all C(5, 3) triples occur
     np.testing.assert_array_equal(t, distinct_triples(5, 20000, np.random.default_rng(1)))  # seeded
+    assert set(map(tuple, np.sort(distinct_triples(3, 50, np.random.default_rng(2)), axis=1))) == {(0, 1, 2)}
+    for n, count in ((2, 4), (5, -1)):
+        with pytest.raises(InputError, match="n >= 3"):
+            distinct_triples(n, count, np.random.default_rng(0))
 
 
 def test_pairs_scored_from_the_objects_equal_the_paper_s_pair_descriptors() -> None:
@@ -648,7 +651,7 @@ def test_the_largest_part_matches_a_connected_components_reference() -> None:
 def test_the_canonical_copies_are_centred_on_the_labels() -> None:
     """Grasps across long boxes head about a quarter turn from the box's x, either way: centred on zero,
     the cut between a grasp and its half turn would fall among them; centred on the labels it does not."""
-    from catmanip.learn.networks import _turn_angle, canonical_keypose, label_headings
+    from catmanip.learn.networks import _turn_angle, canonical_keypose, label_heading
 
     rng = np.random.default_rng(5)
     keys = []
@@ -658,9 +661,9 @@ def test_the_canonical_copies_are_centred_on_the_labels() -> None:
         keys.append(keypose_vector(K))
     key = torch.tensor(np.array(keys))
     none, flip = torch.zeros(40, dtype=torch.long), torch.ones(40, dtype=torch.bool)
-    c4, c2 = label_headings(key, none, flip)
-    assert c4 == c2 and abs(abs(np.degrees(c2)) - 90.0) < 3.0  # one centre
-    heads = np.degrees(_turn_angle(canonical_keypose(key, none, flip, (c4, c2))).numpy())
+    c = label_heading(key, none, flip)
+    assert abs(abs(np.degrees(c)) - 90.0) < 3.0
+    heads = np.degrees(_turn_angle(canonical_keypose(key, none, flip, c)).numpy())
     assert np.ptp(heads) < 30.0  # one value for all (the labels' own spread)
     zero = np.degrees(_turn_angle(canonical_keypose(key, none, flip)).numpy())
     assert np.ptp(zero) > 150.0  # centred on zero: split between +90 and -90
@@ -673,16 +676,17 @@ def test_the_canonical_copies_are_centred_on_the_labels() -> None:
             ]
         )
     )
-    c4, c2 = label_headings(sq, torch.full((20,), 4), torch.zeros(20, dtype=torch.bool))
-    assert abs(np.degrees(c4) - 30.0) < 1e-4 and c2 == c4
+    c = label_heading(sq, torch.full((20,), 4), torch.zeros(20, dtype=torch.bool))
+    assert abs(np.degrees(c) - 30.0) < 1e-4
     # both: the oblong boxes' grasps set the centre, and a square box's copy is the one nearest it
     both = torch.cat([key, sq])
     sym = torch.cat([none, torch.full((20,), 4)])
     fl = torch.cat([flip, torch.zeros(20, dtype=torch.bool)])
-    c4, c2 = label_headings(both, sym, fl)
-    assert c4 == c2 and abs(abs(np.degrees(c2)) - 90.0) < 3.0
-    out = np.degrees(_turn_angle(canonical_keypose(sq, torch.full((20,), 4), None, (c4, c2))).numpy())
-    assert np.all(np.abs(out - np.degrees(c2)) <= 45.0 + 1e-4)
+    c = label_heading(both, sym, fl)
+    assert abs(abs(np.degrees(c)) - 90.0) < 3.0
+    out = np.degrees(_turn_angle(canonical_keypose(sq, torch.full((20,), 4), None, c)).numpy())
+    assert np.all(np.abs(out - np.degrees(c)) <= 45.0 + 1e-4)
+    assert label_heading(sq[:0], torch.zeros(0, dtype=torch.long)) == 0.0  # no labels: zero
 
 
 def test_a_scaled_scene_is_the_same_scene_larger() -> None:
@@ -703,6 +707,9 @@ def test_a_scaled_scene_is_the_same_scene_larger() -> None:
     torch.testing.assert_close(big.keypose[3:], scene.keypose[3:])
     with pytest.raises(InputError, match="scale"):
         TrainConfig(scale=-0.1)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="positive finite factor"):
+            scaled(scene, bad)
 
 
 def test_a_model_with_the_scene_context_scores_every_scene_s_pairs() -> None:

@@ -54,7 +54,7 @@ class PoolingBaseline(nn.Module):
         self.target = nn.Linear(config.hidden, MAX_OBJECTS)
         self.key_hidden = _mlp([config.hidden, config.keypose_hidden])
         self.key_out = nn.Linear(config.keypose_hidden, 7)
-        self.key_headings: tuple[float, float] = (0.0, 0.0)  # as StepModel's
+        self.key_heading = 0.0  # as StepModel's
 
     def _scene_vectors(self, batch: Batch) -> Tensor:
         counts = (batch.offsets[1:] - batch.offsets[:-1]).tolist()
@@ -109,6 +109,6 @@ class PoolingBaseline(nn.Module):
             self.target(h), target
         )
         key = keypose_loss(
-            self._keypose(h), batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_headings
+            self._keypose(h), batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_heading
         )
         return ce + key, {"pair_nll": float(ce.detach()), "keypose": float(key.detach())}

@@ -123,6 +123,10 @@ def _circumcircles(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def distinct_triples(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
     """(count, 3) indices of ``count`` triples of three distinct numbers of ``0..n-1`` (n >= 3), each drawn
     uniformly, all at once: the second is the first plus 1..n-1 (mod n), the third one of the n-2 others."""
+    if n < 3 or count < 0:
+        raise InputError(
+            f"distinct_triples: expected n >= 3 numbers and count >= 0 triples, got n={n}, count={count}"
+        )
     a = rng.integers(0, n, count)
     b = (a + 1 + rng.integers(0, n - 1, count)) % n
     lo, hi = np.minimum(a, b), np.maximum(a, b)
@@ -332,6 +336,8 @@ def scaled(scene: SceneTensors, factor: float) -> SceneTensors:
     """The scene made ``factor`` times larger about the camera: every object's points and position and the
     keypose's position (training augmentation: a size seen in training then says little by itself, and
     what is left to learn is how sizes compare; the test objects are larger than the training ones)."""
+    if not (np.isfinite(factor) and factor > 0.0):
+        raise InputError(f"scaled: expected a positive finite factor, got {factor}")
     if factor == 1.0:
         return scene
     frames = scene.frames.clone()

@@ -54,9 +54,9 @@ class StepModel(nn.Module):
         self.context = SceneContext(config) if config.has_context else None
         self.scorer = PairScorer(config)
         self.keypose = KeyposeHead(config, hand_tool=step == 1)
-        #: Centres of the labels' canonical copies (:func:`~catmanip.learn.networks.label_headings`),
-        #: set by training from its labels.
-        self.key_headings: tuple[float, float] = (0.0, 0.0)
+        #: Centre of the labels' canonical copies (:func:`~catmanip.learn.networks.label_heading`), set by
+        #: training from its labels.
+        self.key_heading = 0.0
 
     def features(self, batch: Batch) -> Tensor:
         """(M, F) every object's features, once."""
@@ -82,5 +82,5 @@ class StepModel(nn.Module):
         feats, logp = self._scored(batch)
         nll = -logp[lab].mean()
         keys = self.keypose.from_objects(feats, batch.frames, batch.pair_tool[lab], batch.pair_target[lab])
-        key = keypose_loss(keys, batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_headings)
+        key = keypose_loss(keys, batch.keypose, batch.key_symmetry, batch.key_tool_flip, self.key_heading)
         return nll + key, {"pair_nll": float(nll.detach()), "keypose": float(key.detach())}

@@ -367,66 +367,51 @@ def _turn_angle(key: Tensor) -> Tensor:
 
 
 def canonical_keypose(
-    key: Tensor,
-    symmetry: Tensor | None,
-    tool_flip: Tensor | None = None,
-    headings: tuple[float, float] = (0.0, 0.0),
+    key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None, heading: float = 0.0
 ) -> Tensor:
     """(B, 7) one representative of each keypose's symmetric copies: those of a square target (quarter turns
     about its z) and, where ``tool_flip``, of a hand's grasp (a half turn about the tool's z), the copy
-    whose heading (:func:`_turn_angle`) is within an eighth turn of ``headings[0]`` (square targets), a
-    quarter turn of ``headings[1]`` (grasps of others). All copies of a label give the same
-    representative, so every label of a symmetric target is learnt as one value. (A loss that takes the
-    copy nearest the prediction lets similar scenes settle on different copies, and a smooth network then
-    predicts between them: measured on stack-small's square boxes, grasp headings 7 degrees off the labels
-    at the median and 28 at the 90th percentile on its own training demos.) The centres are those of the
-    labels (:func:`label_headings`), so that the cut between copies falls where there are no labels: a
-    grasp across a long box heads a quarter turn from its x, and a range centred on zero would cut there.
-    Round targets (any turn) are returned as they are: the loss turns their labels to the prediction."""
+    whose heading (:func:`_turn_angle`) is within an eighth turn of ``heading`` (square targets), a
+    quarter turn of it (grasps of others). All copies of a label give the same representative, so every
+    label of a symmetric target is learnt as one value. (A loss that takes the copy nearest the prediction
+    lets similar scenes settle on different copies, and a smooth network then predicts between them:
+    measured on stack-small's square boxes, grasp headings 7 degrees off the labels at the median and 28 at
+    the 90th percentile on its own training demos.) The centre is that of the labels
+    (:func:`label_heading`), so that the cut between copies falls where there are no labels: a grasp across
+    a long box heads a quarter turn from its x, and a range centred on zero would cut there. Round targets
+    (any turn) are returned as they are: the loss turns their labels to the prediction."""
     out = key
     if symmetry is not None:
         quarter = symmetry == 4
         if bool(quarter.any()):
-            turns = torch.round((headings[0] - _turn_angle(key)) / (math.pi / 2))
+            turns = torch.round((heading - _turn_angle(key)) / (math.pi / 2))
             out = torch.where(quarter[:, None], turned_about_z(key, turns * (math.pi / 2)), out)
     if tool_flip is not None:
         half = tool_flip if symmetry is None else tool_flip & (symmetry == 0)
         if bool(half.any()):
-            off = torch.remainder(_turn_angle(out) - headings[1] + math.pi, 2 * math.pi) - math.pi
+            off = torch.remainder(_turn_angle(out) - heading + math.pi, 2 * math.pi) - math.pi
             out = torch.where((half & (off.abs() > math.pi / 2))[:, None], half_turned_tool(out), out)
     return out
 
 
-def label_headings(
-    key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None
-) -> tuple[float, float]:
-    """The centres for :func:`canonical_keypose` of labels (B, 7), one heading for both: the circular mean
-    of the headings of the grasps of targets without symmetry (over a half turn), or where there are none,
-    of those of square targets (over a quarter turn); zero where there are neither. One centre: whether a
-    box is square or oblong is a threshold on its footprint, and the network cannot tell which side of it a
-    box near it fell; with a centre per class, a grasp across an oblong box was learnt a quarter turn from
-    that of a square one (measured on stack-small: headings 22 degrees off on the oblong boxes of its own
-    demos at the median, where the quarter turn was free)."""
-    if len(key) == 0:
-        return 0.0, 0.0
-    angle = _turn_angle(key).double()
-    out = []
-    for period, sel in (
-        (4, symmetry == 4 if symmetry is not None else torch.zeros(len(key), dtype=torch.bool)),
-        (2, (tool_flip if tool_flip is not None else torch.zeros(len(key), dtype=torch.bool))
-         & (symmetry == 0 if symmetry is not None else torch.ones(len(key), dtype=torch.bool))),
-    ):  # fmt: skip
-        if not bool(sel.any()):
-            out.append(0.0)
-            continue
-        a = angle[sel] * period
-        out.append(float(torch.atan2(a.sin().mean(), a.cos().mean())) / period)
-    quarter, half = out
-    has_half = tool_flip is not None and bool(
-        (tool_flip & (symmetry == 0 if symmetry is not None else torch.ones_like(tool_flip))).any()
-    )
-    centre = half if has_half else quarter
-    return centre, centre
+def label_heading(key: Tensor, symmetry: Tensor | None, tool_flip: Tensor | None = None) -> float:
+    """The centre for :func:`canonical_keypose` of labels (B, 7): the circular mean of the headings of the
+    grasps of targets without symmetry (over a half turn), or where there are none, of those of square
+    targets (over a quarter turn); zero where there are neither. One centre for both: whether a box is
+    square or oblong is a threshold on its footprint, and the network cannot tell which side of it a box
+    near it fell; with a centre per class, a grasp across an oblong box was learnt a quarter turn from that
+    of a square one (measured on stack-small: headings 22 degrees off on the oblong boxes of its own demos
+    at the median, where the quarter turn was free)."""
+    n = len(key)
+    none = torch.zeros(n, dtype=torch.bool)
+    plain = symmetry == 0 if symmetry is not None else ~none
+    half = (tool_flip if tool_flip is not None else none) & plain
+    quarter = symmetry == 4 if symmetry is not None else none
+    for period, sel in ((2, half), (4, quarter)):
+        if bool(sel.any()):
+            a = _turn_angle(key[sel]).double() * period
+            return float(torch.atan2(a.sin().mean(), a.cos().mean())) / period
+    return 0.0
 
 
 def _symmetric_loss(pred: Tensor, target: Tensor, symmetry: Tensor | None) -> Tensor:
@@ -448,7 +433,7 @@ def keypose_loss(
     target: Tensor,
     symmetry: Tensor | None = None,
     tool_flip: Tensor | None = None,
-    headings: tuple[float, float] = (0.0, 0.0),
+    heading: float = 0.0,
 ) -> Tensor:
     """Mean over the batch of the squared position error plus the squared quaternion error, the nearer of
     q and -q (the same rotation) counted.
@@ -457,13 +442,13 @@ def keypose_loss(
     :data:`~catmanip.learn.data.ANY_TURN`) and ``tool_flip`` (B,) marks keyposes whose tool is the hand (a
     grasp turned half a turn about its approach is the same grasp; a demonstrator's hand is estimated with
     either sense of its closing direction). A square target's label and a grasp are first replaced by
-    their :func:`canonical_keypose` (about ``headings``), the one copy all their symmetric copies share;
+    their :func:`canonical_keypose` (about ``heading``), the one copy all their symmetric copies share;
     a round target's label
     is turned about the target's vertical axis by the angle that best aligns the position and the
     rotation's axes with the prediction (closed form), and a grasp of it counts the nearer of its two
     senses: a keypose is learnt up to what the target's shape and the hand cannot tell.
     """
-    target = canonical_keypose(target, symmetry, tool_flip, headings)
+    target = canonical_keypose(target, symmetry, tool_flip, heading)
     loss = _symmetric_loss(pred, target, symmetry)
     if tool_flip is not None and symmetry is not None and bool((tool_flip & (symmetry == -1)).any()):
         flipped = _symmetric_loss(pred, half_turned_tool(target), symmetry)

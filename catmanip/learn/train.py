@@ -39,7 +39,7 @@ from catmanip.learn.data import (
     step_tensors,
 )
 from catmanip.learn.model import StepModel
-from catmanip.learn.networks import EXTENT_DIM, NetworkConfig, label_headings
+from catmanip.learn.networks import EXTENT_DIM, NetworkConfig, label_heading
 
 #: What a catmanip policy checkpoint says it is.
 CHECKPOINT_FORMAT = "catmanip-policy"
@@ -302,7 +302,7 @@ def train(
         model = make_model(method, network, step)
         _fit_extent_path(model, tr)
         whole = make_batch(tr, step)
-        model.key_headings = label_headings(whole.keypose, whole.key_symmetry, whole.key_tool_flip)
+        model.key_heading = label_heading(whole.keypose, whole.key_symmetry, whole.key_tool_flip)
         opt = torch.optim.Adam(model.parameters(), lr=config.lr)
         gen = torch.Generator().manual_seed(config.seed * 1000 + step)
         best, best_state, best_epoch, since = math.inf, None, 0, 0
@@ -355,7 +355,7 @@ def train(
             "best_epoch": best_epoch,
             "best_val": curve["val"][best_epoch - 1],
             "best_score": best,
-            "key_headings": list(model.key_headings),
+            "key_heading": model.key_heading,
             "train_scenes": len(tr),
             "val_scenes": len(va),
         }
