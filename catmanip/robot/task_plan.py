@@ -60,8 +60,12 @@ __all__ = [
     "DEFAULT_T_WORLD_BASE",
     "RobotPlacement",
     "Segment",
+    "StagePlan",
     "TaskPlan",
     "ToolSymmetry",
+    "join_stages",
+    "plan_grasp",
+    "plan_place",
     "plan_task",
     "task_symmetry",
 ]
@@ -680,48 +684,73 @@ class _Candidate:
     resting: tuple[str, ...]  # what the tool rests on when grasped
 
 
-def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
-    tool, target = task.tool, task.target
-    T_lift = translated(c.T_grasp, task.lift * np.array([0.0, 0.0, 1.0]))
-    lift_world = c.carry_world.allow((tool, "table"), *((tool, r) for r in c.resting))
-    place_world = c.place_world
-    keyposes = {
-        "pre_grasp": c.T_pre,
-        "grasp": c.T_grasp,
-        "lift": T_lift,
-        "pre_place": c.T_pre_place,
-        "place": c.T_place,
-    }
+def _grasp_segments(
+    P: _Planner, task: _Task, T_grasp: np.ndarray, q_pre: np.ndarray, W_approach: np.ndarray,
+    approach_s: float, carry_world: CollisionWorld, resting: tuple[str, ...],
+) -> tuple[list[Segment], np.ndarray, np.ndarray]:  # fmt: skip
+    """pre-grasp, approach, close and lift: the segments, the lift's tcp pose and its last configuration."""
+    tool = task.tool
+    T_lift = translated(T_grasp, task.lift * np.array([0.0, 0.0, 1.0]))
+    lift_world = carry_world.allow((tool, "table"), *((tool, r) for r in resting))
     segs: list[Segment] = []
-    segs.append(P.planned("pre-grasp", task.base_world, task.q0, c.q_pre, 0.0))
-    t0 = time.perf_counter() - c.approach_s  # its straight-line IK ran while choosing the grasp
-    W = c.W_approach
-    segs.append(P.moving("approach", task.near_tool, W, 0.0, t0, 0.3))
-    q_grasp = W[-1]
+    segs.append(P.planned("pre-grasp", task.base_world, task.q0, q_pre, 0.0))
+    t0 = time.perf_counter() - approach_s  # its straight-line IK ran while choosing the grasp
+    segs.append(P.moving("approach", task.near_tool, W_approach, 0.0, t0, 0.3))
+    q_grasp = W_approach[-1]
     segs.append(P.hold("close", q_grasp, 1.0, task.gripper_time))
     t0 = time.perf_counter()
-    W = P.straight(lift_world, c.T_grasp, T_lift, q_grasp, "lift")
+    W = P.straight(lift_world, T_grasp, T_lift, q_grasp, "lift")
     segs.append(P.moving("lift", lift_world, W, 1.0, t0, 0.3))
-    segs.append(P.planned("carry", c.carry_world, W[-1], c.q_pre_place, 1.0))
+    return segs, T_lift, W[-1]
+
+
+def _place_segments(
+    P: _Planner, task: _Task, q_from: np.ndarray, T_place: np.ndarray, T_pre_place: np.ndarray,
+    q_pre_place: np.ndarray, carry_world: CollisionWorld, place_world: CollisionWorld,
+) -> tuple[list[Segment], dict[str, np.ndarray]]:  # fmt: skip
+    """carry, place and open + retreat (releasing) or hold: the segments and the retreat keypose (if any)."""
+    tool, target = task.tool, task.target
+    segs: list[Segment] = []
+    segs.append(P.planned("carry", carry_world, q_from, q_pre_place, 1.0))
     t0 = time.perf_counter()
-    W = P.straight(place_world, c.T_pre_place, c.T_place, c.q_pre_place, "place")
+    W = P.straight(place_world, T_pre_place, T_place, q_pre_place, "place")
     segs.append(P.moving("place", place_world, W, 1.0, t0, 0.3))
     q_placed = W[-1]
+    keyposes: dict[str, np.ndarray] = {}
     if task.release:
         segs.append(P.hold("open", q_placed, 0.0, task.gripper_time))
-        T_ret = translated(c.T_place, -task.approach * c.T_place[:3, 2])
+        T_ret = translated(T_place, -task.approach * T_place[:3, 2])
         keyposes["retreat"] = T_ret
-        placed_obstacle = c.carry_world.attached[0].released(c.T_place)  # where the tcp lets go of it
+        placed_obstacle = carry_world.attached[0].released(T_place)  # where the tcp lets go of it
         placed = (
             task.base_world.without(tool)
             .with_obstacles(placed_obstacle)
             .allow(*task.hand_pairs, (tool, target))
         )
         t0 = time.perf_counter()
-        W = P.straight(placed, c.T_place, T_ret, q_placed, "retreat")
+        W = P.straight(placed, T_place, T_ret, q_placed, "retreat")
         segs.append(P.moving("retreat", placed, W, 0.0, t0, 0.5))
     else:
         segs.append(P.hold("hold", q_placed, 1.0, 1.0))
+    return segs, keyposes
+
+
+def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
+    grasp_segs, T_lift, q_lifted = _grasp_segments(
+        P, task, c.T_grasp, c.q_pre, c.W_approach, c.approach_s, c.carry_world, c.resting
+    )
+    place_segs, extra = _place_segments(
+        P, task, q_lifted, c.T_place, c.T_pre_place, c.q_pre_place, c.carry_world, c.place_world
+    )
+    keyposes = {
+        "pre_grasp": c.T_pre,
+        "grasp": c.T_grasp,
+        "lift": T_lift,
+        "pre_place": c.T_pre_place,
+        "place": c.T_place,
+        **extra,
+    }
+    segs = grasp_segs + place_segs
     traj = JointTrajectory.concatenate([s.trajectory for s in segs])
     return TaskPlan(
         robot=P.robot.name,
@@ -731,10 +760,260 @@ def _plan_segments(P: _Planner, task: _Task, c: _Candidate) -> TaskPlan:
         keyposes=keyposes,
         T_tcp_tool=c.T_tcp_tool,
         T_world_tool_place=c.T_world_tool_place,
-        tool=tool,
-        target=target,
+        tool=task.tool,
+        target=task.target,
         release=task.release,
         flipped=c.flipped,
         grasp_turn=c.theta,
         place_turn=c.phi,
     )
+
+
+# ------------------------------------------------------------------------------------ closed loop: two stages
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    """One stage of a closed-loop task: the grasp (``pre-grasp``, ``approach``, ``close``, ``lift``) planned
+    from the step-1 decision alone, or the placing (``carry``, ``place``, then ``open`` + ``retreat`` or
+    ``hold``) planned after the robot observed what it holds (see :func:`plan_grasp`, :func:`plan_place`).
+
+    Attributes:
+        robot: The robot's name.
+        T_world_base: (4, 4) base pose used.
+        segments: The motions in order; trajectory: them joined (times from 0).
+        keyposes: World tcp poses by name (``pre_grasp``, ``grasp``, ``lift``; ``pre_place``, ``place``,
+            ``retreat``).
+        tool: The grasped object's name; target: the place's target (None for a grasp).
+        T_tcp_tool: (4, 4) the tool's frame in the tcp frame at the grasp (forward kinematics of the grasp
+            configuration and the tool's observed frame).
+        T_world_tool_place: (4, 4) the tool's frame at the place keypose (None for a grasp).
+        release: Whether the gripper lets go at the end (placing only).
+        flipped: The grasp turned half a turn about the approach axis; turn: the grasp's (or the place's)
+            turn about the tool's symmetry axis, radians.
+    """
+
+    robot: str
+    T_world_base: np.ndarray
+    segments: tuple[Segment, ...]
+    trajectory: JointTrajectory
+    keyposes: dict[str, np.ndarray]
+    tool: str
+    T_tcp_tool: np.ndarray
+    target: str | None = None
+    T_world_tool_place: np.ndarray | None = None
+    release: bool = False
+    flipped: bool = False
+    turn: float = 0.0
+
+    @property
+    def compute_ms(self) -> float:
+        """Total planning time, milliseconds."""
+        return float(sum(s.compute_ms for s in self.segments))
+
+    @property
+    def q_end(self) -> np.ndarray:
+        """(7,) the last configuration."""
+        return np.asarray(self.trajectory.q[-1], dtype=np.float64)
+
+
+def _check_planner_args(planner: str, timeout: float, seed: int, **positive: float) -> None:
+    for k, v in positive.items():
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{k}: expected a positive number, got {v!r}")
+    if planner not in PLANNERS:
+        raise InputError(f"planner: expected one of {list(PLANNERS)}, got {planner!r}")
+    if (
+        isinstance(timeout, bool)
+        or not isinstance(timeout, numbers.Real)
+        or not (np.isfinite(timeout) and timeout > 0)
+    ):
+        raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32 - 1:
+        raise InputError(f"seed: expected an int in [0, 2**32 - 1), got {seed!r}")
+
+
+def _named(obstacles: Sequence[Obstacle], frames: Mapping[str, np.ndarray], *names: str) -> None:
+    have = {o.name for o in obstacles}
+    for nm in names:
+        if nm not in have:
+            raise InputError(f"no obstacle named {nm!r} among {sorted(have)}: the object was not observed")
+        if nm not in frames:
+            raise InputError(f"no frame for {nm!r}; frames has {sorted(frames)}")
+
+
+def plan_grasp(
+    robot: RobotModel,
+    obstacles: Sequence[Obstacle],
+    grasp: Decision,
+    frames: Mapping[str, np.ndarray],
+    *,
+    T_world_base: np.ndarray | None = None,
+    q_start: object = None,
+    approach: float = 0.08,
+    lift: float = 0.10,
+    gripper_time: float = 0.5,
+    planner: str = "RRTConnect",
+    seed: int = 0,
+    timeout: float = 2.0,
+    symmetry: ToolSymmetry | None = None,
+    max_plans: int = 3,
+) -> StagePlan:
+    """Plans step 1 alone (pre-grasp, approach, close, lift), as a robot that decides step 2 on what it
+    sees after grasping must: the grasp turned about the tool's symmetry axis and half a turn about the
+    approach axis is tried nearest first, and the first whose keyposes and motions all plan is kept.
+
+    Args: as :func:`plan_task` (``grasp.target`` names the object to grasp among ``obstacles`` and ``frames``).
+
+    Raises:
+        InputError: a decision that is not step 1's, the object not observed, a start in collision, bad
+            arguments. IKError, PlanningError: no candidate grasp could be planned (the reasons of the first
+            and the last).
+    """
+    if grasp.step != 1 or grasp.tool != HAND:
+        raise InputError("plan_grasp: expected the step-1 decision (tool: the hand)")
+    tool = grasp.target
+    _named(obstacles, frames, tool)
+    _check_planner_args(planner, timeout, seed, approach=approach, lift=lift, gripper_time=gripper_time)
+    T_world_base = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
+    T_world_tool = _check_T(frames[tool], f"frames[{tool!r}]")
+    P = _Planner(robot, T_world_base, seed, planner, timeout)
+    task = _task(P, obstacles, tool, "", q_start, False, approach, lift, gripper_time)
+    errors: list[Exception] = []
+    tried = 0
+    for flipped, theta in _grasp_candidates(symmetry):
+        T_grasp = T_world_tool @ _about(symmetry, theta) @ grasp.T_target_tool
+        if flipped:
+            T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
+        T_pre = translated(T_grasp, -task.approach * T_grasp[:3, 2])
+        reached = _reach_grasp(P, task, T_grasp, T_pre, errors)
+        if reached is None:
+            continue
+        tried += 1
+        q_grasp, q_pre, W_approach, approach_s = reached
+        T_world_tcp = P.T_world_base @ P.robot.fk(q_grasp)
+        carry_world = task.carrying(T_world_tcp, P.robot.tcp_frame)
+        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
+        try:
+            segs, T_lift, _ = _grasp_segments(
+                P, task, T_grasp, q_pre, W_approach, approach_s, carry_world, resting
+            )
+        except (IKError, PlanningError) as err:
+            errors.append(err)
+            if tried >= max(1, max_plans):
+                break
+            continue
+        return StagePlan(
+            robot=robot.name, T_world_base=T_world_base, segments=tuple(segs),
+            trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
+            keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
+            T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
+        )  # fmt: skip
+    raise _failure(errors, symmetry) from None
+
+
+def plan_place(
+    robot: RobotModel,
+    obstacles: Sequence[Obstacle],
+    place: Decision,
+    frames: Mapping[str, np.ndarray],
+    grasped: StagePlan,
+    *,
+    q_start: object = None,
+    release: bool | None = None,
+    approach: float = 0.08,
+    gripper_time: float = 0.5,
+    planner: str = "RRTConnect",
+    seed: int = 0,
+    timeout: float = 2.0,
+    symmetry: ToolSymmetry | None = None,
+    max_plans: int = 3,
+) -> StagePlan:
+    """Plans step 2 (carry, place, then open + retreat or hold) with the tool held as ``grasped`` holds it.
+
+    The tool's obstacle (``place.tool`` among ``obstacles``, where it stood when grasped) is carried with
+    the grasp of ``grasped`` (its tcp pose at the grasp); ``frames[place.tool]`` is the tool's frame at the
+    grasp, the one ``grasped.T_tcp_tool`` relates to the tcp. The place pose turned about the tool's symmetry
+    axis is tried nearest the decided one first.
+
+    Args:
+        q_start: The configuration the robot is in (default: ``grasped``'s last).
+        Others: as :func:`plan_task`.
+
+    Raises:
+        InputError: a decision that is not step 2's or moves another object than the one grasped, objects not
+            observed, a start in collision, bad arguments. IKError, PlanningError: no candidate place planned.
+    """
+    if place.step != 2 or place.tool != grasped.tool:
+        raise InputError(
+            f"plan_place: expected the step-2 decision moving the grasped object {grasped.tool!r}, got step "
+            f"{place.step} moving {place.tool!r}"
+        )
+    tool, target = place.tool, place.target
+    _named(obstacles, frames, tool, target)
+    _check_planner_args(planner, timeout, seed, approach=approach, gripper_time=gripper_time)
+    T_world_base = _check_T(grasped.T_world_base, "grasped.T_world_base")
+    T_world_target = _check_T(frames[target], f"frames[{target!r}]")
+    release = place.task in RELEASING_TASKS if release is None else bool(release)
+    P = _Planner(robot, T_world_base, seed, planner, timeout)
+    q0 = grasped.q_end if q_start is None else robot.check_q(q_start, "q_start")
+    base_world = CollisionWorld(robot, obstacles, T_world_base=T_world_base)
+    hand_pairs = tuple((h, tool) for h in P.hand)
+    tool_obstacle = {o.name: o for o in obstacles}[tool]
+    task = _Task(
+        base_world, base_world.allow(*hand_pairs), base_world.without(tool), tool_obstacle, hand_pairs, tool,
+        target, q0, release, approach, 0.0, gripper_time,
+    )  # fmt: skip
+    carry_world = task.carrying(grasped.keyposes["grasp"], robot.tcp_frame)
+    if carry_world.in_collision(q0):
+        raise InputError(
+            f"q_start: carrying {tool!r}, the start configuration collides ({carry_world.colliding_pairs(q0)[:3]}); "
+            "lift the object clear first"
+        )
+    place_world = carry_world.allow((tool, target))
+    T_place0 = T_world_target @ place.T_target_tool
+    up = np.array([0.0, 0.0, 1.0])
+    errors: list[Exception] = []
+    tried = 0
+    for phi in _place_angles(symmetry):
+        T_world_tool_place = T_place0 @ _about(symmetry, phi)
+        T_place = T_world_tool_place @ np.linalg.inv(grasped.T_tcp_tool)
+        T_pre_place = translated(T_place, task.approach * up)
+        try:
+            q_pre_place = P.ik(carry_world, T_pre_place, q0, "pre-place")
+            P.ik(place_world, T_place, q_pre_place, "place")
+        except IKError as err:
+            errors.append(err)
+            continue
+        tried += 1
+        try:
+            segs, extra = _place_segments(
+                P, task, q0, T_place, T_pre_place, q_pre_place, carry_world, place_world
+            )
+        except (IKError, PlanningError) as err:
+            errors.append(err)
+            if tried >= max(1, max_plans):
+                break
+            continue
+        return StagePlan(
+            robot=robot.name, T_world_base=T_world_base, segments=tuple(segs),
+            trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
+            keyposes={"pre_place": T_pre_place, "place": T_place, **extra}, tool=tool,
+            T_tcp_tool=grasped.T_tcp_tool, target=target, T_world_tool_place=T_world_tool_place,
+            release=release, flipped=grasped.flipped, turn=phi,
+        )  # fmt: skip
+    raise _failure(errors, symmetry) from None
+
+
+def join_stages(grasped: StagePlan, placed: StagePlan) -> TaskPlan:
+    """The two stages of a closed-loop task as one :class:`TaskPlan` (for previews and files)."""
+    if placed.target is None or placed.T_world_tool_place is None:
+        raise InputError("join_stages: expected a grasp stage then a place stage")
+    segs = grasped.segments + placed.segments
+    return TaskPlan(
+        robot=grasped.robot, T_world_base=grasped.T_world_base, segments=segs,
+        trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
+        keyposes={**grasped.keyposes, **placed.keyposes}, T_tcp_tool=placed.T_tcp_tool,
+        T_world_tool_place=placed.T_world_tool_place, tool=placed.tool, target=placed.target,
+        release=placed.release, flipped=grasped.flipped, grasp_turn=grasped.turn, place_turn=placed.turn,
+    )  # fmt: skip

@@ -61,6 +61,7 @@ if TYPE_CHECKING:
     from catmanip.robot.model import RobotModel
 
 __all__ = [
+    "Execution",
     "ExecutionResult",
     "GraspEvent",
     "build_world",
@@ -72,6 +73,10 @@ __all__ = [
 
 #: Default colour of the robot's geometry (RGB 0-255).
 ROBOT_COLOR = (235, 125, 40)
+#: Default colour of its gripper's geometry: the dark grey of the demonstrations' gripper
+#: (:func:`catmanip.sim.families.make_gripper`), whose boxes the iiwa14's gripper shares, so that the policies
+#: see at test time the hand they learnt from.
+GRIPPER_COLOR = (60, 60, 64)
 #: Tolerance on the joint limits, radians.
 LIMIT_TOL = 1e-6
 #: Grid points per axis of the box between the finger pads (the grasp test).
@@ -153,6 +158,7 @@ def robot_bodies(
     *,
     color: tuple[int, int, int] = ROBOT_COLOR,
     prefix: str = "robot",
+    gripper_color: tuple[int, int, int] | None = GRIPPER_COLOR,
 ) -> tuple[KinematicBody, ...]:
     """The robot's collision geometry as kinematic bodies for :class:`~catmanip.sim.world.World`.
 
@@ -166,6 +172,8 @@ def robot_bodies(
         q: (7,) initial joint angles, radians; default ``robot.q_home``.
         color: RGB 0-255 of the robot's geometry.
         prefix: Body name prefix (must not clash with object names).
+        gripper_color: RGB 0-255 of the gripper's geometries (names holding ``gripper``, ``finger``, ``hand``
+            or ``palm``); None: ``color``.
 
     Returns:
         The bodies, geometries first, tcp last.
@@ -178,8 +186,15 @@ def robot_bodies(
     kin = _Kinematics(robot, T, prefix)
     poses = kin.poses(np.asarray(qa, dtype=np.float64))
     objs = robot.collision_model.geometryObjects
+    from catmanip.robot.self_filter import GRIPPER_WORDS
+
+    def colour_of(o: Any) -> tuple[int, int, int]:
+        if gripper_color is not None and any(w in str(o.name).lower() for w in GRIPPER_WORDS):
+            return gripper_color
+        return color
+
     bodies = [
-        KinematicBody(name, (_geom_of(o),), poses[i], color=color)
+        KinematicBody(name, (_geom_of(o),), poses[i], color=colour_of(o))
         for i, (name, o) in enumerate(zip(kin.geom_names, objs, strict=True))
     ]
     bodies.append(KinematicBody(kin.tcp_name, (), poses[-1], color=color, weldable=True))
@@ -538,6 +553,9 @@ class _Replay:
         self.trace_p: dict[str, list[np.ndarray]] = {n: [] for n in world.names}
         self.frames = 0
         self.next_frame = 0.0
+        self.closed = False  # the gripper's last command
+        self.clock = 0.0  # simulated seconds since the first trajectory's start
+        self.q: np.ndarray | None = None  # the robot's configuration after the last trajectory
 
     def pose_robot(self, q: np.ndarray) -> None:
         """Sets the robot's bodies to the configuration ``q`` (7,), the fingers moved in by their travel."""
@@ -628,13 +646,14 @@ class _Replay:
         """Replays the trajectory from ``ta[0]`` to ``ta[-1]``, one physics step at a time.
 
         The robot starts at ``qa[0]``. Before each step the gripper follows the command of the last sample
-        at or before the step's start (closed when >= 0.5) and the robot is posed at the step's end.
+        at or before the step's start (closed when >= 0.5) and the robot is posed at the step's end. A
+        second trajectory continues the first: the clock (:attr:`clock`) and the gripper's state carry on.
 
         Args:
             ta: (M,) sample times, seconds; qa: (M, 7) joint angles, radians; ga: (M,) gripper commands.
 
         Returns:
-            The simulated seconds, a whole number of steps.
+            The simulated seconds since the first trajectory's start (the clock).
         """
         world, dt = self.world, self.dt
         self.pose_robot(qa[0])
@@ -642,24 +661,25 @@ class _Replay:
         t0, t_end = float(ta[0]), float(ta[-1])
         n_steps = math.floor((t_end - t0) / dt + 1e-9)
         seg = 0
-        closed = False
         for k in range(n_steps + 1):
             s = t0 + k * dt
             while seg + 1 < len(ta) and ta[seg + 1] <= s + 1e-12:
                 seg += 1
             want_closed = bool(ga[seg] >= 0.5)
-            if want_closed and not closed:
-                self.close_gripper(s)
-            elif closed and not want_closed:
-                self.open_gripper(s)
-            closed = want_closed
-            self.record(s - t0)
+            if want_closed and not self.closed:
+                self.close_gripper(self.clock + s - t0)
+            elif self.closed and not want_closed:
+                self.open_gripper(self.clock + s - t0)
+            self.closed = want_closed
+            self.record(self.clock + s - t0)
             if k == n_steps:
                 break
             self.pose_robot(_joint_angles_at(ta, qa, s + dt))
             world.step(1)
             self.note_contacts()
-        return n_steps * dt
+        self.clock += n_steps * dt
+        self.q = np.asarray(qa[-1], dtype=np.float64).copy()
+        return self.clock
 
     def settle(self, q_end: np.ndarray, settle_time: float, elapsed: float) -> tuple[bool, float]:
         """Runs the physics with the robot still at ``q_end`` for up to ``settle_time`` seconds.
@@ -693,6 +713,7 @@ class _Replay:
                 settled = True
                 if self.writer is None:
                     break
+        self.clock = elapsed
         return bool(settled), elapsed
 
     def finish(self, elapsed: float, settled: bool) -> ExecutionResult:
@@ -820,6 +841,85 @@ def execute(
     if g is None:
         g = np.zeros(t.shape[:1])
     return execute_trajectory(world, robot, T_world_base, t, trajectory.q, g, **kwargs)
+
+
+class Execution:
+    """A robot executing trajectories one after another in a world, with the world observed in between:
+    the closed loop's execution (:mod:`catmanip.closed_loop`). Each :meth:`run` continues the last (the
+    clock, the gripper's state and what it holds carry on); :meth:`settle` lets physics run with the robot
+    still; :meth:`result` sums everything up as :func:`execute_trajectory` does.
+
+    Args:
+        world: A world with the robot's kinematic bodies (:func:`build_world`).
+        robot: The arm; T_world_base: its base pose (the one the world was built with).
+        writer, frame_period, prefix, close_fingers: As :func:`execute_trajectory`.
+
+    Raises:
+        InputError: as :func:`execute_trajectory`.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        robot: RobotModel,
+        T_world_base: np.ndarray,
+        *,
+        writer: RecordingWriter | None = None,
+        frame_period: float = 0.1,
+        prefix: str = "robot",
+        close_fingers: bool = True,
+    ) -> None:
+        if not isinstance(world, World):
+            raise InputError(f"world: expected a catmanip.sim.world.World, got {type(world).__name__}")
+        _check_seconds(0.0, frame_period)
+        self.robot = robot
+        self.T_world_base = check_transform(T_world_base, "T_world_base")
+        kin = _Kinematics(robot, self.T_world_base, prefix)
+        missing = [n for n in kin.names if n not in world.kinematic_names]
+        if missing:
+            raise InputError(
+                f"world: it lacks the robot's kinematic bodies {missing[:3]}; build it with "
+                "catmanip.sim.execute.build_world"
+            )
+        self._replay = _Replay(
+            world, robot, kin, writer=writer, frame_period=frame_period, close_fingers=close_fingers
+        )
+        self._settled = False
+
+    @property
+    def held(self) -> str | None:
+        """The object the gripper holds now, or None."""
+        return self._replay.held
+
+    @property
+    def clock(self) -> float:
+        """Simulated seconds so far."""
+        return self._replay.clock
+
+    def run(self, trajectory: Any) -> None:
+        """Executes a trajectory (attributes ``t``, ``q``, ``gripper``; see :func:`execute`) from where the
+        robot is."""
+        g = getattr(trajectory, "gripper", None)
+        t = np.asarray(trajectory.t)
+        ta, qa, ga = _check_inputs(self.robot, t, trajectory.q, np.zeros(t.shape[:1]) if g is None else g)
+        self._replay.follow(ta, qa, ga)
+
+    def settle(self, settle_time: float = 1.0) -> bool:
+        """Runs physics with the robot still for up to ``settle_time`` seconds; whether the objects came to
+        rest."""
+        _check_seconds(settle_time, 1.0)
+        if self._replay.q is None:
+            raise InputError("Execution.settle: run a trajectory first")
+        self._settled, _ = self._replay.settle(self._replay.q, settle_time, self._replay.clock)
+        return self._settled
+
+    def result(self) -> ExecutionResult:
+        """What happened so far (an open grasp is closed in the summary, not in the world)."""
+        r = self._replay
+        events, open_event = list(r.events), r.open_event
+        out = r.finish(r.clock, self._settled)
+        r.events, r.open_event = events, open_event
+        return out
 
 
 def judge(

@@ -1,0 +1,223 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The robot's own body in a depth frame: which points are the arm's, which the gripper's.
+
+A camera that sees the table sees the arm too. Before a frame is segmented, the points within a margin of
+the arm's collision geometry at its known configuration (forward kinematics of the joint states, the URDF's
+geometry as pinocchio/coal load it) are dropped, so that no link becomes an "object"; the gripper's points
+are kept, and become the hand segment the policies see
+(:func:`catmanip.learn.observe.observe_scene_records`, with the gripper's boxes of :meth:`SelfFilter.gripper_boxes`).
+The filter needs only what a real robot has: its joint states, its URDF and the camera's calibration
+(``T_world_camera`` with the robot base at ``T_world_base``), so it runs the same on a recording.
+
+Geometry tests, per collision object in its own frame: a box inflated by the margin, a cylinder (axis z)
+and a sphere grown by it, a mesh by the half-spaces of its convex hull moved out by the margin (a little
+more than the exact Minkowski sum at its edges: conservative). Points are first culled by each object's
+bounding sphere.
+
+Which geometries are the gripper's: those whose names hold ``gripper``, ``finger``, ``hand`` or ``palm`` (the
+iiwa14's ``gripper_*`` links, the Panda's ``panda_hand`` and ``panda_*finger``).
+
+Frames, units: poses (4, 4) float64 ``T_a_b``; points float in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from catmanip._checks import check_transform
+from catmanip.exceptions import InputError
+from catmanip.robot.model import RobotModel
+
+__all__ = ["DEFAULT_MARGIN", "GRIPPER_WORDS", "SelfFilter"]
+
+#: Points within this distance of the arm's geometry (metres) are the arm's: a RealSense-like depth error at
+#: a metre is a few millimetres, and a point on a link's silhouette edge may be pushed further off.
+DEFAULT_MARGIN = 0.015
+#: A collision geometry whose name holds one of these is the gripper's.
+GRIPPER_WORDS = ("gripper", "finger", "hand", "palm")
+
+
+@dataclass(frozen=True)
+class _Part:
+    """One collision geometry: its kind, sizes, hull half-spaces (mesh) and bounding radius."""
+
+    index: int
+    name: str
+    kind: str  # "box", "cylinder", "sphere", "hull"
+    size: tuple[float, ...]
+    halfspaces: np.ndarray | None  # (F, 4) rows (n, d): n . p + d <= 0 inside (hull only)
+    corners: np.ndarray  # (K, 3) points spanning the geometry (its box corners or hull vertices)
+    radius: float  # bounding sphere about the frame origin
+    gripper: bool
+
+
+def _part(index: int, obj: object) -> _Part:
+    g = obj.geometry  # type: ignore[attr-defined]
+    name = str(obj.name)  # type: ignore[attr-defined]
+    kind = type(g).__name__
+    scale = np.asarray(getattr(obj, "meshScale", np.ones(3)), dtype=np.float64)
+    grip = any(w in name.lower() for w in GRIPPER_WORDS)
+    if kind == "Box":
+        h = np.asarray(g.halfSide, dtype=np.float64) * scale
+        c = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        return _Part(index, name, "box", tuple(h), None, c, float(np.linalg.norm(h)), grip)
+    if kind in ("Cylinder", "Capsule"):
+        r, hl = float(g.radius), float(g.halfLength)
+        if kind == "Capsule":
+            hl += r  # its caps within the cylinder's length grown by r: conservative
+        c = np.array([[sx * r, sy * r, sz * hl] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return _Part(index, name, "cylinder", (r, hl), None, c, float(np.hypot(r, hl)), grip)
+    if kind == "Sphere":
+        r = float(g.radius)
+        return _Part(index, name, "sphere", (r,), None, np.zeros((1, 3)), r, grip)
+    if hasattr(g, "vertices"):
+        v = np.asarray(g.vertices() if callable(g.vertices) else g.vertices, dtype=np.float64) * scale
+        if v.ndim == 2 and v.shape[1] == 3 and len(v) >= 4:
+            from scipy.spatial import ConvexHull
+
+            hull = ConvexHull(v)
+            return _Part(
+                index, name, "hull", (), np.asarray(hull.equations), v[hull.vertices],
+                float(np.linalg.norm(v, axis=1).max()), grip,
+            )  # fmt: skip
+    raise InputError(
+        f"robot geometry {name!r}: coal type {kind} is not supported by the self-filter (expected Box, "
+        "Cylinder, Capsule, Sphere or a mesh with vertices)"
+    )
+
+
+def _inside(part: _Part, local: np.ndarray, margin: float) -> np.ndarray:
+    """(N,) whether points (N, 3) in the part's frame lie within ``margin`` of it."""
+    if part.kind == "box":
+        return np.all(np.abs(local) <= np.asarray(part.size) + margin, axis=1)
+    if part.kind == "cylinder":
+        r, hl = part.size
+        return (np.abs(local[:, 2]) <= hl + margin) & (
+            local[:, 0] ** 2 + local[:, 1] ** 2 <= (r + margin) ** 2
+        )
+    if part.kind == "sphere":
+        return np.einsum("ij,ij->i", local, local) <= (part.size[0] + margin) ** 2
+    assert part.halfspaces is not None
+    H = part.halfspaces
+    return np.all(local @ H[:, :3].T + H[:, 3] <= margin, axis=1)
+
+
+class SelfFilter:
+    """The robot's body at a known configuration, to find its points in a cloud.
+
+    Args:
+        robot: The arm (:func:`~catmanip.robot.load_iiwa14`, :func:`~catmanip.robot.load_panda`).
+        T_world_base: (4, 4) robot base pose in the world.
+        margin: Points within this distance of the arm's geometry are the arm's, metres (>= 0).
+
+    Raises:
+        InputError: a bad pose or margin, a robot without gripper geometry, or an unsupported geometry.
+    """
+
+    def __init__(self, robot: RobotModel, T_world_base: np.ndarray, margin: float = DEFAULT_MARGIN) -> None:
+        if (
+            isinstance(margin, bool)
+            or not isinstance(margin, int | float)
+            or not np.isfinite(margin)
+            or margin < 0
+        ):
+            raise InputError(f"margin: expected a distance >= 0 in metres, got {margin!r}")
+        self.robot = robot
+        self.margin = float(margin)
+        self.T_world_base = check_transform(T_world_base, "T_world_base")
+        self.parts = tuple(_part(i, o) for i, o in enumerate(robot.collision_model.geometryObjects))
+        if not any(p.gripper for p in self.parts):
+            raise InputError(
+                f"{robot.name}: no collision geometry named like a gripper ({', '.join(GRIPPER_WORDS)}); the "
+                "self-filter cannot tell the hand from the arm"
+            )
+        self._data = robot.model.createData()
+        self._gdata = pin.GeometryData(robot.collision_model)
+        self._tcp = int(robot.model.getFrameId(robot.tcp_frame))
+
+    def placements(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+        """World poses at ``q`` (7,) radians: ``(G, 4, 4)`` of every collision geometry and the (4, 4) tcp."""
+        qa = np.asarray(self.robot.check_q(q), dtype=np.float64)
+        m, d, gd = self.robot.model, self._data, self._gdata
+        pin.forwardKinematics(m, d, qa)
+        pin.updateGeometryPlacements(m, d, self.robot.collision_model, gd)
+        tcp = pin.updateFramePlacement(m, d, self._tcp).homogeneous
+        G = np.stack([M.homogeneous for M in gd.oMg])
+        return np.einsum("ij,njk->nik", self.T_world_base, G), self.T_world_base @ tcp
+
+    def T_world_tcp(self, q: object) -> np.ndarray:
+        """(4, 4) the tcp's world pose at ``q``."""
+        return self.placements(q)[1]
+
+    def gripper_boxes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The gripper's geometry as (lo, hi) corners of boxes in the tcp frame (each geometry's bounding box
+        there), the form :func:`catmanip.learn.observe.observe_scene_records` takes."""
+        G, tcp = self.placements(self.robot.q_home)
+        inv = np.linalg.inv(tcp)
+        out = []
+        for p in self.parts:
+            if not p.gripper:
+                continue
+            M = inv @ G[p.index]
+            c = p.corners if p.kind != "sphere" else np.array([[s * p.size[0]] * 3 for s in (-1, 1)])
+            local = c @ M[:3, :3].T + M[:3, 3]
+            out.append((local.min(axis=0), local.max(axis=0)))
+        return out
+
+    def _mask(self, q: object, points_world: np.ndarray, gripper: bool) -> np.ndarray:
+        pts = np.asarray(points_world, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise InputError(f"points_world: expected shape (N, 3) in metres, got {pts.shape}")
+        G, _ = self.placements(q)
+        out = np.zeros(len(pts), dtype=bool)
+        finite = np.all(np.isfinite(pts), axis=1)
+        idx_all = np.flatnonzero(finite)
+        P = pts[idx_all]
+        for part in self.parts:
+            if part.gripper != gripper:
+                continue
+            M = G[part.index]
+            near = np.einsum("ij,ij->i", P - M[:3, 3], P - M[:3, 3]) <= (part.radius + self.margin) ** 2
+            if not near.any():
+                continue
+            idx = idx_all[near]
+            local = (pts[idx] - M[:3, 3]) @ M[:3, :3]
+            out[idx[_inside(part, local, self.margin)]] = True
+        return out
+
+    def arm_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
+        """(N,) bool: the points (N, 3) world frame, metres, within the margin of the arm's geometry at ``q``
+        and not within it of the gripper's (NaN points: False)."""
+        return self._mask(q, points_world, False) & ~self._mask(q, points_world, True)
+
+    def gripper_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
+        """(N,) bool: the points within the margin of the gripper's geometry at ``q``."""
+        return self._mask(q, points_world, True)
+
+    def filter_depth(
+        self, depth: np.ndarray, cloud_camera: np.ndarray, q: object, T_world_camera: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A depth image with the arm's pixels made invalid (0), and the (H, W) mask of those pixels.
+
+        Args:
+            depth: (H, W) depth image (any dtype; 0 marks invalid).
+            cloud_camera: (H, W, 3) the organized cloud of ``depth`` in the camera frame, metres (NaN invalid).
+            q: (7,) the robot's joint angles when the frame was taken, radians.
+            T_world_camera: (4, 4) the camera's calibrated pose.
+        """
+        T = check_transform(T_world_camera, "T_world_camera")
+        cloud = np.asarray(cloud_camera)
+        d = np.asarray(depth)
+        if cloud.ndim != 3 or cloud.shape[2] != 3 or cloud.shape[:2] != d.shape:
+            raise InputError(
+                f"cloud_camera: expected shape (H, W, 3) matching the depth image {d.shape}, got {cloud.shape}"
+            )
+        flat = cloud.reshape(-1, 3).astype(np.float64)
+        world = flat @ T[:3, :3].T + T[:3, 3]
+        mask = self.arm_mask(q, world).reshape(d.shape)
+        out = d.copy()
+        out[mask] = 0
+        return out, mask
