@@ -421,6 +421,8 @@ class ClosedLoop:
                 raise _Failed("grasp out of reach", f"step 1: {err}") from None
             except PlanningError as err:
                 raise _Failed("no grasp path", f"step 1: {err}") from None
+            except InputError as err:  # the chosen segment is not an object the robot can reach for
+                raise _Failed("no grasp path", f"step 1: {err}") from None
             return g, obstacles_of, obstacles, sym
 
         g, obstacles_of, _, _ = self._timed(trial, "plan_1", plan1)
@@ -479,10 +481,13 @@ class ClosedLoop:
                 raise _Failed("place out of reach", f"step 2: {err}") from None
             except PlanningError as err:
                 raise _Failed("no place path", f"step 2: {err}") from None
+            except InputError as err:
+                raise _Failed("no place path", f"step 2: {err}") from None
 
         p = self._timed(trial, "plan_2", plan2)
         trial.stages = (g, p)
         trial.plan = join_stages(g, p)
+
         def execute2() -> None:
             execution.run(p.trajectory)
             execution.settle(self.settle_time)

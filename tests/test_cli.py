@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_demo_writes_frame_and_finds_all_objects(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo"), "--seed", "1", "--objects", "4"]) == 0
+    assert main(["frame-demo", "--out", str(tmp_path / "demo"), "--seed", "1", "--objects", "4"]) == 0
     out = capsys.readouterr().out
     assert "4/4 objects found" in out
     data = json.loads((tmp_path / "demo" / "objects.json").read_text())
@@ -29,7 +29,7 @@ def test_demo_writes_frame_and_finds_all_objects(tmp_path, capsys):
 
 
 def test_segment_depth_png_and_json_shape(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--objects", "3"]) == 0
+    assert main(["frame-demo", "--out", str(tmp_path), "--objects", "3"]) == 0
     capsys.readouterr()
     out_json = tmp_path / "seg.json"
     code = main(
@@ -87,9 +87,9 @@ def test_cli_errors_are_clear(tmp_path, capsys):
         (["segment", "x.png", "--camera", " "], "argument --camera: expected a value, got an empty string"),
         (["segment", ""], "argument INPUT: expected a value, got an empty string"),
         (["plan", "--scene=", "--truth"], "argument --scene: expected a value, got an empty string"),
-        (["demo", "--out="], "argument --out: expected a value, got an empty string"),
+        (["frame-demo", "--out="], "argument --out: expected a value, got an empty string"),
         (["segment", "x.pcd", "--seed=--"], "argument --seed: expected one argument"),
-        (["demo", "--min-points=--"], "argument --min-points: expected one argument"),
+        (["frame-demo", "--min-points=--"], "argument --min-points: expected one argument"),
     ],
 )
 def test_empty_values_and_a_lone_double_dash_are_refused(tmp_path, monkeypatch, capsys, args, expected):

@@ -140,7 +140,7 @@ def test_generate_and_demo_refuse_an_out_they_cannot_write(tmp_path, a_file):
     generate = ["generate", "--task", "paint", "--split", "test", "--count", "1", "--quiet"]
     for out, where in [(a_file, a_file), *unwritable(a_file)]:
         one_line_error(catmanip(*generate, "--out", out, cwd=tmp_path), 2, "--out", where)
-        one_line_error(catmanip("demo", "--out", out, cwd=tmp_path), 2, "--out", where)
+        one_line_error(catmanip("frame-demo", "--out", out, cwd=tmp_path), 2, "--out", where)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
     assert a_file.read_text() == "not a folder\n"
 
@@ -190,7 +190,7 @@ def test_plan_refuses_outputs_it_cannot_write_before_planning(scene, tmp_path, a
 def demo_frame(tmp_path_factory) -> Path:
     """A depth frame in the on-disk format (catmanip demo), with its camera.json."""
     out = tmp_path_factory.mktemp("demo") / "demo"
-    assert main(["demo", "--out", str(out), "--objects", "2"]) in (0, 1)
+    assert main(["frame-demo", "--out", str(out), "--objects", "2"]) in (0, 1)
     return out
 
 
@@ -300,7 +300,7 @@ def test_segmentation_numbers_are_checked_before_work(demo_frame, tmp_path, opti
     out = tmp_path / "out.json"
     one_line_error(catmanip("segment", depth, option, value, "--json", out, cwd=tmp_path), 2, option, value)
     one_line_error(
-        catmanip("demo", "--out", tmp_path / "demo", option, value, cwd=tmp_path), 2, option, value
+        catmanip("frame-demo", "--out", tmp_path / "demo", option, value, cwd=tmp_path), 2, option, value
     )
     assert not out.exists() and not (tmp_path / "demo").exists()
 
@@ -308,7 +308,7 @@ def test_segmentation_numbers_are_checked_before_work(demo_frame, tmp_path, opti
 def test_demo_and_segment_options(demo_frame, tmp_path):
     for n in ("-1", "40"):
         one_line_error(
-            catmanip("demo", "--out", tmp_path / "d", "--objects", n, cwd=tmp_path), 2, "--objects", n
+            catmanip("frame-demo", "--out", tmp_path / "d", "--objects", n, cwd=tmp_path), 2, "--objects", n
         )
     assert not (tmp_path / "d").exists()
     depth = demo_frame / "depth" / "000000.png"
@@ -382,23 +382,41 @@ def test_generate_refuses_objects_json_with_booleans_or_strings(tmp_path):
 #: listed here must not name options (the Python API has none), and a message that names another command
 #: (``catmanip generate --split test``) is checked against that command.
 MESSAGE_COMMANDS = {
-    "cli/__init__.py": ("segment", "generate", "plan", "demo", "label", "train", "evaluate", "study"),
-    "cli/common.py": ("segment", "demo"),  # the segmentation options and the outputs of both
+    "cli/__init__.py": (
+        "segment",
+        "generate",
+        "plan",
+        "run",
+        "demo",
+        "frame-demo",
+        "label",
+        "train",
+        "evaluate",
+        "study",
+    ),  # fmt: skip
+    "cli/common.py": ("segment", "frame-demo"),  # the segmentation options and the outputs of both
     "cli/segment.py": ("segment",),
     "cli/generate.py": ("generate",),
     "cli/plan.py": ("plan",),
     "cli/demo.py": ("demo",),
+    "cli/frame_demo.py": ("frame-demo",),
+    "cli/run.py": ("run",),
     "cli/label.py": ("label",),
     "cli/train.py": ("train",),
     "cli/evaluate.py": ("evaluate",),
     "cli/study.py": ("study",),
     "sim/generate.py": ("generate",),  # the engine of catmanip generate, whose options it checks
     "sim/demos.py": ("generate",),  # write_item, reached from generate only
-    "io/outputs.py": ("generate", "demo", "label"),  # --overwrite: OutputFolder.check_writable, used by all
+    "io/outputs.py": (
+        "generate",
+        "frame-demo",
+        "demo",
+        "label",
+    ),  # --overwrite: OutputFolder.check_writable, used by all
     "labelling/batch.py": ("label",),  # the engine of catmanip label
 }
 _OPTION = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
-_COMMAND = re.compile(r"\bcatmanip (segment|generate|plan|demo|label|train|evaluate|study)\b")
+_COMMAND = re.compile(r"\bcatmanip (segment|generate|plan|run|frame-demo|demo|label|train|evaluate|study)\b")
 
 
 def _messages(tree: ast.AST) -> list[ast.Constant]:

@@ -369,8 +369,8 @@ def _cases(valid: Path, rng: random.Random) -> list[Case]:
         (["plan", "--scene", "scene"], ["--truth", "--model"]),
         (["plan", "--scene", "scene", "--truth", "--model", "m.pt"], ["--model", "--truth"]),
         (["plan", "--scene", "scene", "--truth", "--robot", "ur5"], ["--robot", "ur5"]),
-        (["demo", "extra"], ["extra"]),
-        (["demo", "--objects"], ["--objects"]),
+        (["frame-demo", "extra"], ["extra"]),
+        (["frame-demo", "--objects"], ["--objects"]),
     ]:
         add(f"top:{' '.join(argv) or '(none)'}", argv, names, copies=scene if "scene" in argv else [])
 
@@ -397,7 +397,7 @@ def _cases(valid: Path, rng: random.Random) -> list[Case]:
                 copies=[("cloud.pcd", "cloud.pcd")])  # fmt: skip
     for option, kind in [("--objects", "nat"), *seg_options]:
         for value in rng.sample(_bad_numbers(kind, rng), 5):
-            add(f"demo:{option}={value}", ["demo", "--out", "out", f"{option}={value}"], [option])
+            add(f"demo:{option}={value}", ["frame-demo", "--out", "out", f"{option}={value}"], [option])
     for option, kind in [
         ("--count", "posint"),
         ("--seed", "nat"),
@@ -434,13 +434,13 @@ def _cases(valid: Path, rng: random.Random) -> list[Case]:
         ("", ["--out"]),
     ]
     for out, names in special_out:
-        add(f"demo:--out={out}", ["demo", "--out", out], ["--out", *names])
+        add(f"demo:--out={out}", ["frame-demo", "--out", out], ["--out", *names])
         add(f"generate:--out={out}", [*gen, "--out", out], ["--out", *names])
     for overwrite in ([], ["--overwrite"]):
         tag = "+overwrite" if overwrite else ""
         for out in (DECOY_DIR, "."):
             where = [out] if out != "." else []
-            add(f"demo:--out={out}{tag}", ["demo", "--out", out, *overwrite], ["--out", *where])
+            add(f"demo:--out={out}{tag}", ["frame-demo", "--out", out, *overwrite], ["--out", *where])
             add(f"generate:--out={out}{tag}", [*gen, "--out", out, *overwrite], ["--out", *where])
     # A complete dataset of another request without --overwrite.
     add("generate:--out=dataset-exists", [*gen, "--out", "dataset"], ["--out", "dataset"],

@@ -2,7 +2,9 @@
 """The ``catmanip`` command line (also ``python -m catmanip``).
 
 Subcommands, one module each:
-    demo      render a synthetic table-top frame, segment it, print and check the objects
+    demo      the main job: learn the four tasks from demonstrations, run them closed loop, write a report
+    run       run a learned policy closed loop with the robot on test scenes (observe, grasp, observe, place)
+    frame-demo  render a synthetic table-top frame, segment it, print and check the objects
     generate  demonstrations (train) or test scenes (test) of a task in the simulated MuJoCo world
     label     label demonstrations automatically (tool, target, keypose per step) into a dataset folder
     train     train a task's policies (the proposed method or a baseline) on a labelled dataset
@@ -12,7 +14,7 @@ Subcommands, one module each:
     segment   segment an organized PCD or a 16-bit depth PNG into the support plane and its objects
 
 What they share (segmentation options, the object table, output files) is :mod:`catmanip.cli.common`. The
-command line is glue: ``demo`` renders its frame with the analytic ray-caster of the test helpers
+command line is glue: ``frame-demo`` renders its frame with the analytic ray-caster of the test helpers
 (:mod:`catmanip.testing.synthetic`); the other subcommands use only the library. Each subcommand module
 imports its heavy dependencies when it runs, so ``catmanip --help`` stays quick.
 
@@ -32,7 +34,7 @@ import traceback
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from catmanip.cli import demo, evaluate, generate, label, plan, segment, study, train
+from catmanip.cli import demo, evaluate, frame_demo, generate, label, plan, run, segment, study, train
 from catmanip.exceptions import CatmanipError, CheckpointError, InputError
 
 __all__ = ["build_parser", "main"]
@@ -80,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     debug_help = "on an error, print the traceback too"
     parser.add_argument("--debug", action="store_true", help=debug_help)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (segment, generate, label, train, evaluate, study, plan, demo):
+    for command in (segment, generate, label, train, evaluate, study, plan, run, demo, frame_demo):
         command.add_parser(sub)
     # ``--debug`` is also accepted after the subcommand; SUPPRESS keeps the subparser from resetting it.
     for p in sub.choices.values():

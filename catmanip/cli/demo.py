@@ -1,117 +1,111 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""``catmanip demo``: render a synthetic table-top frame, write it in the on-disk format, segment it back and
-check the objects against the rendered truth.
-
-The frame comes from the analytic ray-caster of the test helpers (:mod:`catmanip.testing.synthetic`); the
-command line is glue and may use them.
-"""
+"""``catmanip demo``: the main job. For each task: generate demonstrations and test scenes with novel
+objects, label the demonstrations, train the methods, evaluate them statically, run them closed loop with the
+robot, and write a report (``OUT/report.html``, ``report.md``, ``report.json``); see :mod:`catmanip.demo`."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-
-from catmanip.cli.common import (
-    add_segmentation_options,
-    object_table,
-    scene_params,
-    write_json,
-    write_overlay,
-)
 from catmanip.exceptions import InputError
-
-#: The files a demo folder holds (an older version wrote them without the marker).
-DEMO_FILES = ("camera.json", "color/000000.png", "depth/000000.png", "objects.json", "objects.png")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Registers the subcommand and its options."""
-    p = sub.add_parser("demo", help="render a synthetic frame, segment it and check the objects")
-    p.add_argument("--out", default="catmanip-demo", help="folder for the frame and objects.json")
-    p.add_argument("--objects", type=int, default=5, help="objects on the table (5)")
-    p.add_argument("--no-noise", action="store_true", help="render exact depth")
-    p.add_argument(
-        "--overwrite", action="store_true", help="replace the files of a demo folder catmanip wrote"
+    from catmanip.demo import ALL_METHODS
+    from catmanip.tasks import TASKS
+
+    p = sub.add_parser(
+        "demo",
+        help="learn the tasks from demonstrations, run them closed loop with the robot, write a report",
     )
-    add_segmentation_options(p)
+    p.add_argument("--out", default="catmanip-demo", help="folder of the run and its report (catmanip-demo)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a smoke run of a few minutes (tiny data)")
+    size.add_argument(
+        "--paper", action="store_true", help="the paper's protocol (80 demos, 20 scenes, 5 seeds)"
+    )
+    p.add_argument("--tasks", nargs="+", choices=TASKS, help="tasks (all four)")
+    p.add_argument("--methods", nargs="+", choices=ALL_METHODS, help="methods (proposed, image_only)")
+    p.add_argument("--demos", type=int, help="training demonstrations per task (80)")
+    p.add_argument("--scenes", type=int, help="test scenes per task (10)")
+    p.add_argument("--seeds", type=int, help="training seeds per method (1)")
+    p.add_argument("--robot", choices=("iiwa14", "panda"), default=None, help="robot (iiwa14)")
+    p.add_argument("--workers", type=int, default=2, help="tasks run at a time, one process each (2)")
+    p.add_argument("--fresh", action="store_true", help="recompute every stage (ignore the cache)")
     p.set_defaults(func=run)
 
 
-def _older_demo(folder: Path) -> bool:
-    """A folder that holds the demo's files and nothing else (written before demo folders were marked)."""
-    from catmanip.io.outputs import LOCK_NAME
-
-    found = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if not p.is_dir()} - {LOCK_NAME}
-    return "camera.json" in found and found <= set(DEMO_FILES)
-
-
 def run(args: argparse.Namespace) -> int:
-    """Renders a synthetic frame, writes it in the on-disk format, segments it back and compares.
-
-    ``--out`` must be new or empty, or, with ``--overwrite``, a demo folder catmanip wrote (its ``.catmanip``
-    marker): a folder of other files is never written into. The files are staged and appear together once
-    the frame was segmented and compared (see :mod:`catmanip.io.outputs`).
+    """Runs the demo into ``--out`` and prints the summary table.
 
     Returns:
-        0 if every object was found (centroid within 5 cm) and nothing else, else 1.
+        0 when every task's stages ran, 1 when one failed (the report says which; the others were done).
     """
-    from catmanip.io import DEFAULT_INTRINSICS, read_rgbd, write_camera_json, write_color_png, write_depth_png
-    from catmanip.io.outputs import OutputFolder
-    from catmanip.perception import depth_to_cloud, observe_scene
-    from catmanip.testing import synthetic
+    from dataclasses import replace
 
-    params = scene_params(args)
-    if args.objects < 0:
-        raise InputError(f"--objects: expected a number of objects >= 0, got {args.objects}")
-    out = Path(args.out)
-    arguments = {k: v for k, v in vars(args).items() if k != "func"}
-    lines: list[str] = []  # printed once the files are written
+    from catmanip.demo import DemoSettings, run_demo
+    from catmanip.io.outputs import FolderLock, check_folder_target
+
+    s = DemoSettings.quick() if args.quick else DemoSettings.paper() if args.paper else DemoSettings()
+    changes: dict[str, Any] = {
+        k: v
+        for k, v in (
+            ("tasks", tuple(args.tasks) if args.tasks else None),
+            ("methods", tuple(args.methods) if args.methods else None),
+            ("train_demos", args.demos),
+            ("test_scenes", args.scenes),
+            ("seeds", args.seeds),
+            ("robot", args.robot),
+        )
+        if v is not None
+    }
+    s = replace(s, **changes)
+    if s.curve_task is not None and s.curve_task not in s.tasks:
+        s = replace(s, curve_task=None)
+    if s.methods[0] != "proposed" and "proposed" in s.methods:
+        s = replace(s, methods=("proposed", *(m for m in s.methods if m != "proposed")))
+    s = replace(s, curve_sizes=tuple(n for n in s.curve_sizes if n < s.train_demos))
     try:
-        scene = synthetic.default_scene(seed=args.seed, num_objects=args.objects)
+        s.check()
     except InputError as err:
-        raise InputError(f"--objects {args.objects}: {err}; ask for fewer") from None
-    with OutputFolder(
-        out, "--out", kind="demo", arguments=arguments, command="catmanip demo", recognise=_older_demo
-    ) as folder:
-        folder.check_writable(args.overwrite)
-        staged = {name: folder.file(name) for name in DEMO_FILES}
-        frame = synthetic.render(scene, noise_std=0.0 if args.no_noise else 0.002, seed=args.seed)
-        intrinsics = DEFAULT_INTRINSICS
-        depth_mm = np.clip(np.round(frame.depth * 1000.0), 0, 65535).astype(np.uint16)
-        write_depth_png(staged["depth/000000.png"], depth_mm)
-        write_color_png(staged["color/000000.png"], frame.color)
-        write_camera_json(staged["camera.json"], intrinsics, np.linalg.inv(scene.T_camera_table))
-        rgbd = read_rgbd(staged["depth/000000.png"], staged["camera.json"], staged["color/000000.png"])
-        observation = observe_scene(rgbd, params=params)
-        lines.append(f"synthetic frame (seed {args.seed}, {len(scene.objects)} objects) written to {out}/")
-        lines.append(object_table(observation))
-        # Compare with the known objects: the centroid of each object's rendered surface above min_height
-        # (what counts as the object), from the exact render.
-        exact = synthetic.render(scene) if not args.no_noise else frame
-        cloud = depth_to_cloud(exact.depth, intrinsics).astype(np.float64)
-        height = cloud @ scene.plane()[:3] + scene.plane()[3]
-        truth = [
-            cloud[(exact.labels == i + 1) & (height > params.min_height)].mean(axis=0)
-            for i in range(len(scene.objects))
-        ]
-        matched = 0
-        for i, t in enumerate(truth):
-            d = [float(np.linalg.norm(o.centroid - t)) for o in observation.objects]
-            j = int(np.argmin(d)) if d else -1
-            ok = j >= 0 and d[j] < 0.05
-            matched += ok
-            lines.append(
-                f"true object {i} ({type(scene.objects[i]).__name__.lower()}): "
-                + (f"segmented object {j}, centroid offset {1000 * d[j]:.1f} mm" if ok else "not found")
+        raise InputError(f"demo: {err}") from None
+    if not 1 <= args.workers <= 16:
+        raise InputError(f"--workers: expected 1..16, got {args.workers}")
+    out = Path(args.out)
+    if not out.exists():
+        check_folder_target(out, "--out")
+    elif not out.is_dir():
+        raise InputError(f"--out: '{out}' is a file; choose a folder")
+    elif (
+        any(out.iterdir())
+        and not (out / "report.json").exists()
+        and not any((out / t).is_dir() for t in s.tasks)
+    ):
+        raise InputError(f"--out: '{out}' holds other files; choose a new or empty folder, or a demo folder")
+    out.mkdir(parents=True, exist_ok=True)
+    print(
+        f"catmanip demo: {', '.join(s.tasks)}; {s.train_demos} demos, {s.test_scenes} test scenes per task, "
+        f"methods {', '.join(s.methods)}, {s.seeds} seed(s), {args.workers} worker(s) -> {out}"
+    )
+    with FolderLock(out, option="--out", command="catmanip demo"):
+        report = run_demo(out, s, workers=args.workers, fresh=args.fresh)
+    print()
+    print(f"{'task':<22} {'method':<11} {'static pair':>11} {'static succ':>11} {'executed':>9}  failures")
+    for task, methods in report["tasks"].items():
+        for m, r in methods.items():
+            e = r["executed"]
+            pa, ts = r["static"]["pair_accuracy"], r["static"]["task_success"]
+            fails = ", ".join(f"{k} {v}" for k, v in e["failures"].items()) or "-"
+            print(
+                f"{task:<22} {m:<11} {'-' if pa is None else f'{100 * pa:.0f} %':>11} "
+                f"{'-' if ts is None else f'{100 * ts:.0f} %':>11} {e['successes']:>4}/{e['trials']:<4}  {fails}"
             )
-        data = observation.to_json_dict()
-        data["input"] = str(out / "depth" / "000000.png")
-        write_json(staged["objects.json"], data)
-        write_overlay(staged["objects.png"], observation, rgbd.color)
-        lines.append(f"wrote {out / 'objects.png'}")
-        lines.append(f"wrote {out / 'objects.json'}; {matched}/{len(truth)} objects found")
-        folder.commit()
-    print("\n".join(lines))
-    return 0 if matched == len(truth) and len(observation.objects) == len(truth) else 1
+    for task, e in report["errors"].items():
+        print(f"{task}: FAILED at {e['stage']}: {e['error']}")
+    print(
+        f"wall {report['timings_s']['wall']:.0f} s; report: {out / 'report.html'} (and report.md, report.json)"
+    )
+    return 1 if report["errors"] else 0

@@ -31,11 +31,14 @@ from catmanip._checks import check_transform
 from catmanip.exceptions import InputError
 from catmanip.robot.model import RobotModel
 
-__all__ = ["DEFAULT_MARGIN", "GRIPPER_WORDS", "SelfFilter"]
+__all__ = ["DEFAULT_MARGIN", "GRIPPER_MARGIN", "GRIPPER_WORDS", "SelfFilter"]
 
 #: Points within this distance of the arm's geometry (metres) are the arm's: a RealSense-like depth error at
 #: a metre is a few millimetres, and a point on a link's silhouette edge may be pushed further off.
 DEFAULT_MARGIN = 0.015
+#: A point within this distance of the gripper's geometry is the gripper's even when it is near the arm too:
+#: the margin by which :func:`catmanip.learn.observe.observe_scene_records` takes the hand's points.
+GRIPPER_MARGIN = 0.008
 #: A collision geometry whose name holds one of these is the gripper's.
 GRIPPER_WORDS = ("gripper", "finger", "hand", "palm")
 
@@ -117,7 +120,13 @@ class SelfFilter:
         InputError: a bad pose or margin, a robot without gripper geometry, or an unsupported geometry.
     """
 
-    def __init__(self, robot: RobotModel, T_world_base: np.ndarray, margin: float = DEFAULT_MARGIN) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        T_world_base: np.ndarray,
+        margin: float = DEFAULT_MARGIN,
+        gripper_margin: float = GRIPPER_MARGIN,
+    ) -> None:
         if (
             isinstance(margin, bool)
             or not isinstance(margin, int | float)
@@ -126,7 +135,12 @@ class SelfFilter:
         ):
             raise InputError(f"margin: expected a distance >= 0 in metres, got {margin!r}")
         self.robot = robot
+        if not (isinstance(gripper_margin, int | float) and 0 <= gripper_margin <= margin):
+            raise InputError(
+                f"gripper_margin: expected a distance in [0, margin = {margin}], got {gripper_margin!r}"
+            )
         self.margin = float(margin)
+        self.gripper_margin = float(gripper_margin)
         self.T_world_base = check_transform(T_world_base, "T_world_base")
         self.parts = tuple(_part(i, o) for i, o in enumerate(robot.collision_model.geometryObjects))
         if not any(p.gripper for p in self.parts):
@@ -167,7 +181,7 @@ class SelfFilter:
             out.append((local.min(axis=0), local.max(axis=0)))
         return out
 
-    def _mask(self, q: object, points_world: np.ndarray, gripper: bool) -> np.ndarray:
+    def _mask(self, q: object, points_world: np.ndarray, gripper: bool, margin: float) -> np.ndarray:
         pts = np.asarray(points_world, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise InputError(f"points_world: expected shape (N, 3) in metres, got {pts.shape}")
@@ -180,22 +194,26 @@ class SelfFilter:
             if part.gripper != gripper:
                 continue
             M = G[part.index]
-            near = np.einsum("ij,ij->i", P - M[:3, 3], P - M[:3, 3]) <= (part.radius + self.margin) ** 2
+            near = np.einsum("ij,ij->i", P - M[:3, 3], P - M[:3, 3]) <= (part.radius + margin) ** 2
             if not near.any():
                 continue
             idx = idx_all[near]
             local = (pts[idx] - M[:3, 3]) @ M[:3, :3]
-            out[idx[_inside(part, local, self.margin)]] = True
+            out[idx[_inside(part, local, margin)]] = True
         return out
 
     def arm_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
-        """(N,) bool: the points (N, 3) world frame, metres, within the margin of the arm's geometry at ``q``
-        and not within it of the gripper's (NaN points: False)."""
-        return self._mask(q, points_world, False) & ~self._mask(q, points_world, True)
+        """(N,) bool: the points (N, 3) world frame, metres, within ``margin`` of the arm's geometry at ``q``
+        and not within ``gripper_margin`` of the gripper's (NaN points: False). A point near both is the
+        gripper's only as near as the hand's points are taken, so that no band of arm points around the
+        gripper is left to become an object."""
+        return self._mask(q, points_world, False, self.margin) & ~self._mask(
+            q, points_world, True, self.gripper_margin
+        )
 
     def gripper_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
-        """(N,) bool: the points within the margin of the gripper's geometry at ``q``."""
-        return self._mask(q, points_world, True)
+        """(N,) bool: the points within ``gripper_margin`` of the gripper's geometry at ``q``."""
+        return self._mask(q, points_world, True, self.gripper_margin)
 
     def filter_depth(
         self, depth: np.ndarray, cloud_camera: np.ndarray, q: object, T_world_camera: np.ndarray
