@@ -393,7 +393,7 @@ MESSAGE_COMMANDS = {
         "train",
         "evaluate",
         "study",
-    ),  # fmt: skip
+    ),
     "cli/common.py": ("segment", "frame-demo"),  # the segmentation options and the outputs of both
     "cli/segment.py": ("segment",),
     "cli/generate.py": ("generate",),
