@@ -60,7 +60,7 @@ FAILURES = (
     "no pair",  # the policy found no candidate pair
     "grasp out of reach",  # no IK for the grasp (or its pre-grasp)
     "no grasp path",  # no collision-free motion to the grasp, or the approach or lift is blocked
-    "missed grasp",  # the gripper closed on nothing the camera then saw held
+    "missed grasp",  # the fingers closed on nothing, or on another object than the one decided
     "place out of reach",
     "no place path",
     "dropped",  # the object left the gripper before the task's end
@@ -440,10 +440,13 @@ class ClosedLoop:
                 after, _, _ = self.observe(frame, q1, Tc)
             except (InputError, CatmanipError) as err:
                 raise _Failed("perception", f"the frame after the grasp: {err}") from None
-            if after.held is None:
-                raise _Failed("missed grasp", "the gripper holds nothing the camera sees after the lift")
+            if not execution.gripper_holds:
+                raise _Failed("missed grasp", "the fingers closed on nothing")
             T_motion = np.linalg.inv(Tc) @ self.filter.T_world_tcp(q1) @ np.linalg.inv(T_world_grasp) @ Tc
-            carried = carried_scene(before, after, T_motion)
+            # the object the camera sees held; where the gripper hides it, the one the robot went for
+            carried = carried_scene(
+                before, after, T_motion, grasped=c1.target if after.held is None else None
+            )
             assert carried.held is not None
             if source_index(before, carried, carried.held) != c1.target:
                 raise _Failed("missed grasp", "the gripper holds another object than the one it went for")
@@ -533,12 +536,17 @@ class ClosedLoop:
         """The planning segmentation of the (self-filtered) first frame, and a function naming the decided
         objects' segments by their records' pixels and returning the obstacles (the gripper's segment left
         out: the robot's own geometry is the planner's)."""
-        from catmanip.perception import depth_to_cloud, observe_scene
+        from catmanip.labelling.labeller import MIN_SEGMENT_PIXELS
+        from catmanip.perception import SceneParams, depth_to_cloud, observe_scene
         from catmanip.pipeline import _names_by_pixels
         from catmanip.robot.obstacles import scene_obstacles
 
         cloud = depth_to_cloud(filtered.depth, filtered.intrinsics)
-        obs = observe_scene(cloud, filtered.color)
+        # segmented as the records were (their height above the table, their smallest segment), so that every
+        # record the policy may choose is a segment here too (an object half hidden by the arm included)
+        lp = self.policy.labelling_params
+        params = SceneParams(min_height=lp.min_height, min_points=MIN_SEGMENT_PIXELS, seed=lp.seed)
+        obs = observe_scene(cloud, filtered.color, params=params)
         labels = np.asarray(obs.labels).reshape(-1)
         hand_pix = seen.pixels[seen.hand]
         hand_ids = set()

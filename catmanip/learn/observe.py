@@ -148,27 +148,35 @@ def observe_scene_records(
     )
 
 
-def carried_scene(before: ObservedScene, after: ObservedScene, T_motion: np.ndarray) -> ObservedScene:
+def carried_scene(
+    before: ObservedScene, after: ObservedScene, T_motion: np.ndarray, *, grasped: int | None = None
+) -> ObservedScene:
     """The scene after a grasp, as the robot knows it: the gripper as seen now (``after``), every other object
     as seen before the grasp (``before``: whole, not occluded by the gripper or the lifted tool), the grasped
     one moved by the gripper's motion since the grasp (``T_motion``, (4, 4) camera frame, from the robot's own
     joint states). The grasped object is the record of ``before`` whose moved origin is nearest the object
-    ``after`` sees held.
+    ``after`` sees held; or, with ``grasped``, that record of ``before`` (the object the robot went for, when its
+    fingers say they hold something the camera does not see, hidden by the gripper).
 
     Raises:
-        InputError: the gripper holds nothing in ``after``.
+        InputError: the gripper holds nothing in ``after`` and ``grasped`` is None, or ``grasped`` is not an
+            object of ``before``.
     """
-    if after.held is None:
+    if after.held is None and grasped is None:
         raise InputError("carried_scene: the gripper holds nothing in the frame after the grasp")
     M = np.asarray(T_motion, dtype=np.float64)
     if M.shape != (4, 4) or not np.all(np.isfinite(M)):
         raise InputError(f"carried_scene: expected a finite (4, 4) T_motion, got {M.shape}")
-    held_at = np.asarray(after.objects[after.held].T_camera_object)[:3, 3]
     others = [k for k in range(len(before.objects)) if k != before.hand]
     if not others:
         raise InputError("carried_scene: nothing but the gripper was seen before the grasp")
     moved = {k: M @ np.asarray(before.objects[k].T_camera_object, dtype=np.float64) for k in others}
-    grasped = min(others, key=lambda k: float(np.linalg.norm(moved[k][:3, 3] - held_at)))
+    if grasped is None:
+        assert after.held is not None
+        held_at = np.asarray(after.objects[after.held].T_camera_object)[:3, 3]
+        grasped = min(others, key=lambda k: float(np.linalg.norm(moved[k][:3, 3] - held_at)))
+    elif grasped not in others:
+        raise InputError(f"carried_scene: grasped = {grasped} is not an object of the scene before the grasp")
     records = [after.objects[after.hand]]
     pixels = [after.pixels[after.hand]]
     held = None

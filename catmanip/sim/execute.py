@@ -892,6 +892,12 @@ class Execution:
         return self._replay.held
 
     @property
+    def gripper_holds(self) -> bool:
+        """Whether the closed fingers stopped on something (what a gripper's finger position reports: not
+        fully closed); False while open."""
+        return self._replay.closed and self._replay.held is not None
+
+    @property
     def clock(self) -> float:
         """Simulated seconds so far."""
         return self._replay.clock

@@ -113,6 +113,49 @@ class Preview:
                 self.add_frame(f"{name}/frame_{o.id}", T @ o.T_camera_object, length=0.06)
         root.set_transform(np.eye(4))
 
+    def add_table(
+        self, centre: np.ndarray, size: tuple[float, float] = (0.9, 0.9), *, name: str = "table",
+        thickness: float = 0.02, color: tuple[int, int, int] = (196, 164, 120),
+    ) -> None:  # fmt: skip
+        """A table top: a box of ``size`` (x, y) metres whose top face is centred at ``centre`` (world, z up)."""
+        g = self._meshcat.geometry
+        c = np.asarray(centre, dtype=np.float64).reshape(3)
+        self.vis[name].set_object(
+            g.Box([float(size[0]), float(size[1]), float(thickness)]),
+            g.MeshLambertMaterial(color=_hex(color)),
+        )
+        T = np.eye(4)
+        T[:3, 3] = c - np.array([0.0, 0.0, 0.5 * thickness])
+        self.vis[name].set_transform(T)
+
+    def add_hulls(
+        self, observation: SceneObservation, T_world_camera: np.ndarray, *, name: str = "hulls",
+        floor: float | None = None, opacity: float = 0.9,
+    ) -> None:  # fmt: skip
+        """Each observed object as the convex hull of its points (world frame) reaching down to ``floor``
+        (world z; None: its lowest point), in its palette colour: solid shapes a person can tell apart."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        g = self._meshcat.geometry
+        T = _check_pose(T_world_camera, "T_world_camera")
+        for o in observation.objects:
+            pts = o.points.astype(np.float64) @ T[:3, :3].T + T[:3, 3]
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
+            if len(pts) < 4:
+                continue
+            low = pts.copy()
+            low[:, 2] = float(pts[:, 2].min()) if floor is None else floor
+            allp = np.concatenate([pts, low])
+            try:
+                hull = ConvexHull(allp)
+            except QhullError:
+                continue
+            color = PALETTE[o.id % len(PALETTE)]
+            self.vis[name][f"object_{o.id}"].set_object(
+                g.TriangularMeshGeometry(allp.astype(np.float32), hull.simplices.astype(np.uint32)),
+                g.MeshLambertMaterial(color=_hex(color), opacity=opacity, transparent=opacity < 1),
+            )
+
     def add_points(
         self,
         name: str,

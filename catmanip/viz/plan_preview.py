@@ -48,17 +48,35 @@ def show_plan(
         The preview (save it with :meth:`~catmanip.viz.Preview.save_html`; close it when done).
     """
     pv = preview if preview is not None else Preview()
-    pv.add_observation(observation, T_world_camera)
+    T_world_camera = np.asarray(T_world_camera, dtype=np.float64)
+    world_pts = [
+        o.points.astype(np.float64) @ T_world_camera[:3, :3].T + T_world_camera[:3, 3]
+        for o in observation.objects
+    ]
+    world_pts = [p[np.all(np.isfinite(p), axis=1)] for p in world_pts if len(p)]
+    pts = np.concatenate(world_pts) if world_pts else np.array([T[:3, 3] for T in plan.keyposes.values()])
+    # the table: the support plane (camera frame n . p + d = 0) carried into the world, under the objects
+    n, d = np.asarray(observation.plane.coefficients[:3], float), float(observation.plane.coefficients[3])
+    foot = T_world_camera[:3, :3] @ (-d * n) + T_world_camera[:3, 3]  # the plane's point nearest the camera
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    n_w = T_world_camera[:3, :3] @ n
+    centre[2] = float(foot[2]) if abs(n_w[2]) > 0.9 else float(lo[2])  # a level table, else the lowest point
+    span = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.3))
+    pv.vis["/Grid"].set_property("visible", False)  # the table stands for it
+    pv.add_table(centre, (span + 0.3, span + 0.3))
+    pv.add_hulls(observation, T_world_camera, floor=float(centre[2]))
+    pv.add_observation(observation, T_world_camera, point_size=0.006)
     for name, T in plan.keyposes.items():
         pv.add_keypose(f"keyposes/{name}", T)
     pv.add_frame("tool_place", plan.T_world_tool_place, length=0.08)
     pv.add_path("tcp_path", plan.tcp_path(robot, every=2), color=TCP_PATH_COLOR)
     pv.animate_trajectory(robot, plan.trajectory, fps=fps, T_world_base=plan.T_world_base)
-    # look at the table from the camera's side, raised, with the robot in view
-    centre = np.mean([T[:3, 3] for T in plan.keyposes.values()], axis=0)
+    # framed from above on the camera's side: the objects fill the middle of the view
     side = T_world_camera[:3, 3] - centre
     side[2] = 0.0
     side = side / (np.linalg.norm(side) + 1e-12)
-    eye = centre + 1.3 * side + np.array([0.0, 0.0, 1.3])
+    dist = 1.1 * span + 0.35
+    eye = centre + dist * (0.55 * side + np.array([0.0, 0.0, 0.85]))
     pv.set_camera(eye, centre)
     return pv

@@ -1,0 +1,269 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The closed loop: the self-filter, the two planning stages, trials with the truth policy (the mechanics,
+known answers) and their failures, and the preview a person looks at."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from catmanip.exceptions import DataFileError, InputError
+
+TASKS = ("stack_small_on_large", "stack_large_on_small", "pour", "paint")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    from catmanip.robot import load_iiwa14
+
+    return load_iiwa14()
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    """One test scene per task (with depth noise, as catmanip generate --split test writes them)."""
+    from catmanip.sim.generate import generate_dataset
+
+    root = tmp_path_factory.mktemp("scenes")
+    out = {}
+    for k, task in enumerate(TASKS):
+        results = generate_dataset(task, "test", 1, 50 + k, root / task)
+        assert [r.ok for r in results] == [True]
+        out[task] = root / task / results[0].name
+    return out
+
+
+def _truth_loop(scene, robot, **kw):
+    from catmanip.closed_loop import ClosedLoop
+    from catmanip.io.recording import open_recording
+    from catmanip.testing.oracle import TruthPolicy
+
+    truth = open_recording(scene).truth()
+    return ClosedLoop(TruthPolicy(truth, truth.T_world_camera), robot, **kw)
+
+
+# ----------------------------------------------------------------------------------------- self-filter
+
+
+def test_self_filter_known_points(robot):
+    from catmanip.learn.evaluate import gripper_boxes
+    from catmanip.robot.self_filter import SelfFilter
+    from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE
+    from catmanip.sim.families import DEFAULT_GRIPPER_PARAMS
+
+    f = SelfFilter(robot, DEFAULT_T_WORLD_BASE, margin=0.015)
+    # the gripper's boxes in the tcp frame are the demonstrations' gripper's (robots/iiwa14 shares them)
+    got = sorted((tuple(np.round(lo, 6)), tuple(np.round(hi, 6))) for lo, hi in f.gripper_boxes())
+    want = sorted(
+        (tuple(np.round(lo, 6)), tuple(np.round(hi, 6))) for lo, hi in gripper_boxes(DEFAULT_GRIPPER_PARAMS)
+    )
+    assert got == want
+    q = robot.q_home
+    G, tcp = f.placements(q)
+    arm = [p for p in f.parts if not p.gripper]
+    centres = np.array([G[p.index][:3, 3] for p in arm])
+    mask = f.arm_mask(q, centres)
+    assert mask.all()  # every link's own origin lies in its geometry
+    # 10 cm above the tcp is the flange / link 7; 30 cm beside the base column is free space
+    far = DEFAULT_T_WORLD_BASE[:3, 3] + np.array([[0.4, 0.0, 0.05], [0.0, -0.4, 0.05], [-0.4, 0.0, 0.05]])
+    assert not f.arm_mask(q, far).any()
+    # a point inside the +x finger is the gripper's, not the arm's; the tcp between the open pads and NaN
+    # points are nobody's
+    p = DEFAULT_GRIPPER_PARAMS
+    finger = tcp[:3, :3] @ np.array([p["opening"] / 2 + p["finger_thickness"] / 2, 0.0, 0.0]) + tcp[:3, 3]
+    pts = np.array([finger, tcp[:3, 3], [np.nan, 0.0, 0.0]])
+    assert f.gripper_mask(q, pts).tolist() == [True, False, False]
+    assert f.arm_mask(q, pts).tolist() == [False, False, False]
+    # a cylinder link: a point outside its side by less than the margin is the arm's, beyond it is not
+    cyl = next(p for p in arm if p.kind == "cylinder")
+    M = G[cyl.index]
+    r = cyl.size[0]
+    inside_margin = M[:3, :3] @ np.array([r + 0.01, 0.0, 0.0]) + M[:3, 3]
+    beyond = M[:3, :3] @ np.array([r + 0.2, 0.0, 0.0]) + M[:3, 3]
+    assert f._mask(q, inside_margin[None], False, 0.015)[0]
+    assert not f._mask(q, beyond[None], False, 0.015)[0]
+    with pytest.raises(InputError, match="margin"):
+        SelfFilter(robot, DEFAULT_T_WORLD_BASE, margin=-0.01)
+    with pytest.raises(InputError, match=r"\(N, 3\)"):
+        f.arm_mask(q, np.zeros((4, 2)))
+
+
+@pytest.mark.slow
+def test_self_filter_leaves_no_arm_point_in_the_objects(robot, scenes):
+    """The arm in 20 poses over the table: no pixel of the arm (the robot's rendered pixels outside the
+    gripper's boxes) in any record of the observed scene, and the hand always found."""
+    from catmanip.closed_loop import scene_objects
+    from catmanip.io.recording import open_recording
+    from catmanip.learn.observe import GRIPPER_MARGIN, _inside_boxes
+    from catmanip.perception import depth_to_cloud
+    from catmanip.robot.ik import solve_ik
+    from catmanip.sim.execute import _Kinematics, build_world
+    from catmanip.sim.gl import import_mujoco
+
+    scene = scenes["pour"]
+    loop = _truth_loop(scene, robot)
+    truth = open_recording(scene).truth()
+    Tc = truth.T_world_camera
+    models, poses = scene_objects(truth)
+    world = build_world(
+        models, poses, robot, loop.T_world_base, T_world_camera=Tc, intrinsics=truth.intrinsics
+    )
+    kin = _Kinematics(robot, loop.T_world_base, "robot")
+    robot_value = world.kinematic_instance_id + 1
+    rng = np.random.default_rng(3)
+    poses_done, arm_in_records, dropped = 0, 0, []
+    try:
+        while poses_done < 20:
+            T = np.eye(4)
+            T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+            T[:3, 3] = [rng.uniform(-0.3, 0.3), rng.uniform(-0.25, 0.25), rng.uniform(0.12, 0.35)]
+            try:
+                q = solve_ik(
+                    robot, np.linalg.inv(loop.T_world_base) @ T, robot.q_home, restarts=4, seed=poses_done
+                ).q
+            except Exception:
+                continue
+            world.set_kinematic_poses(kin.names, kin.poses(q))
+            import_mujoco().mj_forward(world.model, world.data)
+            frame, instance = loop.render(world, rng)
+            seen, _, arm = loop.observe(frame, q, Tc)
+            cloud = depth_to_cloud(frame.depth, frame.intrinsics).reshape(-1, 3).astype(np.float64)
+            Tt = np.linalg.inv(Tc) @ loop.filter.T_world_tcp(q)
+            local = np.nan_to_num((cloud - Tt[:3, 3]) @ Tt[:3, :3], nan=1e9)
+            robot_pix = (instance.reshape(-1) == robot_value) & np.all(np.isfinite(cloud), axis=1)
+            arm_pix = robot_pix & ~_inside_boxes(local, loop.boxes, GRIPPER_MARGIN)
+            arm_in_records += sum(int(arm_pix[p].sum()) for p in seen.pixels)
+            assert seen.hand == 0 and len(seen.pixels[0]) > 50
+            dropped.append(arm.reshape(-1)[arm_pix].mean())
+            poses_done += 1
+    finally:
+        world.close()
+    assert arm_in_records == 0
+    assert min(dropped) > 0.99  # the arm's own points with depth are (nearly) all dropped
+
+
+# ------------------------------------------------------------------------------------------ the trials
+
+
+@pytest.mark.slow
+def test_truth_policy_succeeds_closed_loop_on_every_task(robot, scenes):
+    from catmanip.closed_loop import STAGES
+
+    for task in TASKS:
+        trial = _truth_loop(scenes[task], robot).run(scenes[task])
+        assert trial.success, (task, trial.failure, trial.message)
+        assert trial.failure is None and trial.task == task
+        assert set(trial.timings_s) == set(STAGES)
+        assert trial.plan is not None and [s.name for s in trial.plan.segments][:4] == [
+            "pre-grasp", "approach", "close", "lift",
+        ]  # fmt: skip
+        assert trial.grasped == trial.decided["grasp"]
+        assert all(0.0 <= s <= 1.0 for s in trial.scores)
+        d = trial.to_dict()
+        assert d["success"] is True and d["metrics"] == {k: float(v) for k, v in trial.metrics.items()}
+
+
+@pytest.mark.slow
+def test_trials_are_deterministic(robot, scenes):
+    a = _truth_loop(scenes["stack_small_on_large"], robot).run(scenes["stack_small_on_large"])
+    b = _truth_loop(scenes["stack_small_on_large"], robot).run(scenes["stack_small_on_large"])
+    assert a.success == b.success and a.metrics == b.metrics
+    np.testing.assert_array_equal(a.plan.trajectory.q, b.plan.trajectory.q)
+
+
+class _NoPair:
+    task = "pour"
+    method = "none"
+
+    def __init__(self):
+        from catmanip.labelling.types import LabellingParams
+
+        self.labelling_params = LabellingParams()
+
+    def choose(self, scenes, step, tools=None):
+        raise InputError("scene 0: no candidate pair for step 1 (objects: 1)")
+
+
+@pytest.mark.slow
+def test_failures_end_the_trial_not_the_batch(robot, scenes, tmp_path):
+    from catmanip.closed_loop import FAILURES, ClosedLoop, failure_counts, run_trials
+
+    pour = scenes["pour"]
+    t = ClosedLoop(_NoPair(), robot).run(pour)
+    assert (t.success, t.failure) == (False, "no pair") and "no candidate pair" in t.message
+    # a grasp keypose 2 m under the table is out of reach: the trial says so
+    loop = _truth_loop(pour, robot)
+    far = loop.policy.grasp.T_target_tool.copy()
+    far[:3, 3] += [0.0, 0.0, -2.0]
+    from dataclasses import replace
+
+    loop.policy.grasp = replace(loop.policy.grasp, T_target_tool=far)
+    t = loop.run(pour)
+    assert t.failure == "grasp out of reach" and "out of reach" in t.message
+    assert t.timings_s["plan_1"] > 0 and "execute_1" not in t.timings_s
+    # a folder that is no scene is reported in the batch and the next scene still runs
+    empty = tmp_path / "not_a_scene"
+    empty.mkdir()
+    with pytest.raises(DataFileError):
+        ClosedLoop(_NoPair(), robot).run(empty)
+    trials = run_trials(ClosedLoop(_NoPair(), robot), [empty, pour])
+    assert [x.failure for x in trials] == ["error", "no pair"]
+    assert failure_counts(trials) == {"no pair": 1, "error": 1}
+    assert all(x.failure in FAILURES for x in trials)
+    with pytest.raises(InputError, match="policy is for"):
+        ClosedLoop(_NoPair(), robot).run(scenes["paint"])
+
+
+@pytest.mark.slow
+def test_two_stages_join_into_the_whole_plan(robot, scenes):
+    trial = _truth_loop(scenes["paint"], robot).run(scenes["paint"])
+    g, p = trial.stages
+    assert [s.name for s in g.segments] == ["pre-grasp", "approach", "close", "lift"]
+    assert [s.name for s in p.segments] == ["carry", "place", "hold"]
+    np.testing.assert_allclose(g.q_end, p.trajectory.q[0], atol=1e-9)  # the place starts where the lift ended
+    lift = g.keyposes["lift"][:3, 3] - g.keyposes["grasp"][:3, 3]
+    np.testing.assert_allclose(lift, [0.0, 0.0, 0.10], atol=1e-9)
+    whole = trial.plan
+    assert math.isclose(
+        whole.trajectory.duration, g.trajectory.duration + p.trajectory.duration, abs_tol=1e-6
+    )
+    np.testing.assert_allclose(whole.T_tcp_tool, g.T_tcp_tool)
+    assert whole.release is False and whole.tool == "tool" and whole.target == "target"
+
+
+# --------------------------------------------------------------------------------------------- preview
+
+
+@pytest.mark.slow
+def test_preview_opens_on_the_table_from_above(robot, scenes, tmp_path):
+    """A headless-Chromium screenshot of the run's preview: the table fills the middle of the picture and
+    every observed object is drawn large enough to tell apart, inside the middle."""
+    import shutil
+
+    if shutil.which("chromium") is None:
+        pytest.skip("chromium is not installed (apt-get install chromium)")
+    from catmanip.io.images import read_color_png
+    from catmanip.viz import PALETTE, screenshot
+    from catmanip.viz.plan_preview import show_plan
+
+    trial = _truth_loop(scenes["stack_small_on_large"], robot).run(scenes["stack_small_on_large"])
+    with show_plan(trial.plan, trial.observation, trial.T_world_camera, robot) as pv:
+        pv.save_html(tmp_path / "run.html")
+    img = read_color_png(
+        screenshot(tmp_path / "run.html", tmp_path / "run.png", width=800, height=600)
+    ).astype(int)
+    h, w = img.shape[:2]
+    mid = img[h // 5 : 4 * h // 5, w // 5 : 4 * w // 5]
+    table = np.all(np.abs(mid - np.array([196, 164, 120])) < 45, axis=-1)
+    assert table.mean() > 0.25, f"the table covers {table.mean():.2f} of the middle"
+    covered = 0
+    for o in trial.observation.objects:  # the animated arm may hide a part of one
+        c = PALETTE[o.id % len(PALETTE)].astype(int)
+        hit = np.all(np.abs(img - c) < 40, axis=-1)
+        ys, xs = np.nonzero(hit)
+        assert len(xs) > 40, f"object {o.id} covers {len(xs)} pixels"
+        assert w * 0.15 < np.median(xs) < w * 0.85 and h * 0.15 < np.median(ys) < h * 0.85
+        covered += len(xs)
+    assert covered > 0.01 * h * w  # together the objects are more than a few pixels wide
