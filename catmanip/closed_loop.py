@@ -279,13 +279,9 @@ class ClosedLoop:
         Raises:
             InputError, PerceptionError: as :func:`catmanip.learn.observe.observe_scene_records`.
         """
-        from catmanip.io.images import RGBDFrame
         from catmanip.learn.observe import observe_scene_records
-        from catmanip.perception import depth_to_cloud
 
-        cloud = depth_to_cloud(frame.depth, frame.intrinsics)
-        depth, arm = self.filter.filter_depth(frame.depth, cloud, q, T_world_camera)
-        filtered = RGBDFrame(depth, frame.intrinsics, frame.color)
+        filtered, arm = self.filter.filter_frame(frame, q, T_world_camera)
         T_camera_tcp = np.linalg.inv(T_world_camera) @ self.filter.T_world_tcp(q)
         scene = observe_scene_records(filtered, T_camera_tcp, self.boxes, params=self.policy.labelling_params)
         return scene, filtered, arm

@@ -267,3 +267,54 @@ def test_preview_opens_on_the_table_from_above(robot, scenes, tmp_path):
         assert w * 0.15 < np.median(xs) < w * 0.85 and h * 0.15 < np.median(ys) < h * 0.85
         covered += len(xs)
     assert covered > 0.01 * h * w  # together the objects are more than a few pixels wide
+
+
+def test_organized_masks_equal_the_masks_of_every_point(robot):
+    """The culled per-pixel test (each geometry's projected bounding sphere) finds exactly the points the
+    test of every point finds, on a cloud sampled around the arm."""
+    from catmanip.io.camera import CameraIntrinsics
+    from catmanip.robot.self_filter import SelfFilter
+    from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE
+    from catmanip.sim.layout import look_at
+
+    f = SelfFilter(robot, DEFAULT_T_WORLD_BASE)
+    q = np.array([0.3, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0])
+    _, tcp = f.placements(q)
+    intr = CameraIntrinsics(width=160, height=120, fx=120.0, fy=120.0, cx=80.0, cy=60.0)
+    Tc = look_at((0.9, -0.9, 1.1), tuple(tcp[:3, 3] + [0.0, 0.3, 0.2]))
+    # rays through every pixel, at depths spread through the arm's region, some pixels without depth
+    rng = np.random.default_rng(0)
+    u, v = np.meshgrid(np.arange(160), np.arange(120))
+    z = rng.uniform(0.6, 2.2, size=(120, 160))
+    cloud = np.stack([(u - 80.0) / 120.0 * z, (v - 60.0) / 120.0 * z, z], axis=-1).astype(np.float32)
+    cloud[rng.random((120, 160)) < 0.05] = np.nan
+    arm, grip = f.organized_masks(cloud, q, Tc, intr)
+    world = cloud.reshape(-1, 3).astype(np.float64) @ Tc[:3, :3].T + Tc[:3, 3]
+    np.testing.assert_array_equal(arm.reshape(-1), f.arm_mask(q, world))
+    np.testing.assert_array_equal(grip.reshape(-1), f.gripper_mask(q, world))
+    assert arm.sum() > 100  # the sample does reach the arm
+
+
+def test_footprint_axis_equals_the_scan_over_angles():
+    """The vectorized smallest-rectangle search returns what a scan angle by angle returns."""
+    from catmanip.labelling.hand import _footprint_axis
+
+    def scan(flat, x0, z):
+        y0 = np.cross(z, x0)
+        uv = np.column_stack([flat @ x0, flat @ y0])
+        best, best_area = 0.0, np.inf
+        for a in np.radians(np.arange(-45.0, 45.0, 0.5)):
+            c, s = np.cos(a), np.sin(a)
+            lo, hi = np.percentile(uv @ np.array([[c, -s], [s, c]]), [1.0, 99.0], axis=0)
+            ext = hi - lo
+            if ext[0] * ext[1] < best_area:
+                best_area, best = float(ext[0] * ext[1]), (a if ext[0] >= ext[1] else a + np.pi / 2)
+        x = np.cos(best) * x0 + np.sin(best) * y0
+        return x / np.linalg.norm(x)
+
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        n = int(rng.integers(50, 2000))
+        pts = rng.normal(size=(n, 3)) * [rng.uniform(0.01, 0.1), rng.uniform(0.01, 0.1), 0.01]
+        x0, z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+        np.testing.assert_allclose(_footprint_axis(pts, x0, z), scan(pts, x0, z), atol=1e-12)

@@ -96,17 +96,19 @@ def observe_scene_records(
     plane = fit_plane(cloud, max_iterations=1000, seed=params.seed)
     labels, _ = segment_objects(cloud, plane, min_height=params.min_height, min_points=MIN_SEGMENT_PIXELS)
     flat = labels.reshape(-1)
-    pts = cloud.reshape(-1, 3).astype(np.float64)
+    pts = cloud.reshape(-1, 3)
     objects = flat >= 0
-    local = (pts - T[:3, 3]) @ T[:3, :3]
-    gripper = objects & _inside_boxes(np.nan_to_num(local, nan=1e9), gripper_boxes, GRIPPER_MARGIN)
+    on = np.flatnonzero(objects)  # the gripper is among the objects: test those points only
+    local = (pts[on].astype(np.float64) - T[:3, 3]) @ T[:3, :3]
+    gripper = np.zeros(len(flat), dtype=bool)
+    gripper[on] = _inside_boxes(np.nan_to_num(local, nan=1e9), gripper_boxes, GRIPPER_MARGIN)
     hand_pix = np.flatnonzero(gripper)
     if len(hand_pix) < MIN_RECORD_PIXELS:
         raise InputError(
             f"observe_scene_records: the gripper is not in view ({len(hand_pix)} of its pixels seen at its pose); "
             "check T_camera_gripper and the camera's calibration"
         )
-    hand_pts = pts[hand_pix]
+    hand_pts = pts[hand_pix].astype(np.float64)
     z = -np.asarray(plane.normal, dtype=np.float64)
     if float(T[:3, 2] @ z) > np.cos(np.radians(UPRIGHT_DEGREES)):
         G = agent_grasp_frame(hand_pts, plane.normal)
@@ -125,7 +127,7 @@ def observe_scene_records(
         pix = np.flatnonzero((flat == seg) & ~gripper)
         if len(pix) < MIN_RECORD_PIXELS:
             continue
-        p = pts[pix]
+        p = pts[pix].astype(np.float64)
         pca = pca_frame(p.astype(np.float32), up=plane.normal)
         Tobj = np.asarray(pca.T_camera_object, dtype=np.float64)
         records.append(

@@ -23,6 +23,7 @@ Frames, units: poses (4, 4) float64 ``T_a_b``; points float in metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -30,6 +31,10 @@ import pinocchio as pin
 from catmanip._checks import check_transform
 from catmanip.exceptions import InputError
 from catmanip.robot.model import RobotModel
+
+if TYPE_CHECKING:
+    from catmanip.io.camera import CameraIntrinsics
+    from catmanip.io.images import RGBDFrame
 
 __all__ = ["DEFAULT_MARGIN", "GRIPPER_MARGIN", "GRIPPER_WORDS", "SelfFilter"]
 
@@ -215,27 +220,72 @@ class SelfFilter:
         """(N,) bool: the points within ``gripper_margin`` of the gripper's geometry at ``q``."""
         return self._mask(q, points_world, True, self.gripper_margin)
 
-    def filter_depth(
-        self, depth: np.ndarray, cloud_camera: np.ndarray, q: object, T_world_camera: np.ndarray
+    def organized_masks(
+        self, cloud_camera: np.ndarray, q: object, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics
     ) -> tuple[np.ndarray, np.ndarray]:
-        """A depth image with the arm's pixels made invalid (0), and the (H, W) mask of those pixels.
+        """The (H, W) masks of an organized cloud's arm points and gripper points (as :meth:`arm_mask` and
+        :meth:`gripper_mask`): each geometry is tested only on the pixels its bounding sphere can project to,
+        with depths within its reach, so a frame takes a few milliseconds.
 
         Args:
-            depth: (H, W) depth image (any dtype; 0 marks invalid).
-            cloud_camera: (H, W, 3) the organized cloud of ``depth`` in the camera frame, metres (NaN invalid).
-            q: (7,) the robot's joint angles when the frame was taken, radians.
+            cloud_camera: (H, W, 3) float, camera frame (OpenCV), metres, NaN where no depth.
+            q: (7,) joint angles when the frame was taken, radians.
             T_world_camera: (4, 4) the camera's calibrated pose.
+            intrinsics: The camera's intrinsics (the cloud's size).
         """
         T = check_transform(T_world_camera, "T_world_camera")
         cloud = np.asarray(cloud_camera)
-        d = np.asarray(depth)
-        if cloud.ndim != 3 or cloud.shape[2] != 3 or cloud.shape[:2] != d.shape:
+        if cloud.ndim != 3 or cloud.shape[2] != 3 or cloud.shape[:2] != (intrinsics.height, intrinsics.width):
             raise InputError(
-                f"cloud_camera: expected shape (H, W, 3) matching the depth image {d.shape}, got {cloud.shape}"
+                f"cloud_camera: expected shape ({intrinsics.height}, {intrinsics.width}, 3) (the intrinsics' "
+                f"image), got {cloud.shape}"
             )
-        flat = cloud.reshape(-1, 3).astype(np.float64)
-        world = flat @ T[:3, :3].T + T[:3, 3]
-        mask = self.arm_mask(q, world).reshape(d.shape)
-        out = d.copy()
-        out[mask] = 0
-        return out, mask
+        G, _ = self.placements(q)
+        G = np.einsum("ij,njk->nik", np.linalg.inv(T), G)  # in the camera frame
+        h, w = cloud.shape[:2]
+        arm = np.zeros((h, w), dtype=bool)
+        grip = np.zeros((h, w), dtype=bool)
+        fx, fy, cx, cy = intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy
+        for part in self.parts:
+            margin = self.gripper_margin if part.gripper else self.margin
+            M = G[part.index]
+            c = M[:3, 3]
+            r = part.radius + margin
+            z_hi = c[2] + r
+            if z_hi <= 1e-3:
+                continue  # behind the camera
+            z_lo = max(c[2] - r, 1e-3)
+            xs = np.array([c[0] - r, c[0] + r])
+            ys = np.array([c[1] - r, c[1] + r])
+            us = cx + fx * np.concatenate([xs / z_lo, xs / z_hi])
+            vs = cy + fy * np.concatenate([ys / z_lo, ys / z_hi])
+            u0, u1 = max(0, int(np.floor(us.min()))), min(w - 1, int(np.ceil(us.max())))
+            v0, v1 = max(0, int(np.floor(vs.min()))), min(h - 1, int(np.ceil(vs.max())))
+            if u0 > u1 or v0 > v1:
+                continue
+            sub = cloud[v0 : v1 + 1, u0 : u1 + 1].reshape(-1, 3).astype(np.float64)
+            with np.errstate(invalid="ignore"):
+                local = (sub - c) @ M[:3, :3]
+                hit = _inside(part, local, margin)  # NaN compares False: no depth, no hit
+            target = grip if part.gripper else arm
+            target[v0 : v1 + 1, u0 : u1 + 1] |= hit.reshape(v1 - v0 + 1, u1 - u0 + 1)
+        return arm & ~grip, grip
+
+    def filter_frame(
+        self, frame: RGBDFrame, q: object, T_world_camera: np.ndarray
+    ) -> tuple[RGBDFrame, np.ndarray]:
+        """The frame with the arm's pixels made invalid (depth 0) and the (H, W) mask of those pixels.
+
+        Args:
+            frame: The RGB-D frame as the camera gave it.
+            q: (7,) the robot's joint angles when the frame was taken, radians.
+            T_world_camera: (4, 4) the camera's calibrated pose.
+        """
+        from catmanip.io.images import RGBDFrame
+        from catmanip.perception import depth_to_cloud
+
+        cloud = depth_to_cloud(frame.depth, frame.intrinsics)
+        arm, _ = self.organized_masks(cloud, q, T_world_camera, frame.intrinsics)
+        depth = frame.depth.copy()
+        depth[arm] = 0
+        return RGBDFrame(depth, frame.intrinsics, frame.color), arm
