@@ -71,10 +71,12 @@ FAILURES = (
 #: The trial's stages, timed.
 STAGES = (
     "setup",
+    "render_1",
     "observe_1",
     "decide_1",
     "plan_1",
     "execute_1",
+    "render_2",
     "observe_2",
     "decide_2",
     "plan_2",
@@ -104,7 +106,8 @@ class Trial:
         decided: The simulator's names of the decided objects (``grasp``: step 1's target, ``target``: step 2's).
         scores: The two pairs' probabilities (NaN for a step not reached).
         metrics: The task criterion's numbers on the final state.
-        timings_s: Seconds per stage (:data:`STAGES`), wall time.
+        timings_s: Seconds per stage (:data:`STAGES`), wall time (``render_k``: the camera's frame; ``observe_k``:
+            from that frame to the records the policy reads, the arm filtered out).
         plan: The two stages joined (for previews and files), or None when step 2 was not planned.
         stages: The stage plans made.
         observation: The first frame's segmentation (for previews), T_world_camera its camera pose.
@@ -379,8 +382,10 @@ class ClosedLoop:
         execution = Execution(world, self.robot, self.T_world_base, writer=writer, frame_period=frame_period)
 
         # ---------------------------------------------------------------------------------------- step 1
+        frame1, instance1 = self._timed(trial, "render_1", lambda: self.render(world, rng))
+
         def observe1() -> tuple[Any, Any, np.ndarray, Any]:
-            frame, instance = self.render(world, rng)
+            frame, instance = frame1, instance1
             try:
                 seen, filtered, _ = self.observe(frame, q0, Tc)
             except (InputError, CatmanipError) as err:
@@ -430,8 +435,10 @@ class ClosedLoop:
         T_world_grasp = g.keyposes["grasp"]
         q1 = g.q_end
 
+        frame2, _ = self._timed(trial, "render_2", lambda: self.render(world, rng))
+
         def observe2() -> Any:
-            frame, _ = self.render(world, rng)
+            frame = frame2
             try:
                 after, _, _ = self.observe(frame, q1, Tc)
             except (InputError, CatmanipError) as err:

@@ -319,6 +319,13 @@ def task_pipeline(
         res.error = f"{type(err).__name__}: {err}"
         res.error_stage = res.error_stage or stage
         _log(task, f"FAILED at {res.error_stage}: {res.error}")
+    except Exception as err:  # a bug: reported with its place, the other tasks go on
+        import traceback
+
+        where = traceback.extract_tb(err.__traceback__)[-1]
+        res.error = f"internal error {type(err).__name__}: {err} ({Path(where.filename).name}:{where.lineno}; please report it)"
+        res.error_stage = res.error_stage or stage
+        _log(task, f"FAILED at {res.error_stage}: {res.error}")
     return asdict(res)
 
 

@@ -210,3 +210,18 @@ def test_bench_learn_quick() -> None:
             lines, rf"RESULT decision step {step}: (\d+) objects in view .*, (\S+) ms on one core"
         )
         assert int(m.group(1)) >= 3 and float(m.group(2)) > 0
+
+
+def test_bench_closed_loop_quick() -> None:
+    lines = _run("bench_closed_loop.py", "--tasks", "pour", "stack_large_on_small")
+    for task in ("pour", "stack_large_on_small"):
+        m = result_line(
+            lines,
+            rf"RESULT trial {task}: closed loop \(truth policy\) median (\S+) s .*closed / open = (\S+)x; "
+            r"successes closed (\d+)/(\d+), open (\d+)/(\d+)",
+        )
+        positive(m.group(1)), positive(m.group(2))
+        assert int(m.group(4)) == 1 and int(m.group(3)) <= 1 and int(m.group(5)) <= 1
+    m = result_line(lines, r"RESULT step-2 decision: median (\S+) ms from the frame .* over (\d+) trials")
+    positive(m.group(1))
+    assert 0 < int(m.group(2)) <= 2
