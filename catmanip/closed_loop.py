@@ -199,6 +199,7 @@ class ClosedLoop:
         noise: Render depth with the test scenes' noise model.
         margin: The self-filter's margin, metres.
         settle_time: Seconds of physics after the last motion.
+        complete_gripper: Draw the gripper in where the arm hides it from the camera (see :meth:`observe`).
     """
 
     def __init__(
@@ -213,6 +214,7 @@ class ClosedLoop:
         noise: bool = True,
         margin: float | None = None,
         settle_time: float = 1.0,
+        complete_gripper: bool = True,
     ) -> None:
         from catmanip.robot import load_iiwa14
         from catmanip.robot.self_filter import DEFAULT_MARGIN, SelfFilter
@@ -229,6 +231,7 @@ class ClosedLoop:
         self.planner, self.timeout = planner, float(timeout)
         self.noise = bool(noise)
         self.settle_time = float(settle_time)
+        self.complete_gripper = bool(complete_gripper)
 
     # ------------------------------------------------------------------------------------------ pieces
 
@@ -285,9 +288,35 @@ class ClosedLoop:
         from catmanip.learn.observe import observe_scene_records
 
         filtered, arm = self.filter.filter_frame(frame, q, T_world_camera)
+        if self.complete_gripper:
+            filtered = self._complete_gripper(filtered, arm, q, T_world_camera)
         T_camera_tcp = np.linalg.inv(T_world_camera) @ self.filter.T_world_tcp(q)
         scene = observe_scene_records(filtered, T_camera_tcp, self.boxes, params=self.policy.labelling_params)
         return scene, filtered, arm
+
+    def _complete_gripper(
+        self, frame: Any, arm: np.ndarray, q: np.ndarray, T_world_camera: np.ndarray
+    ) -> Any:
+        """The frame with the gripper drawn in where the arm hid it: at the arm's pixels whose ray meets the
+        gripper's own geometry (:func:`catmanip.robot.self_filter.gripper_view`), its depth there and the
+        colour of the gripper's visible pixels. The hand is then seen whole, as a hand without an arm (the
+        demonstrations' and the static test scenes') is seen."""
+        from catmanip.io.images import RGBDFrame
+        from catmanip.robot.self_filter import gripper_view
+
+        view = gripper_view(self.filter, q, T_world_camera, frame.intrinsics)
+        fill = arm & np.isfinite(view)
+        if not fill.any() or frame.color is None:
+            return frame
+        seen = np.isfinite(view) & ~arm & (frame.depth > 0)
+        real = frame.depth.astype(np.float64) / frame.intrinsics.depth_scale
+        seen &= np.abs(real - view) < 0.01  # the gripper's own visible pixels (not an object in front)
+        color = frame.color.copy()
+        depth = frame.depth.copy()
+        grey = np.median(frame.color[seen], axis=0) if seen.sum() >= 20 else np.array([60, 60, 64])
+        depth[fill] = np.round(view[fill] * frame.intrinsics.depth_scale).astype(depth.dtype)
+        color[fill] = grey.astype(np.uint8)
+        return RGBDFrame(depth, frame.intrinsics, color)
 
     # ------------------------------------------------------------------------------------------ a trial
 

@@ -45,6 +45,20 @@ fi
 cmake -S tests/cmake_consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$root/build/cpp-install" -Wno-dev > /dev/null
 cmake --build build/consumer
 build/consumer/catmanip_consumer
+echo "== C++: examples/cpp built against the installed package, run on a synthetic PCD"
+cmake -S examples/cpp -B build/example-cpp -G Ninja -DCMAKE_PREFIX_PATH="$root/build/cpp-install" -Wno-dev > /dev/null
+cmake --build build/example-cpp
+python - build/example.pcd <<'PY'
+import sys
+from catmanip.io import DEFAULT_INTRINSICS
+from catmanip.io.pcd import write_pcd
+from catmanip.perception import depth_to_cloud
+from catmanip.testing import synthetic
+frame = synthetic.render(synthetic.default_scene(seed=3, num_objects=4), noise_std=0.002, seed=3)
+write_pcd(sys.argv[1], depth_to_cloud(frame.depth, DEFAULT_INTRINSICS), frame.color)
+PY
+build/example-cpp/segment_pcd build/example.pcd | tee build/example.txt
+grep -q ", 4 objects$" <(head -1 build/example.txt) || { echo "examples/cpp: expected 4 objects"; exit 1; }
 
 echo "== Python: pytest"
 python -m pytest "$@"

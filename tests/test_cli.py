@@ -140,10 +140,13 @@ def _printed_array(text: str) -> np.ndarray:
 
 def test_every_example_is_checked():
     checked = {
+        "closed_loop.py",
+        "label_demo.py",
         "plan_and_execute.py",
         "segment_real_pcd.py",
         "simulated_demonstration.py",
         "synthetic_frame_to_objects.py",
+        "train_and_evaluate.py",
     }
     assert {p.name for p in EXAMPLES.glob("*.py")} == checked  # a new example needs its own test below
 
@@ -237,6 +240,43 @@ def test_example_plan_and_execute(tmp_path):
     assert lines[9].startswith(f"executed: grasped object {step.tool}, success True ")
     assert lines[10] == f"wrote {out / 'trajectory.json'} and {out / 'plan.html'}"
     assert "<html" in (out / "plan.html").read_text()[:2000].lower()
+
+
+@pytest.mark.slow
+def test_example_label_demo(tmp_path):
+    from catmanip.io.recording import open_recording
+    from catmanip.labelling.labeller import label_demo
+
+    lines = _run_example("label_demo.py", tmp_path / "out", cwd=tmp_path)
+    labels = label_demo(tmp_path / "out" / "demo", task="pour")
+    truth = open_recording(tmp_path / "out" / "demo").truth()
+    assert lines[0] == f"demo: {labels.num_frames} frames, grasp at frame {labels.grasp_frame}"
+    assert lines[1].startswith("step 1: hand -> object ") and lines[1].endswith("truth: hand -> bottle")
+    assert lines[2].endswith(f"truth: {truth.steps[1].tool} -> {truth.steps[1].target}")
+
+
+@pytest.mark.slow
+def test_example_train_and_evaluate(tmp_path):
+    import re
+
+    lines = _run_example("train_and_evaluate.py", tmp_path / "out", "3", "2", cwd=tmp_path)
+    assert lines[0].startswith("trained on 3 demos (6 labelled steps): proposed.pt")
+    m = re.fullmatch(r"2 test scenes: pair accuracy step 1 (\S+), step 2 (\S+); task success (\S+)", lines[1])
+    assert m and all(float(v) in (0.0, 0.5, 1.0) for v in m.groups())
+    assert (tmp_path / "out" / "proposed.pt").is_file()
+
+
+@pytest.mark.slow
+def test_example_closed_loop(tmp_path):
+    from catmanip.closed_loop import FAILURES, STAGES
+
+    lines = [
+        ln for ln in _run_example("closed_loop.py", tmp_path / "out", cwd=tmp_path) if not ln.startswith("[")
+    ]
+    verdict = lines[0]
+    assert verdict.startswith("scene_0000: SUCCESS") or any(f"FAILURE ({r})" in verdict for r in FAILURES)
+    stages = [part.split()[0] for part in lines[1].removeprefix("stages: ").split(", ")]
+    assert stages == list(STAGES[: len(stages)]) and len(stages) >= 3
 
 
 def test_cpp_tool_writes_the_same_json(milk_pcd, tmp_path):

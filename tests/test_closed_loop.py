@@ -128,15 +128,19 @@ def test_self_filter_leaves_no_arm_point_in_the_objects(robot, scenes):
             world.set_kinematic_poses(kin.names, kin.poses(q))
             import_mujoco().mj_forward(world.model, world.data)
             frame, instance = loop.render(world, rng)
-            seen, _, arm = loop.observe(frame, q, Tc)
-            cloud = depth_to_cloud(frame.depth, frame.intrinsics).reshape(-1, 3).astype(np.float64)
+            seen, shown, arm = loop.observe(frame, q, Tc)
+            # what the records were made from: the arm's pixels dropped, the gripper drawn in behind them
+            cloud = depth_to_cloud(shown.depth, shown.intrinsics).reshape(-1, 3).astype(np.float64)
+            raw = depth_to_cloud(frame.depth, frame.intrinsics).reshape(-1, 3)
             Tt = np.linalg.inv(Tc) @ loop.filter.T_world_tcp(q)
             local = np.nan_to_num((cloud - Tt[:3, 3]) @ Tt[:3, :3], nan=1e9)
-            robot_pix = (instance.reshape(-1) == robot_value) & np.all(np.isfinite(cloud), axis=1)
+            robot_pix = (instance.reshape(-1) == robot_value) & np.all(np.isfinite(raw), axis=1)
             arm_pix = robot_pix & ~_inside_boxes(local, loop.boxes, GRIPPER_MARGIN)
             arm_in_records += sum(int(arm_pix[p].sum()) for p in seen.pixels)
             assert seen.hand == 0 and len(seen.pixels[0]) > 50
-            dropped.append(arm.reshape(-1)[arm_pix].mean())
+            raw_local = np.nan_to_num((raw.astype(np.float64) - Tt[:3, 3]) @ Tt[:3, :3], nan=1e9)
+            raw_arm = robot_pix & ~_inside_boxes(raw_local, loop.boxes, GRIPPER_MARGIN)
+            dropped.append(arm.reshape(-1)[raw_arm].mean())
             poses_done += 1
     finally:
         world.close()
@@ -318,3 +322,43 @@ def test_footprint_axis_equals_the_scan_over_angles():
         pts = rng.normal(size=(n, 3)) * [rng.uniform(0.01, 0.1), rng.uniform(0.01, 0.1), 0.01]
         x0, z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
         np.testing.assert_allclose(_footprint_axis(pts, x0, z), scan(pts, x0, z), atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_robot_sees_its_hand_as_the_static_scene_shows_the_gripper(robot, scenes):
+    """With the base placed so that the gripper starts exactly where the test scene's gripper is, the hand the
+    closed loop observes (the arm filtered out, the gripper completed where the arm hides it) has the points
+    and extents of the scene's own gripper seen without an arm, within noise."""
+    from catmanip.closed_loop import ClosedLoop, scene_objects
+    from catmanip.io.recording import open_recording
+    from catmanip.learn.evaluate import observe_frame
+    from catmanip.robot.task_plan import DEFAULT_T_WORLD_BASE
+    from catmanip.sim.execute import build_world
+    from catmanip.testing.oracle import TruthPolicy
+
+    scene = scenes["stack_large_on_small"]
+    rec = open_recording(scene)
+    truth = rec.truth()
+    static, Tc = observe_frame(rec, truth, 0)
+    base = DEFAULT_T_WORLD_BASE.copy()
+    base[1, 3] = 0.50
+    loop = ClosedLoop(TruthPolicy(truth, Tc), robot, T_world_base=base)
+    q0, shift = loop.start_configuration(truth.poses(0)[truth.agent])
+    assert shift == 0.0
+    models, poses = scene_objects(truth)
+    world = build_world(models, poses, robot, base, q0, T_world_camera=Tc, intrinsics=truth.intrinsics)
+    try:
+        frame, _ = loop.render(world, np.random.default_rng(0))
+    finally:
+        world.close()
+    seen, _, _ = loop.observe(frame, q0, Tc)
+    a, b = static.objects[static.hand], seen.objects[seen.hand]
+    np.testing.assert_allclose(b.extents, a.extents, atol=0.005)
+    assert abs(b.num_points - a.num_points) < 0.05 * a.num_points
+    ca = np.asarray(a.points, float).mean(axis=0)
+    cb = np.asarray(b.points, float).mean(axis=0)
+    assert np.linalg.norm(ca - cb) < 0.005
+    # without the completion the arm hides a large part of the palm
+    loop.complete_gripper = False
+    bare, _, _ = loop.observe(frame, q0, Tc)
+    assert bare.objects[bare.hand].num_points < 0.7 * a.num_points

@@ -44,6 +44,9 @@ DEFAULT_MARGIN = 0.015
 #: A point within this distance of the gripper's geometry is the gripper's even when it is near the arm too:
 #: the margin by which :func:`catmanip.learn.observe.observe_scene_records` takes the hand's points.
 GRIPPER_MARGIN = 0.008
+#: A point this close to the arm's geometry (metres: the depth noise of a point on it) is the arm's even when it
+#: is near the gripper too: the flange's surface just above the palm is not the hand.
+ON_ARM = 0.006
 #: A collision geometry whose name holds one of these is the gripper's.
 GRIPPER_WORDS = ("gripper", "finger", "hand", "palm")
 
@@ -209,16 +212,17 @@ class SelfFilter:
 
     def arm_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
         """(N,) bool: the points (N, 3) world frame, metres, within ``margin`` of the arm's geometry at ``q``
-        and not within ``gripper_margin`` of the gripper's (NaN points: False). A point near both is the
-        gripper's only as near as the hand's points are taken, so that no band of arm points around the
-        gripper is left to become an object."""
-        return self._mask(q, points_world, False, self.margin) & ~self._mask(
-            q, points_world, True, self.gripper_margin
-        )
+        and not the gripper's (:meth:`gripper_mask`; NaN points: False). A point near both is the gripper's
+        only as near as the hand's points are taken and when it is not on the arm's surface, so that no band
+        of arm points around the gripper is left to become an object and the flange's surface is not the
+        hand."""
+        return self._mask(q, points_world, False, self.margin) & ~self.gripper_mask(q, points_world)
 
     def gripper_mask(self, q: object, points_world: np.ndarray) -> np.ndarray:
-        """(N,) bool: the points within ``gripper_margin`` of the gripper's geometry at ``q``."""
-        return self._mask(q, points_world, True, self.gripper_margin)
+        """(N,) bool: the points within ``gripper_margin`` of the gripper's geometry at ``q`` and not on the
+        arm's (within :data:`ON_ARM` of it)."""
+        near_arm = self._mask(q, points_world, False, min(ON_ARM, self.margin))
+        return self._mask(q, points_world, True, self.gripper_margin) & ~near_arm
 
     def organized_masks(
         self, cloud_camera: np.ndarray, q: object, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics
@@ -244,6 +248,7 @@ class SelfFilter:
         G = np.einsum("ij,njk->nik", np.linalg.inv(T), G)  # in the camera frame
         h, w = cloud.shape[:2]
         arm = np.zeros((h, w), dtype=bool)
+        on_arm = np.zeros((h, w), dtype=bool)
         grip = np.zeros((h, w), dtype=bool)
         fx, fy, cx, cy = intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy
         for part in self.parts:
@@ -264,11 +269,17 @@ class SelfFilter:
             if u0 > u1 or v0 > v1:
                 continue
             sub = cloud[v0 : v1 + 1, u0 : u1 + 1].reshape(-1, 3).astype(np.float64)
+            shape = (v1 - v0 + 1, u1 - u0 + 1)
             with np.errstate(invalid="ignore"):
                 local = (sub - c) @ M[:3, :3]
-                hit = _inside(part, local, margin)  # NaN compares False: no depth, no hit
+                hit = _inside(part, local, margin).reshape(shape)  # NaN compares False: no depth, no hit
+                if not part.gripper:
+                    on_arm[v0 : v1 + 1, u0 : u1 + 1] |= _inside(part, local, min(ON_ARM, margin)).reshape(
+                        shape
+                    )
             target = grip if part.gripper else arm
-            target[v0 : v1 + 1, u0 : u1 + 1] |= hit.reshape(v1 - v0 + 1, u1 - u0 + 1)
+            target[v0 : v1 + 1, u0 : u1 + 1] |= hit
+        grip &= ~on_arm
         return arm & ~grip, grip
 
     def filter_frame(
@@ -289,3 +300,61 @@ class SelfFilter:
         depth = frame.depth.copy()
         depth[arm] = 0
         return RGBDFrame(depth, frame.intrinsics, frame.color), arm
+
+
+def _ray_box(dirs: np.ndarray, origin: np.ndarray, R: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Depth scale t of the first hit of rays ``t * dirs`` (camera frame, from the camera centre) with a box
+    of half-sizes ``half`` at (origin, R) in the camera frame; inf where a ray misses it."""
+    o = -(origin @ R)  # the camera centre in the box frame
+    d = dirs @ R
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t1 = (-half - o) * inv
+        t2 = (half - o) * inv
+    lo = np.nanmax(np.minimum(t1, t2), axis=1)
+    hi = np.nanmin(np.maximum(t1, t2), axis=1)
+    hit = (hi >= lo) & (hi > 0)
+    return np.where(hit, np.maximum(lo, 0.0), np.inf)
+
+
+def gripper_view(
+    flt: SelfFilter, q: object, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics
+) -> np.ndarray:
+    """(H, W) float64 depth (metres, camera z; inf where none) of the gripper's own geometry as the camera
+    would see it with nothing else in the scene: its boxes ray-cast from the calibrated camera at the pose the
+    joint states give. Where the arm hides the gripper from the camera this is what lies behind the arm
+    (:meth:`catmanip.closed_loop.ClosedLoop.observe` completes the hand with it). Non-box gripper geometry is
+    cast as its bounding box."""
+    T = check_transform(T_world_camera, "T_world_camera")
+    G, _ = flt.placements(q)
+    G = np.einsum("ij,njk->nik", np.linalg.inv(T), G)
+    h, w = intrinsics.height, intrinsics.width
+    out = np.full((h, w), np.inf)
+    fx, fy, cx, cy = intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy
+    for part in flt.parts:
+        if not part.gripper:
+            continue
+        M = G[part.index]
+        if part.kind == "box":
+            centre, half = np.zeros(3), np.asarray(part.size, dtype=np.float64)
+        else:
+            lo, hi = part.corners.min(axis=0), part.corners.max(axis=0)
+            centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        origin = M[:3, :3] @ centre + M[:3, 3]
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        cam = corners @ M[:3, :3].T + origin
+        if np.any(cam[:, 2] <= 1e-3):
+            continue  # (partly) behind the camera: not cast
+        us, vs = cx + fx * cam[:, 0] / cam[:, 2], cy + fy * cam[:, 1] / cam[:, 2]
+        u0, u1 = max(0, int(np.floor(us.min()))), min(w - 1, int(np.ceil(us.max())))
+        v0, v1 = max(0, int(np.floor(vs.min()))), min(h - 1, int(np.ceil(vs.max())))
+        if u0 > u1 or v0 > v1:
+            continue
+        uu, vv = np.meshgrid(np.arange(u0, u1 + 1), np.arange(v0, v1 + 1))
+        dirs = np.stack(
+            [(uu - cx) / fx, (vv - cy) / fy, np.ones_like(uu, dtype=np.float64)], axis=-1
+        ).reshape(-1, 3)
+        t = _ray_box(dirs, origin, M[:3, :3], half).reshape(uu.shape)  # t is the camera z: dirs have z = 1
+        region = out[v0 : v1 + 1, u0 : u1 + 1]
+        np.minimum(region, t, out=region)
+    return out
