@@ -157,33 +157,11 @@ class Trial:
 
 
 def scene_objects(truth: SceneTruth, frame: int = 0) -> tuple[list[Any], list[np.ndarray]]:
-    """The scene's objects (agents left out) and their (4, 4) world poses at ``frame``: procedural objects
-    from their parameters, user meshes from their files (as ``catmanip generate`` loaded them).
+    """The scene's objects (agents left out) and their world poses at ``frame``
+    (:func:`catmanip.sim.run_plan.scene_models`: user meshes from their files too)."""
+    from catmanip.sim.run_plan import scene_models
 
-    Raises:
-        DataFileError: a user mesh whose file is gone or unreadable.
-    """
-    from catmanip.sim.families import object_from_params
-    from catmanip.sim.meshio import user_object
-
-    poses = truth.poses(frame)
-    models, out = [], []
-    for o in truth.objects:
-        if o.is_agent:
-            continue
-        if o.source == "procedural":
-            m = object_from_params(o.category, dict(o.params), o.color, o.name)
-        else:
-            scale = float(dict(o.params).get("scale", 1.0))
-            try:
-                m = user_object(o.source, o.category, scale=scale, color=o.color, name=o.name)
-            except DataFileError as err:
-                raise DataFileError(
-                    f"object {o.name!r} of the user mesh '{o.source}': {err}; the scene needs its mesh file"
-                ) from None
-        models.append(m)
-        out.append(poses[o.name])
-    return models, out
+    return scene_models(truth, frame)
 
 
 class ClosedLoop:

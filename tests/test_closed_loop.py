@@ -362,3 +362,36 @@ def test_the_robot_sees_its_hand_as_the_static_scene_shows_the_gripper(robot, sc
     loop.complete_gripper = False
     bare, _, _ = loop.observe(frame, q0, Tc)
     assert bare.objects[bare.hand].num_points < 0.7 * a.num_points
+
+
+@pytest.mark.slow
+def test_scenes_of_user_meshes_execute(robot, tmp_path):
+    """A stacking scene whose small box is a user's OBJ mesh runs closed loop, and catmanip plan --execute
+    executes it and writes its preview."""
+    import json
+
+    from catmanip.cli import main
+    from catmanip.io.recording import open_recording
+    from catmanip.sim.generate import generate_dataset
+
+    s = 0.03
+    corners = [(x, y, z) for x in (-s, s) for y in (-s, s) for z in (0.0, 2 * s)]
+    quads = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]
+    obj = "".join(f"v {x} {y} {z}\n" for x, y, z in corners)
+    obj += "".join(f"f {a} {b} {c}\nf {a} {c} {d}\n" for a, b, c, d in quads)
+    (tmp_path / "cube.obj").write_text(obj)
+    (tmp_path / "objects.json").write_text(
+        json.dumps([{"path": "cube.obj", "category": "box", "scale": 1.0}])
+    )
+    results = generate_dataset(
+        "stack_small_on_large", "test", 1, 2, tmp_path / "scenes", objects_json=tmp_path / "objects.json"
+    )
+    scene = tmp_path / "scenes" / results[0].name
+    truth = open_recording(scene).truth()
+    assert truth.object("box_small").source.endswith("cube.obj")
+    trial = _truth_loop(scene, robot).run(scene)
+    assert trial.success, (trial.failure, trial.message)
+    assert (
+        main(["plan", "--scene", str(scene), "--truth", "--execute", "--html", str(tmp_path / "p.html")]) == 0
+    )
+    assert (tmp_path / "p.html").stat().st_size > 10_000

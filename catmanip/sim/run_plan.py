@@ -40,18 +40,21 @@ def _truth(truth: SceneTruth | str | Path) -> SceneTruth:
 def scene_models(
     truth: SceneTruth | str | Path, frame: int = 0
 ) -> tuple[list[ObjectModel], list[np.ndarray]]:
-    """The scene's objects (agents left out) and their (4, 4) world poses at ``frame``.
+    """The scene's objects (agents left out) and their (4, 4) world poses at ``frame``: procedural objects
+    from their parameters, user meshes from their files (as ``catmanip generate`` loaded them, with the scale
+    truth.json records).
 
     Args:
         truth: The scene's truth, or a recording folder holding ``truth.json``.
         frame: Index of the frame whose poses are taken.
 
     Raises:
-        DataFileError: An unreadable or malformed truth.
-        InputError: A frame out of range, or an object of a user mesh (only procedural objects can be
-            rebuilt from truth).
+        DataFileError: An unreadable or malformed truth, or a user mesh whose file is gone or unreadable.
+        InputError: A frame out of range.
     """
+    from catmanip.exceptions import DataFileError
     from catmanip.sim.families import object_from_params
+    from catmanip.sim.meshio import user_object
 
     t = _truth(truth)
     poses = t.poses(frame)
@@ -59,12 +62,17 @@ def scene_models(
     for o in t.objects:
         if o.is_agent:
             continue
-        if o.source != "procedural":
-            raise InputError(
-                f"object {o.name!r} comes from the mesh {o.source!r}: rebuild the world with "
-                "catmanip.sim.execute.build_world and the mesh's ObjectModel instead"
-            )
-        models.append(object_from_params(o.category, dict(o.params), o.color, o.name))
+        if o.source == "procedural":
+            m = object_from_params(o.category, dict(o.params), o.color, o.name)
+        else:
+            scale = float(dict(o.params).get("scale", 1.0))
+            try:
+                m = user_object(o.source, o.category, scale=scale, color=o.color, name=o.name)
+            except DataFileError as err:
+                raise DataFileError(
+                    f"object {o.name!r} of the user mesh '{o.source}': {err}; the scene needs its mesh file"
+                ) from None
+        models.append(m)
         out_poses.append(poses[o.name])
     return models, out_poses
 
