@@ -284,7 +284,7 @@ class ClosedLoop:
 
         view = gripper_view(self.filter, q, T_world_camera, frame.intrinsics)
         fill = arm & np.isfinite(view)
-        if not fill.any() or frame.color is None:
+        if not arm.any() or frame.color is None:
             return frame
         seen = np.isfinite(view) & ~arm & (frame.depth > 0)
         real = frame.depth.astype(np.float64) / frame.intrinsics.depth_scale
@@ -294,6 +294,12 @@ class ClosedLoop:
         grey = np.median(frame.color[seen], axis=0) if seen.sum() >= 20 else np.array([60, 60, 64])
         depth[fill] = np.round(view[fill] * frame.intrinsics.depth_scale).astype(depth.dtype)
         color[fill] = grey.astype(np.uint8)
+        # the rest of the arm's pixels: what lies behind is unknown; the colour of most of the view (the
+        # table), so that no crop around an object shows the arm
+        rest = arm & ~fill
+        if rest.any():
+            backdrop = np.median(frame.color[(frame.depth > 0) & ~arm][::97], axis=0)
+            color[rest] = backdrop.astype(np.uint8)
         return RGBDFrame(depth, frame.intrinsics, color)
 
     # ------------------------------------------------------------------------------------------ a trial
