@@ -127,3 +127,33 @@ def test_demo_cli_refuses_bad_folders_and_options(tmp_path, capsys):
 def test_run_cli_refuses_a_missing_model_and_scene(tmp_path, capsys):
     assert main(["run", "--scene", str(tmp_path), "--model", str(tmp_path / "none.pt")]) == 2
     assert "--model" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_demo_killed_mid_stage_resumes(tmp_path):
+    """SIGKILL while the demonstrations are being written, then the same command again: it finishes, and what
+    the first run left is resumed, not read as finished."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "catmanip", "demo", "--quick", "--tasks", "pour", "--methods", "proposed",
+           "--demos", "3", "--scenes", "1", "--workers", "1", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    index = out / "pour" / "demos" / "index.json"
+    deadline = time.monotonic() + 120
+    while not index.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the demo ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    meta = out / "pour" / ".generate.json"
+    assert not meta.exists() or json.loads(meta.read_text())["done"] is False
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["errors"] == {} and report["tasks"]["pour"]["proposed"]["executed"]["trials"] == 1
+    assert json.loads(meta.read_text())["done"] is True
