@@ -28,6 +28,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -196,6 +197,27 @@ def _log(task: str, text: str) -> None:
     print(f"[{task}] {text}", flush=True)
 
 
+class _Bar:
+    """A tqdm bar fed by (done, total) callbacks; silent when bars are off (several workers print logs)."""
+
+    def __init__(self, enabled: bool, desc: str, unit: str) -> None:
+        self.enabled, self.desc, self.unit = enabled, desc, unit
+        self.bar: Any = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=self.desc, unit=self.unit, leave=False)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _train_one(
     steps: list[Any], labelling: dict[str, Any], out: Path, *, task: str, method: str, seed: int, demos: int | None,
     settings: DemoSettings,
@@ -238,7 +260,7 @@ def _read_trials(path: Path) -> list[dict[str, Any]]:
 
 def _executed(
     model: Path, scene_dirs: list[Path], path: Path, settings: DemoSettings, record_dir: Path | None,
-    preview: Path | None,
+    preview: Path | None, bar: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     from catmanip.closed_loop import FAILURES, ClosedLoop
     from catmanip.learn.policy import Policy
@@ -276,6 +298,10 @@ def _executed(
         with path.open("a") as f:
             f.write(json.dumps(trial.to_dict()) + "\n")
         done.append(trial.to_dict())
+        if bar is not None:
+            bar(len(done), len(scene_dirs))
+    if isinstance(bar, _Bar):
+        bar.close()
     counts: dict[str, int] = {}
     for t in done:
         if t["failure"]:
@@ -299,7 +325,12 @@ def _write_preview(trial: Any, robot: Any, path: Path) -> None:
 
 
 def task_pipeline(
-    out: str | Path, task: str, settings: DemoSettings, fresh: bool = False, threads: int = 1
+    out: str | Path,
+    task: str,
+    settings: DemoSettings,
+    fresh: bool = False,
+    threads: int = 1,
+    bars: bool = False,
 ) -> dict[str, Any]:
     """Runs every stage of one task into ``OUT/<task>`` (see the module docstring); never raises for a
     failing stage: the outcome says which stage failed and why."""
@@ -314,7 +345,7 @@ def task_pipeline(
     stage = "generate"
     try:
         select_gl_backend()  # frames are rendered: choose the offscreen GL before MuJoCo loads one
-        res = _task_stages(root, task, settings, fresh, res)
+        res = _task_stages(root, task, settings, fresh, res, bars)
     except (CatmanipError, OSError) as err:
         res.error = f"{type(err).__name__}: {err}"
         res.error_stage = res.error_stage or stage
@@ -329,7 +360,9 @@ def task_pipeline(
     return asdict(res)
 
 
-def _task_stages(root: Path, task: str, s: DemoSettings, fresh: bool, res: TaskOutcome) -> TaskOutcome:
+def _task_stages(
+    root: Path, task: str, s: DemoSettings, fresh: bool, res: TaskOutcome, bars: bool = False
+) -> TaskOutcome:
     from catmanip.labelling.batch import label_folder
     from catmanip.labelling.types import LabellingParams
     from catmanip.learn.evaluate import load_test_scenes, scene_dirs
@@ -346,8 +379,12 @@ def _task_stages(root: Path, task: str, s: DemoSettings, fresh: bool, res: TaskO
 
     def generate() -> dict[str, Any]:
         _log(task, f"generate {s.train_demos} demonstrations and {s.test_scenes} test scenes")
-        tr = generate_dataset(task, "train", s.train_demos, s.seed, root / "demos")
-        te = generate_dataset(task, "test", s.test_scenes, s.seed + 1000, root / "test")
+        bar = _Bar(bars, f"{task}: generate demos", "demo")
+        tr = generate_dataset(task, "train", s.train_demos, s.seed, root / "demos", progress=bar)
+        bar.close()
+        bar = _Bar(bars, f"{task}: generate test scenes", "scene")
+        te = generate_dataset(task, "test", s.test_scenes, s.seed + 1000, root / "test", progress=bar)
+        bar.close()
         return {"train_ok": sum(1 for r in tr if r.ok), "test_ok": sum(1 for r in te if r.ok)}
 
     _gen, sec, hit = cached(
@@ -361,7 +398,9 @@ def _task_stages(root: Path, task: str, s: DemoSettings, fresh: bool, res: TaskO
 
     def label() -> dict[str, Any]:
         _log(task, "label the demonstrations")
-        b = label_folder(root / "demos", root / "labels", task=task)
+        bar = _Bar(bars, f"{task}: label", "demo")
+        b = label_folder(root / "demos", root / "labels", task=task, progress=bar)
+        bar.close()
         labelled = sum(1 for d in b.demos if getattr(d, "status", "") in ("labelled", "kept"))
         return {"demos": len(b.demos), "labelled": labelled, "quality": _jsonable(b.quality)}
 
@@ -418,7 +457,10 @@ def _task_stages(root: Path, task: str, s: DemoSettings, fresh: bool, res: TaskO
             ) -> dict[str, Any]:
                 _log(task, f"run {tag} closed loop on {len(scenes_dirs)} test scenes")
                 (root / "executed").mkdir(parents=True, exist_ok=True)
-                return _executed(model, scenes_dirs, root / "executed" / f"{tag}.jsonl", s, record, preview)
+                return _executed(
+                    model, scenes_dirs, root / "executed" / f"{tag}.jsonl", s, record, preview,
+                    _Bar(bars, f"{task}: closed loop {tag}", "trial"),
+                )  # fmt: skip
 
             executed, sec, hit = cached(
                 root / "executed" / f".{tag}.json",
@@ -540,7 +582,8 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     threads = 1 if workers > 1 else max(1, min(2, os.cpu_count() or 1))
-    jobs = [(str(out), t, settings, fresh, threads) for t in settings.tasks]
+    bars = workers == 1 and sys.stderr.isatty()  # one process: a bar per stage; several: their log lines
+    jobs = [(str(out), t, settings, fresh, threads, bars) for t in settings.tasks]
     outcomes: dict[str, dict[str, Any]] = {}
     with results_as_finished(task_pipeline, jobs, workers) as results:
         for r in results:
