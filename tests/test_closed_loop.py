@@ -299,31 +299,6 @@ def test_organized_masks_equal_the_masks_of_every_point(robot):
     assert arm.sum() > 100  # the sample does reach the arm
 
 
-def test_footprint_axis_equals_the_scan_over_angles():
-    """The vectorized smallest-rectangle search returns what a scan angle by angle returns."""
-    from catmanip.labelling.hand import _footprint_axis
-
-    def scan(flat, x0, z):
-        y0 = np.cross(z, x0)
-        uv = np.column_stack([flat @ x0, flat @ y0])
-        best, best_area = 0.0, np.inf
-        for a in np.radians(np.arange(-45.0, 45.0, 0.5)):
-            c, s = np.cos(a), np.sin(a)
-            lo, hi = np.percentile(uv @ np.array([[c, -s], [s, c]]), [1.0, 99.0], axis=0)
-            ext = hi - lo
-            if ext[0] * ext[1] < best_area:
-                best_area, best = float(ext[0] * ext[1]), (a if ext[0] >= ext[1] else a + np.pi / 2)
-        x = np.cos(best) * x0 + np.sin(best) * y0
-        return x / np.linalg.norm(x)
-
-    rng = np.random.default_rng(1)
-    for _ in range(50):
-        n = int(rng.integers(50, 2000))
-        pts = rng.normal(size=(n, 3)) * [rng.uniform(0.01, 0.1), rng.uniform(0.01, 0.1), 0.01]
-        x0, z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
-        np.testing.assert_allclose(_footprint_axis(pts, x0, z), scan(pts, x0, z), atol=1e-12)
-
-
 @pytest.mark.slow
 def test_the_robot_sees_its_hand_as_the_static_scene_shows_the_gripper(robot, scenes):
     """With the base placed so that the gripper starts exactly where the test scene's gripper is, the hand the

@@ -44,16 +44,14 @@ def _footprint_axis(flat: np.ndarray, x0: np.ndarray, z: np.ndarray) -> np.ndarr
     """
     y0 = np.cross(z, x0)
     uv = np.column_stack([flat @ x0, flat @ y0])
-    angles = np.radians(np.arange(-45.0, 45.0, 0.5))
-    c, s = np.cos(angles), np.sin(angles)
-    # every angle at once: the rotated coordinates (N, A) along each axis, their 1st and 99th percentiles
-    ru = uv[:, :1] * c + uv[:, 1:] * s
-    rv = uv[:, 1:] * c - uv[:, :1] * s
-    lo_u, hi_u = np.percentile(ru, [1.0, 99.0], axis=0)
-    lo_v, hi_v = np.percentile(rv, [1.0, 99.0], axis=0)
-    eu, ev = hi_u - lo_u, hi_v - lo_v
-    k = int(np.argmin(eu * ev))  # the first of equal areas, as a scan would keep it
-    best = float(angles[k] if eu[k] >= ev[k] else angles[k] + np.pi / 2)
+    best, best_area = 0.0, np.inf
+    for a in np.radians(np.arange(-45.0, 45.0, 0.5)):
+        c, s = np.cos(a), np.sin(a)
+        r = uv @ np.array([[c, -s], [s, c]])
+        lo, hi = np.percentile(r, [1.0, 99.0], axis=0)
+        ext = hi - lo
+        if ext[0] * ext[1] < best_area:
+            best_area, best = float(ext[0] * ext[1]), (a if ext[0] >= ext[1] else a + np.pi / 2)
     x = np.cos(best) * x0 + np.sin(best) * y0
     return x / np.linalg.norm(x)
 
