@@ -370,3 +370,22 @@ def test_scenes_of_user_meshes_execute(robot, tmp_path):
         main(["plan", "--scene", str(scene), "--truth", "--execute", "--html", str(tmp_path / "p.html")]) == 0
     )
     assert (tmp_path / "p.html").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_a_grasp_a_few_millimetres_into_the_table_is_taken_higher(robot, scenes):
+    """A brush grasp decided 8 mm lower than the ideal one puts the fingertips into the table: plan_grasp moves
+    it back along the approach until the hand is clear, and the task still succeeds."""
+    from dataclasses import replace
+
+    scene = scenes["paint"]
+    loop = _truth_loop(scene, robot)
+    low = loop.policy.grasp.T_target_tool.copy()
+    low[:3, 3] += 0.008 * low[:3, 2]  # further along the approach: down, toward the table
+    loop.policy.grasp = replace(loop.policy.grasp, T_target_tool=low)
+    trial = loop.run(scene)
+    assert trial.success, (trial.failure, trial.message)
+    g = trial.stages[0]
+    decided = loop.policy.poses[loop.policy.grasp.target] @ low  # the lowered grasp, world frame
+    assert decided[2, 2] < -0.9  # approaching from above
+    assert g.keyposes["grasp"][2, 3] >= decided[2, 3] + 0.003

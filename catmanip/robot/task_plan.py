@@ -83,6 +83,11 @@ LIMIT_MARGIN = 0.01
 #: Time step of the dense collision re-check of every timed segment, seconds.
 CHECK_DT = 0.001
 
+#: How far :func:`plan_grasp` moves a grasp back along its approach, in turn, when the hand at it collides with
+#: the table (metres): a decided grasp a few millimetres low (a thin brush handle lies 1 cm above the table)
+#: is taken as high as the fingers need, as a low-level controller would.
+GRASP_BACK_OFF = (0.0, 0.004, 0.008, 0.012, 0.016)
+
 #: Tasks that let go of the tool at the end (stacking); pouring and painting hold it at the keypose.
 RELEASING_TASKS = ("stack_small_on_large", "stack_large_on_small")
 
@@ -885,10 +890,19 @@ def plan_grasp(
         T_grasp = T_world_tool @ _about(symmetry, theta) @ grasp.T_target_tool
         if flipped:
             T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
-        T_pre = translated(T_grasp, -task.approach * T_grasp[:3, 2])
-        reached = _reach_grasp(P, task, T_grasp, T_pre, errors)
+        reached = None
+        for (
+            back
+        ) in GRASP_BACK_OFF:  # a grasp whose fingers dig into the table is moved back along the approach
+            T_try = translated(T_grasp, -back * T_grasp[:3, 2])
+            T_pre = translated(T_try, -task.approach * T_try[:3, 2])
+            n_errors = len(errors)
+            reached = _reach_grasp(P, task, T_try, T_pre, errors)
+            if reached is not None or not any("table" in str(e) for e in errors[n_errors:]):
+                break
         if reached is None:
             continue
+        T_grasp = T_try
         tried += 1
         q_grasp, q_pre, W_approach, approach_s = reached
         T_world_tcp = P.T_world_base @ P.robot.fk(q_grasp)
