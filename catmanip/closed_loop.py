@@ -426,10 +426,15 @@ class ClosedLoop:
             grasp = Decision(task, 1, HAND, "tool", c1.decision.T_target_tool, c1.decision.score)
             T_tcp_goal = F_tool @ np.asarray(c1.decision.T_target_tool, float)
             sym = observed_symmetry(task, F_tool, T_tcp_goal)
+            frames = {"tool": F_tool}
+            look = self._lookahead(task, before, c1.target, Tc, obstacles_of, frames)
+            if look is not None:
+                obstacles, place = look
             try:
                 g = plan_grasp(
-                    self.robot, obstacles, grasp, {"tool": F_tool}, T_world_base=self.T_world_base, q_start=q0,
+                    self.robot, obstacles, grasp, frames, T_world_base=self.T_world_base, q_start=q0,
                     planner=self.planner, seed=self.seed, timeout=self.timeout, symmetry=sym,
+                    lookahead=None if look is None else place,
                 )  # fmt: skip
             except IKError as err:
                 raise _Failed("grasp out of reach", f"step 1: {err}") from None
@@ -545,6 +550,31 @@ class ClosedLoop:
 
         self._timed(trial, "judge", judge)
         return world
+
+    def _lookahead(
+        self, task: str, before: ObservedScene, grasped: int, Tc: np.ndarray,
+        obstacles_of: Callable[[dict[str, np.ndarray]], list[Any]], frames: dict[str, np.ndarray],
+    ) -> tuple[list[Any], Decision] | None:  # fmt: skip
+        """A provisional step 2 decided on the first frame, the decided object lifted as the grasp will lift
+        it (so that the grasp can be chosen among its turns for a place the arm can reach): the obstacles
+        with its target named, and the decision; None when the policy finds none (the grasp is then chosen
+        without it). ``frames`` gets the target's frame."""
+        from catmanip.learn.observe import carried_scene, source_index
+
+        up = np.eye(4)
+        up[2, 3] = 0.10  # plan_grasp's lift
+        try:
+            prov = carried_scene(before, before, np.linalg.inv(Tc) @ up @ Tc, grasped=grasped)
+            assert prov.held is not None
+            c = self.policy.choose([prov], 2, tools=[prov.held])[0]
+            k = source_index(before, prov, c.target)
+            if k == grasped:
+                return None
+            obstacles = obstacles_of({"tool": before.pixels[grasped], "target": before.pixels[k]})
+        except InputError:
+            return None
+        frames["target"] = Tc @ np.asarray(before.objects[k].T_camera_object, float)
+        return obstacles, Decision(task, 2, "tool", "target", c.decision.T_target_tool, c.decision.score)
 
     def _obstacles(
         self, filtered: Any, Tc: np.ndarray, seen: ObservedScene

@@ -863,10 +863,16 @@ def plan_grasp(
     timeout: float = 2.0,
     symmetry: ToolSymmetry | None = None,
     max_plans: int = 3,
+    lookahead: Decision | None = None,
 ) -> StagePlan:
     """Plans step 1 alone (pre-grasp, approach, close, lift), as a robot that decides step 2 on what it
     sees after grasping must: the grasp turned about the tool's symmetry axis and half a turn about the
     approach axis is tried nearest first, and the first whose keyposes and motions all plan is kept.
+
+    With ``lookahead`` (a provisional step-2 decision, its target among ``obstacles`` and ``frames``), a grasp
+    is kept only if the place it would lead to (turned about the tool's symmetry axis as :func:`plan_place`
+    turns it) has collision-free IK, carrying the tool that way; when no grasp passes, the first one that
+    reaches is kept all the same (the real step 2 is decided later, on what the robot then sees).
 
     Args: as :func:`plan_task` (``grasp.target`` names the object to grasp among ``obstacles`` and ``frames``).
 
@@ -886,6 +892,9 @@ def plan_grasp(
     task = _task(P, obstacles, tool, "", q_start, False, approach, lift, gripper_time)
     errors: list[Exception] = []
     tried = 0
+    fallback: tuple | None = None  # the first grasp that reaches, when the look-ahead rules out every one
+    if lookahead is not None:
+        _named(obstacles, frames, lookahead.target)
     for flipped, theta in _grasp_candidates(symmetry):
         T_grasp = T_world_tool @ _about(symmetry, theta) @ grasp.T_target_tool
         if flipped:
@@ -903,10 +912,16 @@ def plan_grasp(
         if reached is None:
             continue
         T_grasp = T_try
-        tried += 1
         q_grasp, q_pre, W_approach, approach_s = reached
         T_world_tcp = P.T_world_base @ P.robot.fk(q_grasp)
         carry_world = task.carrying(T_world_tcp, P.robot.tcp_frame)
+        if lookahead is not None and not _place_reachable(
+            P, carry_world, lookahead, frames, T_world_tcp, T_world_tool, q_grasp, symmetry, errors
+        ):
+            if fallback is None:
+                fallback = (flipped, theta, T_grasp, T_pre, reached, T_world_tcp, carry_world)
+            continue
+        tried += 1
         resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
         try:
             segs, T_lift, _ = _grasp_segments(
@@ -923,7 +938,46 @@ def plan_grasp(
             keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
             T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
         )  # fmt: skip
+    if fallback is not None:  # no grasp leads to a reachable place: the first that reaches, planned
+        flipped, theta, T_grasp, T_pre, reached, T_world_tcp, carry_world = fallback
+        q_grasp, q_pre, W_approach, approach_s = reached
+        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
+        try:
+            segs, T_lift, _ = _grasp_segments(
+                P, task, T_grasp, q_pre, W_approach, approach_s, carry_world, resting
+            )
+        except (IKError, PlanningError) as err:
+            errors.append(err)
+        else:
+            return StagePlan(
+                robot=robot.name, T_world_base=T_world_base, segments=tuple(segs),
+                trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
+                keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
+                T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
+            )  # fmt: skip
     raise _failure(errors, symmetry) from None
+
+
+def _place_reachable(
+    P: _Planner, carry_world: CollisionWorld, place: Decision, frames: Mapping[str, np.ndarray],
+    T_world_tcp: np.ndarray, T_world_tool: np.ndarray, q_grasp: np.ndarray, symmetry: ToolSymmetry | None,
+    errors: list[Exception],
+) -> bool:  # fmt: skip
+    """Whether carrying the tool grasped at ``T_world_tcp``, some turn of the place has collision-free IK at
+    its pre-place and place poses."""
+    T_tcp_tool = np.linalg.inv(T_world_tcp) @ T_world_tool
+    T_place0 = _check_T(frames[place.target], f"frames[{place.target!r}]") @ place.T_target_tool
+    place_world = carry_world.allow((place.tool, place.target))
+    for phi in _place_angles(symmetry):
+        T_place = T_place0 @ _about(symmetry, phi) @ np.linalg.inv(T_tcp_tool)
+        T_pre_place = translated(T_place, 0.08 * np.array([0.0, 0.0, 1.0]))
+        try:
+            q_pp = P.ik(carry_world, T_pre_place, q_grasp, "pre-place (look-ahead)")
+            P.ik(place_world, T_place, q_pp, "place (look-ahead)")
+            return True
+        except IKError as err:
+            errors.append(err)
+    return False
 
 
 def plan_place(
