@@ -255,10 +255,11 @@ class ClosedLoop:
         return frame, (out.instance + 1).astype(np.int64)
 
     def observe(
-        self, frame: Any, q: np.ndarray, T_world_camera: np.ndarray
+        self, frame: Any, q: np.ndarray, T_world_camera: np.ndarray, *, held_only: bool = False
     ) -> tuple[ObservedScene, Any, np.ndarray]:
-        """The frame as the policy sees it with the robot at ``q``: the records (hand among them), the
-        filtered frame, and the (H, W) mask of the arm's pixels dropped.
+        """The frame as the policy sees it with the robot at ``q``: the records (hand among them; with
+        ``held_only`` the hand's and the held object's alone), the filtered frame, and the (H, W) mask of the
+        arm's pixels dropped.
 
         Raises:
             InputError, PerceptionError: as :func:`catmanip.learn.observe.observe_scene_records`.
@@ -269,7 +270,9 @@ class ClosedLoop:
         if self.complete_gripper:
             filtered = self._complete_gripper(filtered, arm, q, T_world_camera)
         T_camera_tcp = np.linalg.inv(T_world_camera) @ self.filter.T_world_tcp(q)
-        scene = observe_scene_records(filtered, T_camera_tcp, self.boxes, params=self.policy.labelling_params)
+        scene = observe_scene_records(
+            filtered, T_camera_tcp, self.boxes, params=self.policy.labelling_params, held_only=held_only
+        )
         return scene, filtered, arm
 
     def _complete_gripper(
@@ -458,7 +461,7 @@ class ClosedLoop:
         def observe2() -> Any:
             frame = frame2
             try:
-                after, _, _ = self.observe(frame, q1, Tc)
+                after, _, _ = self.observe(frame, q1, Tc, held_only=True)  # the rest is remembered
             except (InputError, CatmanipError) as err:
                 raise _Failed("perception", f"the frame after the grasp: {err}") from None
             if not execution.gripper_holds:

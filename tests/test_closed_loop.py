@@ -389,3 +389,29 @@ def test_a_grasp_a_few_millimetres_into_the_table_is_taken_higher(robot, scenes)
     decided = loop.policy.poses[loop.policy.grasp.target] @ low  # the lowered grasp, world frame
     assert decided[2, 2] < -0.9  # approaching from above
     assert g.keyposes["grasp"][2, 3] >= decided[2, 3] + 0.003
+
+
+@pytest.mark.slow
+def test_held_only_observation_keeps_the_hand_and_the_held_object(scenes):
+    """After a grasp the robot remembers the rest of the scene: the records of the hand and of the held
+    object alone are those of the whole observation, bit for bit."""
+    from catmanip.io.recording import open_recording
+    from catmanip.learn.evaluate import gripper_state
+    from catmanip.learn.observe import observe_scene_records
+
+    for task in ("pour", "stack_large_on_small"):
+        rec = open_recording(scenes[task])
+        truth = rec.truth()
+        k = truth.grasped_frame
+        T_world_gripper, boxes = gripper_state(truth, k)
+        T = np.linalg.inv(truth.T_world_camera) @ T_world_gripper
+        full = observe_scene_records(rec.frame(k), T, boxes)
+        light = observe_scene_records(rec.frame(k), T, boxes, held_only=True)
+        assert full.held is not None and light.held == 1 and len(light.objects) == 2
+        for a, b in (
+            (full.objects[full.hand], light.objects[0]),
+            (full.objects[full.held], light.objects[1]),
+        ):
+            np.testing.assert_array_equal(np.asarray(a.points), np.asarray(b.points))
+            np.testing.assert_array_equal(np.asarray(a.T_camera_object), np.asarray(b.T_camera_object))
+        np.testing.assert_array_equal(full.pixels[full.held], light.pixels[1])

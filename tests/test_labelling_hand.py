@@ -76,3 +76,34 @@ def test_bad_points():
         agent_grasp_frame(np.zeros((50, 3)), np.array([0.0, 0.0, 1.0]))
     with pytest.raises(LabellingError, match="at least 10"):
         grasp_frame_with_axes(np.zeros((3, 3)), np.eye(3))
+
+
+def test_footprint_axis_is_the_scan_over_angles_to_the_bit():
+    """All angles at once (one stacked product, percentiles along the points) give exactly what the scan
+    angle by angle gives: the same floats, so the same first minimum (a labelled hand's axis must not move
+    with how it is computed)."""
+    from catmanip.labelling.hand import _footprint_axis
+
+    def scan(flat, x0, z):
+        y0 = np.cross(z, x0)
+        uv = np.column_stack([flat @ x0, flat @ y0])
+        best, best_area = 0.0, np.inf
+        for a in np.radians(np.arange(-45.0, 45.0, 0.5)):
+            c, s = np.cos(a), np.sin(a)
+            lo, hi = np.percentile(uv @ np.array([[c, -s], [s, c]]), [1.0, 99.0], axis=0)
+            ext = hi - lo
+            if ext[0] * ext[1] < best_area:
+                best_area, best = float(ext[0] * ext[1]), (a if ext[0] >= ext[1] else a + np.pi / 2)
+        x = np.cos(best) * x0 + np.sin(best) * y0
+        return x / np.linalg.norm(x)
+
+    rng = np.random.default_rng(1)
+    x0, z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    clouds = [rng.normal(size=(int(rng.integers(40, 3000)), 3)) * [rng.uniform(0.005, 0.1), rng.uniform(0.005, 0.1), 0.01]
+              for _ in range(60)]  # fmt: skip
+    # nearly square footprints (a palm seen from above), where a rounding difference would flip the axis
+    for k in range(20):
+        u = rng.uniform(-0.03, 0.03, size=(2000, 2)) * [1.0, 1.0 + 1e-3 * k]
+        clouds.append(np.column_stack([u, rng.normal(0, 0.002, 2000)]))
+    for pts in clouds:
+        assert np.array_equal(_footprint_axis(pts, x0, z), scan(pts, x0, z))

@@ -44,14 +44,15 @@ def _footprint_axis(flat: np.ndarray, x0: np.ndarray, z: np.ndarray) -> np.ndarr
     """
     y0 = np.cross(z, x0)
     uv = np.column_stack([flat @ x0, flat @ y0])
-    best, best_area = 0.0, np.inf
-    for a in np.radians(np.arange(-45.0, 45.0, 0.5)):
-        c, s = np.cos(a), np.sin(a)
-        r = uv @ np.array([[c, -s], [s, c]])
-        lo, hi = np.percentile(r, [1.0, 99.0], axis=0)
-        ext = hi - lo
-        if ext[0] * ext[1] < best_area:
-            best_area, best = float(ext[0] * ext[1]), (a if ext[0] >= ext[1] else a + np.pi / 2)
+    angles = np.radians(np.arange(-45.0, 45.0, 0.5))
+    c, s = np.cos(angles), np.sin(angles)
+    R = np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=1)  # (A, 2, 2), one per angle
+    # every angle at once, each rotation the same 2-D product as one at a time, and their percentiles
+    lo, hi = np.percentile(uv @ R, [1.0, 99.0], axis=1)  # (A, 2) each
+    ext = hi - lo
+    areas = ext[:, 0] * ext[:, 1]
+    k = int(np.argmin(areas))  # the first of equal areas, as the scan with a strict < keeps it
+    best = angles[k] if ext[k, 0] >= ext[k, 1] else angles[k] + np.pi / 2
     x = np.cos(best) * x0 + np.sin(best) * y0
     return x / np.linalg.norm(x)
 

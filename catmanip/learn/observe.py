@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -71,6 +72,7 @@ def observe_scene_records(
     gripper_boxes: Sequence[tuple[np.ndarray, np.ndarray]],
     *,
     params: LabellingParams | None = None,
+    held_only: bool = False,
 ) -> ObservedScene:
     """The records of a frame with the robot's gripper at a known pose.
 
@@ -80,6 +82,9 @@ def observe_scene_records(
             from the robot's joint states and the camera's calibration.
         gripper_boxes: The gripper's geometry: (lo, hi) corners of boxes in its frame (metres).
         params: Records' settings (those the training dataset was labelled with).
+        held_only: Make only the hand's record and the held object's (``objects`` is then those two, or the
+            hand alone when nothing is held): what a robot that remembers the rest of the scene needs after
+            a grasp (:func:`carried_scene`), at a fraction of the time.
 
     Raises:
         InputError: no colour, no support plane, the gripper not in view, or no object but the gripper.
@@ -122,6 +127,10 @@ def observe_scene_records(
     ]
     pixels = [hand_pix]
     touching = set(np.unique(flat[hand_pix]).tolist())
+    if held_only:
+        return _held_only(
+            records, pixels, flat, objects & ~gripper, touching, pts, T, plane, colors, size, params
+        )
     held, held_size = None, 0
     for seg in np.unique(flat[objects & ~gripper]):
         pix = np.flatnonzero((flat == seg) & ~gripper)
@@ -147,6 +156,52 @@ def observe_scene_records(
             held = nearest + 1
     return ObservedScene(
         objects=tuple(records), hand=0, pixels=tuple(pixels), plane=plane.coefficients.copy(), held=held
+    )
+
+
+def _held_only(
+    records: list[LabelledObject], pixels: list[np.ndarray], flat: np.ndarray, rest: np.ndarray, touching: set[int],
+    pts: np.ndarray, T: np.ndarray, plane: Any, colors: np.ndarray, size: tuple[int, int], params: LabellingParams,
+) -> ObservedScene:  # fmt: skip
+    """:func:`observe_scene_records` with ``held_only``: the hand's record and the held object's (chosen as
+    there, the distance fallback on the segment's points), no other record."""
+    segments = []
+    for seg in np.unique(flat[rest]):
+        pix = np.flatnonzero((flat == seg) & rest)
+        if len(pix) >= MIN_RECORD_PIXELS:
+            segments.append((int(seg), pix))
+    if not segments:
+        raise InputError("observe_scene_records: no object in view but the gripper: nothing to manipulate")
+    held_pix = None
+    touched = [pix for seg, pix in segments if seg in touching]
+    if touched:
+        held_pix = max(touched, key=len)
+    else:
+        gaps = [
+            float(np.min(np.linalg.norm(pts[pix].astype(np.float64) - T[:3, 3], axis=1)))
+            for _, pix in segments
+        ]
+        nearest = int(np.argmin(gaps))
+        if gaps[nearest] <= HELD_DISTANCE:
+            held_pix = segments[nearest][1]
+    held = None
+    if held_pix is not None:
+        p = pts[held_pix].astype(np.float64)
+        pca = pca_frame(p.astype(np.float32), up=plane.normal)
+        Tobj = np.asarray(pca.T_camera_object, dtype=np.float64)
+        records.append(
+            make_record(
+                1, held_pix, p, colors[held_pix], Tobj, np.asarray(pca.extents), False, size, colors, params
+            )
+        )
+        pixels.append(held_pix)
+        held = 1
+    return ObservedScene(
+        objects=tuple(records),
+        hand=0,
+        pixels=tuple(pixels),
+        plane=plane.coefficients.copy(),
+        held=held,
     )
 
 
