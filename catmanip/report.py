@@ -104,6 +104,7 @@ def _figures(outcomes: Sequence[dict[str, Any]], out: Path) -> dict[str, bytes]:
             ax.plot(x, [100 * (p["pair_accuracy"] or 0) for p in pts], "s--", label=f"{task}: both pairs")
             ax.set_xscale("log")
             ax.set_xticks(x, [str(v) for v in x])
+            ax.set_xticks([], minor=True)  # the sizes run, not the log axis's own ticks
         ax.set_xlabel("training demonstrations")
         ax.set_ylabel("%")
         ax.set_ylim(0, 100)
