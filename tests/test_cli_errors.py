@@ -407,12 +407,8 @@ MESSAGE_COMMANDS = {
     "cli/study.py": ("study",),
     "sim/generate.py": ("generate",),  # the engine of catmanip generate, whose options it checks
     "sim/demos.py": ("generate",),  # write_item, reached from generate only
-    "io/outputs.py": (
-        "generate",
-        "frame-demo",
-        "demo",
-        "label",
-    ),  # --overwrite: OutputFolder.check_writable, used by all
+    # --overwrite: OutputFolder.check_writable, used by all that write a folder in place
+    "io/outputs.py": ("generate", "frame-demo", "label"),
     "labelling/batch.py": ("label",),  # the engine of catmanip label
 }
 _OPTION = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
