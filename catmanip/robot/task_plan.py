@@ -452,21 +452,7 @@ def plan_task(
         PlanningError: No collision-free path within ``timeout``, or a straight segment needs a wrist flip.
     """
     tool, target = _check_decisions(grasp, place, obstacles, frames)
-    for k, v in (("approach", approach), ("lift", lift), ("gripper_time", gripper_time)):
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{k}: expected a positive number, got {v!r}")
-    # checked here as plan_path checks them, so that a bad one is an InputError before any work, not the
-    # failure of every candidate keypose
-    if planner not in PLANNERS:
-        raise InputError(f"planner: expected one of {list(PLANNERS)}, got {planner!r}")
-    if (
-        isinstance(timeout, bool)
-        or not isinstance(timeout, numbers.Real)
-        or not (np.isfinite(timeout) and timeout > 0)
-    ):
-        raise InputError(f"timeout: expected seconds > 0, got {timeout!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**32 - 1:
-        raise InputError(f"seed: expected an int in [0, 2**32 - 1), got {seed!r}")
+    _check_planner_args(planner, timeout, seed, approach=approach, lift=lift, gripper_time=gripper_time)
     T_world_base = _check_T(DEFAULT_T_WORLD_BASE if T_world_base is None else T_world_base, "T_world_base")
     release = grasp.task in RELEASING_TASKS if release is None else bool(release)
     T_world_tool = _check_T(frames[tool], f"frames[{tool!r}]")
@@ -823,6 +809,9 @@ class StagePlan:
 
 
 def _check_planner_args(planner: str, timeout: float, seed: int, **positive: float) -> None:
+    """InputError for a non-positive distance or time of ``positive``, an unknown planner, a bad timeout or
+    seed: checked as plan_path checks them, so that a bad one fails before any work, not as the failure of
+    every candidate keypose."""
     for k, v in positive.items():
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{k}: expected a positive number, got {v!r}")
