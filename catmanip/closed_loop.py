@@ -30,6 +30,7 @@ batch (:func:`run_trials`).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -61,6 +62,7 @@ FAILURES = (
     "grasp out of reach",  # no IK for the grasp (or its pre-grasp)
     "no grasp path",  # no collision-free motion to the grasp, or the approach or lift is blocked
     "missed grasp",  # the fingers closed on nothing, or on another object than the one decided
+    "slipped",  # the fingers closed on the object but it moved in them by more than 5 mm / 5 deg in the lift
     "place out of reach",
     "no place path",
     "dropped",  # the object left the gripper before the task's end
@@ -113,6 +115,9 @@ class Trial:
         observation: The first frame's segmentation (for previews), T_world_camera its camera pose.
         num_frames: Frames recorded.
         start_shift: How far the gripper's start was moved toward the base to be in reach, metres.
+        retried: Whether step 1 was tried again (the fingers had closed on nothing: the robot opened them,
+            looked again and grasped anew); retry_reason: why, in words.
+        grasp_mode: ``"friction"`` or ``"weld"`` (:mod:`catmanip.sim.gripper`).
     """
 
     scene: str
@@ -131,6 +136,9 @@ class Trial:
     T_world_camera: np.ndarray | None = None
     num_frames: int = 0
     start_shift: float = 0.0
+    retried: bool = False
+    retry_reason: str = ""
+    grasp_mode: str = "friction"
 
     @property
     def total_s(self) -> float:
@@ -153,6 +161,9 @@ class Trial:
             "total_s": round(self.total_s, 4),
             "num_frames": self.num_frames,
             "start_shift_m": round(self.start_shift, 3),
+            "retried": self.retried,
+            "retry_reason": self.retry_reason,
+            "grasp_mode": self.grasp_mode,
         }
 
 
@@ -178,6 +189,10 @@ class ClosedLoop:
         margin: The self-filter's margin, metres.
         settle_time: Seconds of physics after the last motion.
         complete_gripper: Draw the gripper in where the arm hides it from the camera (see :meth:`observe`).
+        grasp: ``"friction"`` (the physical gripper, grasps hold by friction) or ``"weld"`` (the object
+            between the pads is glued to the tcp at the close); :func:`catmanip.sim.execute.build_world`.
+        retry: When the fingers close on nothing (their opening says so), open them, look again and grasp
+            anew, once.
     """
 
     def __init__(
@@ -193,6 +208,8 @@ class ClosedLoop:
         margin: float | None = None,
         settle_time: float = 1.0,
         complete_gripper: bool = True,
+        grasp: str = "friction",
+        retry: bool = True,
     ) -> None:
         from catmanip.robot import load_iiwa14
         from catmanip.robot.self_filter import DEFAULT_MARGIN, SelfFilter
@@ -210,6 +227,10 @@ class ClosedLoop:
         self.noise = bool(noise)
         self.settle_time = float(settle_time)
         self.complete_gripper = bool(complete_gripper)
+        from catmanip.sim.execute import _check_grasp
+
+        self.grasp = _check_grasp(grasp)
+        self.retry = bool(retry)
 
     # ------------------------------------------------------------------------------------------ pieces
 
@@ -337,7 +358,12 @@ class ClosedLoop:
         T_world_camera = truth.T_world_camera if truth.T_world_camera is not None else rec.T_world_camera
         if T_world_camera is None:
             raise DataFileError(f"'{rec.path}': no camera pose in camera.json or truth.json")
-        trial = Trial(scene=rec.path.name, task=truth.task, T_world_camera=np.asarray(T_world_camera, float))
+        trial = Trial(
+            scene=rec.path.name,
+            task=truth.task,
+            T_world_camera=np.asarray(T_world_camera, float),
+            grasp_mode=self.grasp,
+        )
         world = None
         try:
             world = self._trial(rec.path, truth, trial, writer, frame_period)
@@ -363,7 +389,8 @@ class ClosedLoop:
     ) -> World:
         from catmanip.learn.act import observed_symmetry
         from catmanip.learn.observe import carried_scene, source_index
-        from catmanip.robot.task_plan import join_stages, plan_grasp, plan_place
+        from catmanip.robot.task_plan import join_stages, plan_place
+        from catmanip.robot.trajectory import JointTrajectory
         from catmanip.sim.execute import Execution, build_world
 
         task = truth.task
@@ -388,6 +415,7 @@ class ClosedLoop:
                 q0,
                 T_world_camera=Tc,
                 intrinsics=truth.intrinsics,
+                grasp=self.grasp,
             )
             return w, q0
 
@@ -398,59 +426,26 @@ class ClosedLoop:
         execution = Execution(world, self.robot, self.T_world_base, writer=writer, frame_period=frame_period)
 
         # ---------------------------------------------------------------------------------------- step 1
-        frame1, instance1 = self._timed(trial, "render_1", lambda: self.render(world, rng))
-
-        def observe1() -> tuple[Any, Any, np.ndarray, Any]:
-            frame, instance = frame1, instance1
-            try:
-                seen, filtered, _ = self.observe(frame, q0, Tc)
-            except (InputError, CatmanipError) as err:
-                raise _Failed("perception", f"the first frame: {err}") from None
-            return seen, filtered, instance, frame
-
-        before, filtered1, instance1, _ = self._timed(trial, "observe_1", observe1)
-        owners = [_owner(instance1, pix, names_by_value) for pix in before.pixels]
-
-        def decide1() -> Any:
-            try:
-                return self.policy.choose([before], 1)[0]
-            except InputError as err:
-                raise _Failed("no pair", f"step 1: {err}") from None
-
-        c1 = self._timed(trial, "decide_1", decide1)
-        trial.decided["grasp"] = owners[c1.target]
-        trial.scores = (float(c1.decision.score or 0.0), math.nan)
-        F_tool = Tc @ np.asarray(before.objects[c1.target].T_camera_object, float)
-
-        def plan1() -> tuple[StagePlan, Any, list[Any], np.ndarray]:
-            obs, obstacles_of = self._obstacles(filtered1, Tc, before)
-            trial.observation = obs
-            obstacles = obstacles_of({"tool": before.pixels[c1.target]})
-            grasp = Decision(task, 1, HAND, "tool", c1.decision.T_target_tool, c1.decision.score)
-            T_tcp_goal = F_tool @ np.asarray(c1.decision.T_target_tool, float)
-            sym = observed_symmetry(task, F_tool, T_tcp_goal)
-            frames = {"tool": F_tool}
-            look = self._lookahead(task, before, c1.target, Tc, obstacles_of, frames)
-            if look is not None:
-                obstacles, place = look
-            try:
-                g = plan_grasp(
-                    self.robot, obstacles, grasp, frames, T_world_base=self.T_world_base, q_start=q0,
-                    planner=self.planner, seed=self.seed, timeout=self.timeout, symmetry=sym,
-                    lookahead=None if look is None else place,
-                )  # fmt: skip
-            except IKError as err:
-                raise _Failed("grasp out of reach", f"step 1: {err}") from None
-            except PlanningError as err:
-                raise _Failed("no grasp path", f"step 1: {err}") from None
-            except InputError as err:  # the chosen segment is not an object the robot can reach for
-                raise _Failed("no grasp path", f"step 1: {err}") from None
-            return g, obstacles_of, obstacles, sym
-
-        g, obstacles_of, _, _ = self._timed(trial, "plan_1", plan1)
-        trial.stages = (g,)
-        self._timed(trial, "execute_1", lambda: execution.run(g.trajectory))
-        trial.grasped = execution.held
+        q_start = q0
+        for attempt in range(2 if self.retry else 1):
+            before, owners, c1, F_tool, g, obstacles_of = self._grasp_stage(
+                trial, world, execution, q_start, rng, names_by_value, Tc, task
+            )
+            if execution.gripper_holds or attempt == 1 or not self.retry:
+                break
+            # The fingers closed on nothing (what their opening says): open them, look again, grasp anew.
+            opening = execution.gripper_opening
+            trial.retried = True
+            trial.retry_reason = (
+                "missed grasp: the fingers closed on nothing"
+                + ("" if opening is None else f" (opening {1000 * opening:.1f} mm)")
+                + "; opened them, looked again and grasped anew"
+            )
+            release = JointTrajectory.hold(
+                g.q_end, 0.5, gripper=0.0, dt=0.01, joint_names=self.robot.joint_names
+            )
+            self._timed(trial, "execute_1", functools.partial(execution.run, release))
+            q_start = g.q_end
 
         # ---------------------------------------------------------------------------------------- step 2
         T_world_grasp = g.keyposes["grasp"]
@@ -536,10 +531,23 @@ class ClosedLoop:
             outcome = judge_state(task, result, models[tool], models[target])
             trial.metrics = dict(outcome.metrics)
             tools, targets = acceptable_roles(truth)
+            last = result.events[-1] if result.events else None
             if result.grasped != tool:
+                if last is not None and last.pinched == tool and last.outcome == "slipped":
+                    raise _Failed(
+                        "slipped",
+                        f"the fingers closed on {tool} but it moved {1000 * last.slip_m:.1f} mm / "
+                        f"{last.slip_deg:.1f} deg in them over the lift",
+                    )
                 raise _Failed("missed grasp", f"the gripper closed on {result.grasped}, not {tool}")
             if not p.release and result.held_at_end != tool:
                 raise _Failed("dropped", f"{tool} left the gripper before the end")
+            if not outcome.success and last is not None and last.outcome in ("slipped", "dropped"):
+                raise _Failed(
+                    last.outcome,
+                    f"{tool} {'slid' if last.outcome == 'slipped' else 'fell'} in the gripper while carried "
+                    f"({1000 * last.slip_m:.1f} mm / {last.slip_deg:.1f} deg): {_numbers(trial.metrics)}",
+                )
             if tool not in tools or target not in targets:
                 raise _Failed(
                     "wrong pair",
@@ -553,6 +561,69 @@ class ClosedLoop:
 
         self._timed(trial, "judge", judge)
         return world
+
+    def _grasp_stage(
+        self, trial: Trial, world: World, execution: Any, q_start: np.ndarray, rng: Any,
+        names_by_value: dict[int, str], Tc: np.ndarray, task: str,
+    ) -> tuple[ObservedScene, list[str | None], Any, np.ndarray, StagePlan, Callable[..., Any]]:  # fmt: skip
+        """Step 1 from ``q_start``: render, observe, decide, plan the grasp and execute it."""
+        from catmanip.learn.act import observed_symmetry
+        from catmanip.robot.task_plan import plan_grasp
+
+        frame1, instance1 = self._timed(trial, "render_1", lambda: self.render(world, rng))
+
+        def observe1() -> tuple[Any, Any, np.ndarray, Any]:
+            frame, instance = frame1, instance1
+            try:
+                seen, filtered, _ = self.observe(frame, q_start, Tc)
+            except (InputError, CatmanipError) as err:
+                raise _Failed("perception", f"the first frame: {err}") from None
+            return seen, filtered, instance, frame
+
+        before, filtered1, instance1, _ = self._timed(trial, "observe_1", observe1)
+        owners = [_owner(instance1, pix, names_by_value) for pix in before.pixels]
+
+        def decide1() -> Any:
+            try:
+                return self.policy.choose([before], 1)[0]
+            except InputError as err:
+                raise _Failed("no pair", f"step 1: {err}") from None
+
+        c1 = self._timed(trial, "decide_1", decide1)
+        trial.decided["grasp"] = owners[c1.target]
+        trial.scores = (float(c1.decision.score or 0.0), math.nan)
+        F_tool = Tc @ np.asarray(before.objects[c1.target].T_camera_object, float)
+
+        def plan1() -> tuple[StagePlan, Any, list[Any], np.ndarray]:
+            obs, obstacles_of = self._obstacles(filtered1, Tc, before)
+            trial.observation = obs
+            obstacles = obstacles_of({"tool": before.pixels[c1.target]})
+            grasp = Decision(task, 1, HAND, "tool", c1.decision.T_target_tool, c1.decision.score)
+            T_tcp_goal = F_tool @ np.asarray(c1.decision.T_target_tool, float)
+            sym = observed_symmetry(task, F_tool, T_tcp_goal)
+            frames = {"tool": F_tool}
+            look = self._lookahead(task, before, c1.target, Tc, obstacles_of, frames)
+            if look is not None:
+                obstacles, place = look
+            try:
+                g = plan_grasp(
+                    self.robot, obstacles, grasp, frames, T_world_base=self.T_world_base, q_start=q_start,
+                    planner=self.planner, seed=self.seed, timeout=self.timeout, symmetry=sym,
+                    lookahead=None if look is None else place,
+                )  # fmt: skip
+            except IKError as err:
+                raise _Failed("grasp out of reach", f"step 1: {err}") from None
+            except PlanningError as err:
+                raise _Failed("no grasp path", f"step 1: {err}") from None
+            except InputError as err:  # the chosen segment is not an object the robot can reach for
+                raise _Failed("no grasp path", f"step 1: {err}") from None
+            return g, obstacles_of, obstacles, sym
+
+        g, obstacles_of, _, _ = self._timed(trial, "plan_1", plan1)
+        trial.stages = (g,)
+        self._timed(trial, "execute_1", lambda: execution.run(g.trajectory))
+        trial.grasped = execution.held
+        return before, owners, c1, F_tool, g, obstacles_of
 
     def _lookahead(
         self, task: str, before: ObservedScene, grasped: int, Tc: np.ndarray,

@@ -61,6 +61,8 @@ class DemoSettings:
         seed: The base seed of the data (training demos seed, test scenes seed + 1000).
         robot: ``"iiwa14"`` or ``"panda"``.
         record: Record the first closed-loop trial of the proposed method per task (frames and preview).
+        grasp: How executed grasps hold: ``"friction"`` (the physical gripper) or ``"weld"``
+            (:mod:`catmanip.sim.gripper`). The training demonstrations' hand always holds by weld.
     """
 
     tasks: tuple[str, ...] = TASKS
@@ -75,6 +77,7 @@ class DemoSettings:
     seed: int = 0
     robot: str = "iiwa14"
     record: bool = True
+    grasp: str = "friction"
 
     @staticmethod
     def quick() -> DemoSettings:
@@ -105,6 +108,8 @@ class DemoSettings:
                 raise InputError(f"{name}: expected an integer >= {lo}, got {v!r}")
         if self.robot not in ("iiwa14", "panda"):
             raise InputError(f"robot: expected iiwa14 or panda, got {self.robot!r}")
+        if self.grasp not in ("friction", "weld"):
+            raise InputError(f"grasp: expected friction or weld, got {self.grasp!r}")
         if any(not 2 <= n < self.train_demos for n in self.curve_sizes):
             raise InputError(
                 f"curve_sizes: expected sizes in 2..{self.train_demos - 1}, got {list(self.curve_sizes)}"
@@ -268,7 +273,7 @@ def _executed(
 
     policy = Policy.load(model)
     robot = load_iiwa14() if settings.robot == "iiwa14" else load_panda()
-    loop = ClosedLoop(policy, robot, seed=settings.seed)
+    loop = ClosedLoop(policy, robot, seed=settings.seed, grasp=settings.grasp)
     done = _read_trials(path)
     with path.open("w") as f:  # rewritten with the whole lines kept
         for t in done:
@@ -311,6 +316,7 @@ def _executed(
     return {
         "successes": sum(1 for t in done if t["success"]),
         "trials": len(done),
+        "retried": sum(1 for t in done if t.get("retried")),
         "failures": dict(sorted(counts.items(), key=lambda kv: order.get(kv[0], 99))),
         "median_trial_s": totals[len(totals) // 2] if totals else None,
     }
@@ -443,7 +449,9 @@ def _task_stages(
             static, sec, hit = cached(root / "static" / f".{tag}.json", skey, do_static, fresh=fresh)
             timed("static", sec, hit)
             res.error_stage = f"executed {tag}"
-            ekey = stage_key("executed", {"after": tkey, "robot": s.robot, "record": s.record})
+            ekey = stage_key(
+                "executed", {"after": tkey, "robot": s.robot, "record": s.record, "grasp": s.grasp}
+            )
             record = (
                 root / "executed" / "record" if (s.record and method == s.methods[0] and seed == 0) else None
             )
@@ -559,6 +567,7 @@ def _merge_seeds(seeds: list[dict[str, Any]]) -> dict[str, Any]:
         "executed": {
             "successes": sum(s["executed"]["successes"] for s in seeds),
             "trials": sum(s["executed"]["trials"] for s in seeds),
+            "retried": sum(s["executed"].get("retried", 0) for s in seeds),
             "failures": failures,
             "median_trial_s": float(np.median(medians)) if medians else None,
         },

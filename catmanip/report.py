@@ -136,8 +136,8 @@ def _figures(outcomes: Sequence[dict[str, Any]], out: Path) -> dict[str, bytes]:
 
 def _tables(report: dict[str, Any]) -> list[str]:
     lines = [
-        "| task | method | static pair accuracy (both steps) | static task success | executed successes / trials | failures |",
-        "|---|---|---|---|---|---|",
+        "| task | method | static pair accuracy (both steps) | static task success | executed successes / trials | failures | grasps retried |",
+        "|---|---|---|---|---|---|---|",
     ]
     for task, methods in report["tasks"].items():
         for m, r in methods.items():
@@ -145,7 +145,7 @@ def _tables(report: dict[str, Any]) -> list[str]:
             fails = ", ".join(f"{k} {v}" for k, v in e["failures"].items()) or "-"
             lines.append(
                 f"| {task} | {m} | {_pct(r['static']['pair_accuracy'])} | {_pct(r['static']['task_success'])} | "
-                f"{e['successes']} / {e['trials']} | {fails} |"
+                f"{e['successes']} / {e['trials']} | {fails} | {e.get('retried', 0)} |"
             )
     return lines
 
@@ -173,7 +173,8 @@ def write_report(
                         "task_success": r["static"]["task_success"],
                     },
                     "executed": {
-                        k: r["executed"][k] for k in ("successes", "trials", "failures", "median_trial_s")
+                        k: r["executed"].get(k, 0)
+                        for k in ("successes", "trials", "failures", "median_trial_s", "retried")
                     },
                     "keypose_error_mm": r["static"]["keypose_error_mm"],
                     "seeds": r["seeds"],
@@ -200,7 +201,8 @@ def write_report(
     table = _tables(report)
     sizes = (
         f"{settings['train_demos']} training demonstrations and {settings['test_scenes']} test scenes (novel objects) "
-        f"per task, {settings['seeds']} seed(s), methods {', '.join(settings['methods'])}, robot {settings['robot']}"
+        f"per task, {settings['seeds']} seed(s), methods {', '.join(settings['methods'])}, robot {settings['robot']}, "
+        f"grasps {'held by friction (the physical gripper)' if settings.get('grasp', 'friction') == 'friction' else 'welded to the tcp'}"
     )
     timing_lines = [f"| {k} | {v:.0f} s |" for k, v in report["timings_s"].items()]
     md = [

@@ -99,7 +99,7 @@ def test_self_filter_leaves_no_arm_point_in_the_objects(robot, scenes):
     from catmanip.learn.observe import GRIPPER_MARGIN, _inside_boxes
     from catmanip.perception import depth_to_cloud
     from catmanip.robot.ik import solve_ik
-    from catmanip.sim.execute import _Kinematics, build_world
+    from catmanip.sim.execute import build_world, set_robot_pose
     from catmanip.sim.gl import import_mujoco
 
     scene = scenes["pour"]
@@ -110,7 +110,6 @@ def test_self_filter_leaves_no_arm_point_in_the_objects(robot, scenes):
     world = build_world(
         models, poses, robot, loop.T_world_base, T_world_camera=Tc, intrinsics=truth.intrinsics
     )
-    kin = _Kinematics(robot, loop.T_world_base, "robot")
     robot_value = world.kinematic_instance_id + 1
     rng = np.random.default_rng(3)
     poses_done, arm_in_records, dropped = 0, 0, []
@@ -125,7 +124,7 @@ def test_self_filter_leaves_no_arm_point_in_the_objects(robot, scenes):
                 ).q
             except Exception:
                 continue
-            world.set_kinematic_poses(kin.names, kin.poses(q))
+            set_robot_pose(world, robot, loop.T_world_base, q)
             import_mujoco().mj_forward(world.model, world.data)
             frame, instance = loop.render(world, rng)
             seen, shown, arm = loop.observe(frame, q, Tc)

@@ -13,58 +13,32 @@ from catmanip import tasks
 from catmanip.exceptions import InputError
 from catmanip.io.camera import CameraIntrinsics
 from catmanip.io.recording import RecordingWriter, open_recording
-from catmanip.robot.ik import solve_ik
 from catmanip.robot.model import RobotModel, load_panda
 from catmanip.sim.execute import build_world, execute, execute_trajectory, judge, robot_bodies
 from catmanip.sim.families import make_bottle, make_box, make_cup
 from catmanip.sim.types import KinematicBody, KinematicGeom
 from catmanip.sim.world import World
 from catmanip.testing import planar_pose
+from catmanip.testing.arm import base_pose, top_down, waypoint_trajectory
 
 BOX = {"sx": 0.05, "sy": 0.07, "sz": 0.06}
 BOX_XY = np.array([0.0, 0.1])
 PLACE_XY = np.array([0.2, 0.1])
 #: tcp height at the grasp: 1.5 cm below the box top.
 GRASP_Z = BOX["sz"] - 0.015
-Q_SEED = np.array([0.0, 0.5, 0.0, -1.5, 0.0, 1.2, 0.0])
 
 
 def _base() -> np.ndarray:
-    """The robot base at (0, 0.55, 0), turned -90 deg about z (facing -y, toward the table centre)."""
-    T = np.eye(4)
-    T[:3, 3] = [0.0, 0.55, 0.0]
-    return T @ planar_pose(yaw=-math.pi / 2)
+    return base_pose()
 
 
-def _top_down(xy: np.ndarray, z: float) -> np.ndarray:
-    """tcp pose: z = world -z (approach downward), x = world x (closing across the box's 5 cm side)."""
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-    T[:3, 3] = [xy[0], xy[1], z]
-    return T
+_top_down = top_down
 
 
 def _trajectory(
     robot: RobotModel, waypoints: list[np.ndarray], durations: list[float], grips: list[int]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """IK at each waypoint (seeded from the previous), linear joint interpolation at 10 ms.
-
-    The gripper command of waypoint i holds over the segment that ends at it.
-    """
-    T_base_world = np.linalg.inv(_base())
-    qs, q = [], Q_SEED
-    for T in waypoints:
-        q = solve_ik(robot, T_base_world @ T, q_seed=q).q
-        qs.append(q)
-    t, Q, G = [0.0], [qs[0]], [grips[0]]
-    for i in range(1, len(qs)):
-        n = max(1, round(durations[i - 1] / 0.01))
-        for k in range(1, n + 1):
-            w = k / n
-            t.append(t[-1] + 0.01)
-            Q.append((1 - w) * qs[i - 1] + w * qs[i])
-            G.append(grips[i])
-    return np.array(t), np.array(Q), np.array(G, dtype=np.float64)
+    return waypoint_trajectory(robot, waypoints, durations, grips)
 
 
 def _pick_and_place(robot: RobotModel, grasp_xy: np.ndarray = BOX_XY, place_height: float = 0.0):
@@ -138,7 +112,8 @@ def test_sweep_pushes_object(iiwa):
     assert res.grasped is None
 
 
-def test_panda_picks_and_lifts():
+@pytest.mark.parametrize("grasp", ["weld", "friction"])
+def test_panda_picks_and_lifts(grasp):
     panda = load_panda()
     up = GRASP_Z + 0.1
     waypoints = [
@@ -148,17 +123,29 @@ def test_panda_picks_and_lifts():
         _top_down(BOX_XY, up),
     ]
     t, q, g = _trajectory(panda, waypoints, [0.5, 0.1, 0.5], [0, 0, 1, 1])
-    with build_world([_box()], [planar_pose(*BOX_XY)], panda, _base(), q[0]) as world:
+    with build_world([_box()], [planar_pose(*BOX_XY)], panda, _base(), q[0], grasp=grasp) as world:
         res = execute_trajectory(world, panda, _base(), t, q, g, settle_time=0.0)
         poses = world.kinematic_poses()
-    # The fingers closed on the 5 cm box from their 8 cm opening (pad centres 3 cm closer).
-    T_tcp_world = np.linalg.inv(poses["robot/tcp"])
-    left, right = ((T_tcp_world @ poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right"))
-    open_poses = {b.name: b.T_world_body for b in robot_bodies(panda, _base(), q[-1])}
-    T0 = np.linalg.inv(open_poses["robot/tcp"])
-    left0, right0 = ((T0 @ open_poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right"))
-    closed, opened = abs(left[0] - right[0]), abs(left0[0] - right0[0])
-    assert opened - closed == pytest.approx(0.08 - BOX["sx"], abs=1e-3)
+        opening = world.gripper_opening() if grasp == "friction" else None
+    if grasp == "weld":
+        # The fingers closed on the 5 cm box from their 8 cm opening (pad centres 3 cm closer).
+        T_tcp_world = np.linalg.inv(poses["robot/tcp"])
+        left, right = (
+            (T_tcp_world @ poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right")
+        )
+        open_poses = {b.name: b.T_world_body for b in robot_bodies(panda, _base(), q[-1])}
+        T0 = np.linalg.inv(open_poses["robot/tcp"])
+        left0, right0 = (
+            (T0 @ open_poses[f"robot/panda_{side}finger_0"])[:3, 3] for side in ("left", "right")
+        )
+        closed, opened = abs(left[0] - right[0]), abs(left0[0] - right0[0])
+        assert opened - closed == pytest.approx(0.08 - BOX["sx"], abs=1e-3)
+        assert res.grasp_mode == "weld"
+    else:
+        # The fingers stopped on the 5 cm box (pads pressed in by under 1.5 mm each at 40 N).
+        assert opening == pytest.approx(BOX["sx"], abs=3e-3)
+        assert res.grasp_mode == "friction"
+        assert res.events[0].outcome == "held" and res.events[0].slip_m < 5e-3
     assert res.grasped == "box"
     assert res.held_at_end == "box"
     assert res.release_time is None
@@ -263,10 +250,10 @@ def test_pour_judged_while_held(iiwa):
     above[2, 3] += 0.10
     # Cartesian steps while carrying: one joint-space line from lift to above would sweep the arm
     # through the cup (the IK solutions are far apart).
-    carry = _between(lift, above, 6)
+    carry = _between(lift, above, 24)
     waypoints = [pre, grasp, grasp, lift, *carry, H, H]
     t, q, g = _trajectory(
-        iiwa, waypoints, [1.0, 0.2, 0.8, *[0.25] * 6, 0.8, 0.3], [0, 0, 1, 1, *[1] * 6, 1, 1]
+        iiwa, waypoints, [1.0, 0.2, 0.8, *[0.0625] * 24, 0.8, 0.3], [0, 0, 1, 1, *[1] * 24, 1, 1]
     )
     with build_world([bottle, cup], [T_bottle, T_cup], iiwa, _base(), q[0]) as world:
         res = execute_trajectory(world, iiwa, _base(), t, q, g, settle_time=0.3)

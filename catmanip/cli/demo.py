@@ -33,6 +33,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenes", type=int, help="test scenes per task (10)")
     p.add_argument("--seeds", type=int, help="training seeds per method (1)")
     p.add_argument("--robot", choices=("iiwa14", "panda"), default=None, help="robot (iiwa14)")
+    p.add_argument(
+        "--grasp",
+        choices=("friction", "weld"),
+        default=None,
+        help="how executed grasps hold: the physical gripper's friction (default) or a weld (comparison)",
+    )
     p.add_argument("--workers", type=int, default=2, help="tasks run at a time, one process each (2)")
     p.add_argument("--fresh", action="store_true", help="recompute every stage (ignore the cache)")
     p.set_defaults(func=run)
@@ -59,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
             ("test_scenes", args.scenes),
             ("seeds", args.seeds),
             ("robot", args.robot),
+            ("grasp", args.grasp),
         )
         if v is not None
     }

@@ -38,6 +38,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--live", action="store_true", help="serve the preview live (local meshcat) until Enter")
     p.add_argument("--execute", action="store_true", help="run the trajectory in the simulated world")
     p.add_argument("--record", help="run it and write the rendered frames here (demo format)")
+    p.add_argument(
+        "--grasp",
+        choices=("friction", "weld"),
+        default="friction",
+        help="how executed grasps hold: the physical gripper's friction (default) or a weld to the tcp",
+    )
     p.add_argument("--planner", default="RRTConnect", help="OMPL planner (RRTConnect)")
     p.add_argument("--timeout", type=float, default=2.0, help="planning budget per motion, seconds (2)")
     p.add_argument("--seed", type=int, default=0, help="planner seed (0)")
@@ -162,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
             judged, right_pair = plan, True
             if policy is not None:  # the decided objects named after the simulator's, to judge the result
                 judged, right_pair = _truth_named(args.scene, planned, plan)
-            ex = execute_plan(args.scene, judged, robot, frame=args.frame, writer=writer)
+            ex = execute_plan(args.scene, judged, robot, frame=args.frame, writer=writer, grasp=args.grasp)
             if writer is not None:
                 from catmanip.io.camera import write_camera_json
 
@@ -171,7 +177,11 @@ def run(args: argparse.Namespace) -> int:
             metrics = ", ".join(f"{k} {v:.4g}" for k, v in ex.outcome.metrics.items())
             verdict = "SUCCESS" if ex.success and right_pair else "FAILURE"
             wrong = "" if right_pair else "; the wrong pair"
-            report.append(f"simulation: grasped {ex.result.grasped}; {verdict} ({metrics}{wrong})")
+            grip = ""
+            if ex.result.events and ex.result.grasp_mode == "friction":
+                e = ex.result.events[0]
+                grip = f" ({e.outcome}, moved {1000 * e.slip_m:.1f} mm / {e.slip_deg:.1f} deg in the fingers)"
+            report.append(f"simulation: grasped {ex.result.grasped}{grip}; {verdict} ({metrics}{wrong})")
         if not (args.html or args.live):
             outputs.commit()
             _print(report)

@@ -26,6 +26,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--results", help="every trial's result as JSON")
     p.add_argument("--seed", type=int, default=0, help="planner and noise seed (0)")
     p.add_argument("--timeout", type=float, default=2.0, help="planning budget per motion, seconds (2)")
+    p.add_argument(
+        "--grasp",
+        choices=("friction", "weld"),
+        default="friction",
+        help="how grasps hold: the physical gripper's friction (default) or a weld to the tcp (comparison)",
+    )
+    p.add_argument(
+        "--no-retry", action="store_true", help="do not grasp again when the fingers close on nothing"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -85,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
                 marker={"kind": "recording", "command": "catmanip run", "arguments": arguments}, option="--record",
             )  # fmt: skip
             outputs.add(writer.close, writer.discard)
-        loop = ClosedLoop(policy, robot, seed=args.seed, timeout=args.timeout)
+        loop = ClosedLoop(
+            policy, robot, seed=args.seed, timeout=args.timeout, grasp=args.grasp, retry=not args.no_retry
+        )
         trials: list[Trial] = []
         for k, d in enumerate(
             tqdm(dirs, unit="trial", desc=f"run {policy.task}", disable=args.quiet or len(dirs) == 1)
@@ -96,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
                 t = Trial(scene=d.name, task=policy.task, failure="error", message=str(err))
             trials.append(t)
             verdict = "SUCCESS" if t.success else f"FAILURE ({t.failure})"
+            if t.retried:
+                verdict += " after a retry"
             tqdm.write(f"{t.scene}: {verdict}: {t.message}  [{t.total_s:.2f} s]")
         first = trials[0]
         if writer is not None:

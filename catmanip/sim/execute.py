@@ -41,19 +41,22 @@ between the finger pads).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 
 from catmanip import tasks
 from catmanip._checks import check_transform
 from catmanip.exceptions import InputError, RendererError
+from catmanip.robot.model import pin  # imported there, its hppfcl warning silenced
+from catmanip.sim import gripper as G
 from catmanip.sim.gl import import_mujoco
-from catmanip.sim.types import AGENT_CATEGORIES, KinematicBody, KinematicGeom, ObjectModel
+from catmanip.sim.gripper import GRASP_MODES
+from catmanip.sim.types import AGENT_CATEGORIES, ActuatedGripper, KinematicBody, KinematicGeom, ObjectModel
 from catmanip.sim.world import World
 
 if TYPE_CHECKING:
@@ -69,6 +72,8 @@ __all__ = [
     "execute_trajectory",
     "judge",
     "robot_bodies",
+    "robot_gripper",
+    "set_robot_pose",
 ]
 
 #: Default colour of the robot's geometry (RGB 0-255).
@@ -109,6 +114,20 @@ def _geom_of(obj: Any) -> KinematicGeom:
     )
 
 
+def _is_gripper(obj: Any) -> bool:
+    """Whether a collision geometry is the gripper's (its name holds ``gripper``, ``finger``, ``hand`` or
+    ``palm``)."""
+    from catmanip.robot.self_filter import GRIPPER_WORDS
+
+    return any(w in str(obj.name).lower() for w in GRIPPER_WORDS)
+
+
+def _check_grasp(grasp: Any) -> str:
+    if grasp not in GRASP_MODES:
+        raise InputError(f"grasp: expected one of {list(GRASP_MODES)}, got {grasp!r}")
+    return str(grasp)
+
+
 class _Kinematics:
     """Forward kinematics of a robot's collision geometries and tcp, placed in the world.
 
@@ -118,17 +137,23 @@ class _Kinematics:
         prefix: Body name prefix.
     """
 
-    def __init__(self, robot: RobotModel, T_world_base: np.ndarray, prefix: str) -> None:
+    def __init__(
+        self, robot: RobotModel, T_world_base: np.ndarray, prefix: str, *, hand: bool = False
+    ) -> None:
         self.robot = robot
         self.T_world_base = T_world_base
         self.prefix = prefix
         self._data = robot.model.createData()
         self._gdata = pin.GeometryData(robot.collision_model)
         self._tcp = int(robot.model.getFrameId(robot.tcp_frame))
+        objs = robot.collision_model.geometryObjects
+        #: Indices of the geometries that are kinematic bodies (all; without ``hand``, the gripper's are not).
+        self.index = [i for i, o in enumerate(objs) if not (hand and _is_gripper(o))]
 
     @property
     def geom_names(self) -> list[str]:
-        return [f"{self.prefix}/{g.name}" for g in self.robot.collision_model.geometryObjects]
+        objs = self.robot.collision_model.geometryObjects
+        return [f"{self.prefix}/{objs[i].name}" for i in self.index]
 
     @property
     def tcp_name(self) -> str:
@@ -139,14 +164,15 @@ class _Kinematics:
         return [*self.geom_names, self.tcp_name]
 
     def poses(self, q: np.ndarray) -> np.ndarray:
-        """(G + 1, 4, 4) world poses of every collision geometry, then the tcp."""
+        """(G + 1, 4, 4) world poses of the collision geometries of :attr:`index`, then the tcp."""
         m, d, gd = self.robot.model, self._data, self._gdata
         pin.forwardKinematics(m, d, q)
         pin.updateGeometryPlacements(m, d, self.robot.collision_model, gd)
         tcp = pin.updateFramePlacement(m, d, self._tcp).homogeneous
-        out = np.empty((len(gd.oMg) + 1, 4, 4))
-        for i, M in enumerate(gd.oMg):
-            out[i] = M.homogeneous
+        out = np.empty((len(self.index) + 1, 4, 4))
+        oMg = gd.oMg
+        for k, i in enumerate(self.index):
+            out[k] = oMg[i].homogeneous
         out[-1] = tcp
         return np.einsum("ij,njk->nik", self.T_world_base, out)
 
@@ -159,12 +185,13 @@ def robot_bodies(
     color: tuple[int, int, int] = ROBOT_COLOR,
     prefix: str = "robot",
     gripper_color: tuple[int, int, int] | None = GRIPPER_COLOR,
+    hand: bool = True,
 ) -> tuple[KinematicBody, ...]:
     """The robot's collision geometry as kinematic bodies for :class:`~catmanip.sim.world.World`.
 
     One body per geometry object of ``robot.collision_model`` (named ``"<prefix>/<geometry name>"``, its
-    geometry at the body origin), then a bare weldable body ``"<prefix>/tcp"`` at the tcp, to which grasped
-    objects are welded.
+    geometry at the body origin), then a bare body ``"<prefix>/tcp"`` at the tcp (weldable with ``hand``: the
+    weld grasps hold objects there).
 
     Args:
         robot: The arm (:func:`~catmanip.robot.model.load_iiwa14`, :func:`~catmanip.robot.model.load_panda`).
@@ -174,6 +201,8 @@ def robot_bodies(
         prefix: Body name prefix (must not clash with object names).
         gripper_color: RGB 0-255 of the gripper's geometries (names holding ``gripper``, ``finger``, ``hand``
             or ``palm``); None: ``color``.
+        hand: Include the gripper's geometries (the weld grasps' fixed gripper); without, they are left to
+            :func:`robot_gripper` (the physical gripper).
 
     Returns:
         The bodies, geometries first, tcp last.
@@ -183,22 +212,72 @@ def robot_bodies(
     """
     T = check_transform(T_world_base, "T_world_base")
     qa = robot.q_home if q is None else robot.check_q(q)
-    kin = _Kinematics(robot, T, prefix)
+    kin = _Kinematics(robot, T, prefix, hand=not hand)
     poses = kin.poses(np.asarray(qa, dtype=np.float64))
     objs = robot.collision_model.geometryObjects
-    from catmanip.robot.self_filter import GRIPPER_WORDS
 
     def colour_of(o: Any) -> tuple[int, int, int]:
-        if gripper_color is not None and any(w in str(o.name).lower() for w in GRIPPER_WORDS):
-            return gripper_color
-        return color
+        return gripper_color if gripper_color is not None and _is_gripper(o) else color
 
     bodies = [
-        KinematicBody(name, (_geom_of(o),), poses[i], color=colour_of(o))
-        for i, (name, o) in enumerate(zip(kin.geom_names, objs, strict=True))
+        KinematicBody(name, (_geom_of(objs[i]),), poses[k], color=colour_of(objs[i]))
+        for k, (name, i) in enumerate(zip(kin.geom_names, kin.index, strict=True))
     ]
-    bodies.append(KinematicBody(kin.tcp_name, (), poses[-1], color=color, weldable=True))
+    bodies.append(KinematicBody(kin.tcp_name, (), poses[-1], color=color, weldable=hand))
     return tuple(bodies)
+
+
+def robot_gripper(
+    robot: RobotModel,
+    T_world_base: np.ndarray,
+    q: Any = None,
+    *,
+    prefix: str = "robot",
+    color: tuple[int, int, int] = GRIPPER_COLOR,
+    force: float | None = None,
+) -> ActuatedGripper:
+    """The robot's gripper as a physical gripper (:mod:`catmanip.sim.gripper`) for
+    :class:`~catmanip.sim.world.World`: its palm geometries fixed in a hand body at the tcp, its finger
+    geometries (names holding ``finger``; the side of each by its centre's x in the tcp frame) on two slide
+    joints, open as the model has them.
+
+    Args:
+        robot: The arm; T_world_base: its base pose in the world; q: (7,) initial joint angles (default
+            ``q_home``).
+        prefix: The hand is ``"<prefix>/hand"``.
+        color: RGB 0-255 of its geometries.
+        force: Most force of each finger, N; default :data:`catmanip.sim.gripper.FINGER_FORCE`.
+
+    Raises:
+        InputError: bad pose or ``q``, no finger geometries on both sides, or an unsupported geometry type.
+    """
+    from catmanip.sim import gripper as G
+
+    T = check_transform(T_world_base, "T_world_base")
+    qa = robot.q_home if q is None else robot.check_q(q)
+    lo, hi, side_of = _finger_box(robot)
+    kin = _Kinematics(robot, np.eye(4), "r")
+    poses = kin.poses(np.asarray(robot.q_home, dtype=np.float64))
+    T_tcp_base = np.linalg.inv(poses[-1])
+    palm: list[KinematicGeom] = []
+    fingers: dict[int, list[KinematicGeom]] = {1: [], -1: []}
+    for i, o in enumerate(robot.collision_model.geometryObjects):
+        if not _is_gripper(o):
+            continue
+        g = _geom_of(o)
+        g = KinematicGeom(g.kind, g.size, T_tcp_base @ poses[i], g.vertices)
+        (fingers[side_of[i]] if i in side_of else palm).append(g)
+    T_world_tcp = _Kinematics(robot, T, prefix).poses(np.asarray(qa, dtype=np.float64))[-1]
+    return ActuatedGripper(
+        f"{prefix}/hand",
+        tuple(palm),
+        tuple(fingers[1]),
+        tuple(fingers[-1]),
+        float(hi[0] - lo[0]),
+        T_world_tcp,
+        color=color,
+        force=G.FINGER_FORCE if force is None else float(force),
+    )
 
 
 def build_world(
@@ -210,9 +289,10 @@ def build_world(
     *,
     robot_color: tuple[int, int, int] = ROBOT_COLOR,
     prefix: str = "robot",
+    grasp: str = "friction",
     **world_kwargs: Any,
 ) -> World:
-    """A :class:`~catmanip.sim.world.World` of the objects with the robot's kinematic bodies in it.
+    """A :class:`~catmanip.sim.world.World` of the objects with the robot in it.
 
     Args:
         models: The objects (see :class:`World`).
@@ -222,13 +302,36 @@ def build_world(
         q0: (7,) initial joint angles (the trajectory's first sample is a good choice); default ``q_home``.
         robot_color: RGB 0-255 of the robot.
         prefix: Name prefix of the robot's bodies.
+        grasp: ``"friction"``: the physical gripper (:func:`robot_gripper`), grasps hold by friction;
+            ``"weld"``: the fixed gripper, a close command welds the object between the pads to the tcp.
         **world_kwargs: Passed on to :class:`World` (camera, table size, ...).
 
     Returns:
         The world (close it, or use it as a context manager).
     """
-    bodies = robot_bodies(robot, T_world_base, q0, color=robot_color, prefix=prefix)
-    return World(models, poses, kinematic_bodies=bodies, **world_kwargs)
+    mode = _check_grasp(grasp)
+    bodies = robot_bodies(robot, T_world_base, q0, color=robot_color, prefix=prefix, hand=mode == "weld")
+    gripper = robot_gripper(robot, T_world_base, q0, prefix=prefix) if mode == "friction" else None
+    return World(models, poses, kinematic_bodies=bodies, gripper=gripper, **world_kwargs)
+
+
+def set_robot_pose(
+    world: World, robot: RobotModel, T_world_base: np.ndarray, q: Any, *, prefix: str = "robot"
+) -> None:
+    """Puts the robot of a world built by :func:`build_world` at ``q`` (7,), still: the arm's bodies and,
+    with the physical gripper, its hand (the fingers keep their state). Call ``mujoco.mj_forward`` (or step)
+    before rendering.
+
+    Raises:
+        InputError: bad ``q`` or pose, or a world without the robot's bodies.
+    """
+    T = check_transform(T_world_base, "T_world_base")
+    qa = np.asarray(robot.check_q(q), dtype=np.float64)
+    kin = _Kinematics(robot, T, prefix, hand=world.gripper is not None)
+    poses = kin.poses(qa)
+    world.set_kinematic_poses(kin.names, poses)
+    if world.gripper is not None:
+        world.set_gripper_motion(poses[-1], poses[-1], float(world.model.opt.timestep))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -335,20 +438,147 @@ def _overlap_score(T_tcp_object: np.ndarray, parts: list[tuple[np.ndarray, np.nd
 # --------------------------------------------------------------------------------------------------
 
 
+#: What a close command came to (:attr:`GraspEvent.outcome`): the object was held; nothing was held (the
+#: fingers closed on nothing, or let it go in the lift); it moved in the fingers by more than the tolerance
+#: after the lift (:data:`~catmanip.sim.gripper.HOLD_TOLERANCE_M`, ``_DEG``); the fingers lost it while closed.
+GRASP_OUTCOMES = ("held", "missed", "slipped", "dropped")
+
+
 @dataclass(frozen=True)
 class GraspEvent:
     """One close command and what it did.
 
     Attributes:
-        obj: The object welded to the gripper, or None when nothing was between the fingers.
+        obj: The object grasped (weld: welded to the gripper; friction: it moved with the gripper over the
+            lift, see :mod:`catmanip.sim.gripper`), or None.
         close_time: Trajectory time of the 0 -> 1 transition, seconds.
         open_time: Trajectory time of the following 1 -> 0 transition, or None if it was still closed at
             the end.
+        outcome: One of :data:`GRASP_OUTCOMES`.
+        pinched: The object both fingers touched when the lift began (friction), or ``obj`` (weld).
+        opening: The finger opening when the lift began, metres (friction; None with welds).
+        slip_m: Largest translation of the object relative to the tcp from the lift's start while closed,
+            metres (0 with welds).
+        slip_deg: Largest rotation of it, degrees.
     """
 
     obj: str | None
     close_time: float
     open_time: float | None
+    outcome: str = "held"
+    pinched: str | None = None
+    opening: float | None = None
+    slip_m: float = 0.0
+    slip_deg: float = 0.0
+
+
+def _rotation_deg(R: np.ndarray) -> float:
+    """Angle of a rotation matrix, degrees."""
+    return math.degrees(math.acos(float(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))))
+
+
+#: Physics steps in a row without both fingers on the object after which it is lost (50 ms).
+_LOST_STEPS = 25
+#: The fingers have stopped (on an object) below this speed, m/s.
+_SETTLED_FINGER_SPEED = 2e-3
+
+
+class _GripWatch:
+    """A physical grasp in progress (see :mod:`catmanip.sim.gripper`): the object the fingers pinch when the
+    tcp starts to move after the close, judged over the first :data:`~catmanip.sim.gripper.LIFT_WINDOW_M` of
+    the motion (held, or missed / slipped), then watched while closed (slipped, dropped)."""
+
+    def __init__(self, close_time: float, T_world_tcp: np.ndarray) -> None:
+        self.close_time = close_time
+        self.T_close = T_world_tcp.copy()
+        self.lifting = False  # the tcp has left the close pose
+        self.judged = False  # the lift window is over
+        self.obj: str | None = None  # the pinched object at the lift's start
+        self.ref: np.ndarray | None = None  # its pose in the tcp frame then
+        self.opening: float | None = None
+        self.slip_m = 0.0
+        self.slip_deg = 0.0
+        self.lost = False  # the fingers let go of it
+        self.unpinched = 0  # steps in a row without both fingers on it
+        self.held: str | None = None  # the object grasped, once judged
+
+    def _start(self, world: World, T_world_tcp: np.ndarray) -> None:
+        self.lifting = True
+        self.opening = world.gripper_opening()
+        pinched = world.pinched()
+        if pinched and self.opening > G.CLOSED_OPENING:
+            self.obj = pinched[0]
+            self.ref = np.linalg.inv(T_world_tcp) @ world.object_pose(self.obj)
+
+    def _track(self, world: World, T_world_tcp: np.ndarray) -> None:
+        if self.obj is None or self.ref is None or self.lost:
+            return
+        pinched, external = world.grip(self.obj)
+        if self.obj not in pinched:
+            self.unpinched += 1  # contacts flicker: lost after LOST_STEPS steps in a row without both fingers
+            self.lost = self.unpinched >= _LOST_STEPS
+            return
+        self.unpinched = 0
+        T = np.linalg.inv(T_world_tcp) @ world.object_pose(self.obj)
+        if external and self.judged:
+            # Put down on (or pushed by) something: the grip gives, as it should; the slip of the carry is
+            # measured from where it is when it hangs free again.
+            self.ref = T
+            return
+        D = np.linalg.inv(self.ref) @ T
+        self.slip_m = max(self.slip_m, float(np.linalg.norm(T[:3, 3] - self.ref[:3, 3])))
+        self.slip_deg = max(self.slip_deg, _rotation_deg(D[:3, :3]))
+
+    def _within(self) -> bool:
+        return self.slip_m <= G.HOLD_TOLERANCE_M and self.slip_deg <= G.HOLD_TOLERANCE_DEG
+
+    def _judge(self) -> None:
+        self.judged = True
+        self.held = self.obj if self.obj is not None and not self.lost and self._within() else None
+
+    def update(self, world: World, T_world_tcp: np.ndarray) -> None:
+        """After a physics step, with the tcp's pose."""
+        if not self.lifting:
+            moved = float(np.linalg.norm(T_world_tcp[:3, 3] - self.T_close[:3, 3]))
+            # The grasp starts when the fingers have stopped on something (force balance), or when the tcp
+            # has gone the whole lift window without that (closed on nothing: missed).
+            settled = world.finger_speed() < _SETTLED_FINGER_SPEED and bool(world.pinched())
+            if not settled and moved < G.LIFT_WINDOW_M:
+                return
+            self._start(world, T_world_tcp)
+            self.T_close = T_world_tcp.copy()  # the lift window counts from here
+            if self.obj is None:
+                self._judge()
+                return
+        self._track(world, T_world_tcp)
+        moved = float(np.linalg.norm(T_world_tcp[:3, 3] - self.T_close[:3, 3]))
+        if not self.judged and (moved >= G.LIFT_WINDOW_M or self.lost):
+            self._judge()
+
+    def event(self, world: World, T_world_tcp: np.ndarray, open_time: float | None) -> GraspEvent:
+        """The event so far (judged now when the lift window is not over: the tcp never moved, or not far);
+        the watch itself is left as it is."""
+        w = copy.copy(self)
+        if not w.lifting:
+            w._start(world, T_world_tcp)
+        if not w.judged:
+            w._judge()
+        return w._event(open_time)
+
+    def _event(self, open_time: float | None) -> GraspEvent:
+        if self.obj is None:
+            outcome = "missed"
+        elif self.held is None:
+            outcome = "slipped"
+        elif self.lost:
+            outcome = "dropped"
+        elif not self._within():
+            outcome = "slipped"
+        else:
+            outcome = "held"
+        return GraspEvent(
+            self.held, self.close_time, open_time, outcome, self.obj, self.opening, self.slip_m, self.slip_deg
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -360,7 +590,7 @@ class ExecutionResult:
         grasped: The first object grasped, or None if no close command grasped anything.
         grasp_time: Trajectory time it was grasped, seconds (None if nothing was).
         release_time: Trajectory time it was released, seconds (None if never, or still held).
-        held_at_end: The object still welded to the gripper at the end, or None.
+        held_at_end: The object the gripper still holds at the end, or None.
         events: Every close command in order (one per 0 -> 1 transition).
         max_penetration: Deepest contact of the robot with a non-grasped object over the run, metres
             (0 when it never touched one).
@@ -372,6 +602,7 @@ class ExecutionResult:
         trace_t: (K,) times of the trace, seconds from the trajectory's start (every ``frame_period``).
         trace_positions: ``{name: (K, 3)}`` object origin positions, world frame, metres, at ``trace_t``.
         robot_mask_value: The robot's value in the written instance masks (``2 + len(models)``).
+        grasp_mode: ``"friction"`` or ``"weld"`` (:data:`~catmanip.sim.gripper.GRASP_MODES`).
     """
 
     final_poses: dict[str, np.ndarray]
@@ -388,6 +619,13 @@ class ExecutionResult:
     trace_t: np.ndarray
     trace_positions: dict[str, np.ndarray]
     robot_mask_value: int
+    grasp_mode: str = "weld"
+
+    @property
+    def grasp_failure(self) -> str | None:
+        """How the first grasp that failed went: ``"missed"``, ``"slipped"`` or ``"dropped"``; None when every
+        grasp held."""
+        return next((e.outcome for e in self.events if e.outcome != "held"), None)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -542,6 +780,7 @@ class _Replay:
             for n in self.free
         }
         self.robot_geoms = world.kinematic_geom_ids()
+        self.hand_geoms = set(world.gripper_geom_ids().tolist()) if world.gripper is not None else set()
         self.geom_owner = {g: n for n in self.free for g in world.collision_geom_ids(n)}
         # What happened so far.
         self.held: str | None = None
@@ -556,13 +795,39 @@ class _Replay:
         self.closed = False  # the gripper's last command
         self.clock = 0.0  # simulated seconds since the first trajectory's start
         self.q: np.ndarray | None = None  # the robot's configuration after the last trajectory
+        # The physical gripper (friction grasps): the grasp being watched, the hand's pose now.
+        self.friction = world.gripper is not None
+        self.watch: _GripWatch | None = None
+        self.handled: str | None = (
+            None  # the object of the last physical grasp (its hand contacts are handling)
+        )
+        self.tcp_now: np.ndarray | None = None
 
-    def pose_robot(self, q: np.ndarray) -> None:
-        """Sets the robot's bodies to the configuration ``q`` (7,), the fingers moved in by their travel."""
+    def pose_robot(self, q: np.ndarray, *, start: bool = False) -> None:
+        """Sets the robot's bodies to the configuration ``q`` (7,) (weld: the fingers moved in by their
+        travel). The physical gripper's hand is put where the tcp is now, moving so as to reach ``q``'s tcp
+        after one step (``start``: put at ``q``'s tcp, still)."""
         poses = self.kin.poses(q)
-        for i, side in self.finger_sides.items():
-            poses[i, :3, 3] -= side * self.finger_shift[side] * poses[-1, :3, 0]
+        if self.friction:
+            T = poses[-1]
+            self.world.set_gripper_motion(T if start or self.tcp_now is None else self.tcp_now, T, self.dt)
+            self.tcp_now = T
+        else:
+            for i, side in self.finger_sides.items():
+                poses[i, :3, 3] -= side * self.finger_shift[side] * poses[-1, :3, 0]
         self.world.set_kinematic_poses(self.names, poses)
+
+    def hold_hand(self) -> None:
+        """Keeps the physical gripper's hand still where it is (before a step with the robot still)."""
+        if self.friction and self.tcp_now is not None:
+            self.world.set_gripper_motion(self.tcp_now, self.tcp_now, self.dt)
+
+    def after_step(self) -> None:
+        """Notes contacts and, with a physical grasp, watches it."""
+        self.note_contacts()
+        if self.watch is not None and self.tcp_now is not None:
+            self.watch.update(self.world, self.tcp_now)
+            self.held = self.watch.held if self.watch.judged and not self.watch.lost else None
 
     def record(self, elapsed: float) -> None:
         """Adds a trace sample (and a frame with a writer) if ``elapsed`` seconds reached the next period."""
@@ -591,16 +856,27 @@ class _Replay:
         is_robot = np.isin(geom, self.robot_geoms)
         hit = is_robot[:, 0] ^ is_robot[:, 1]
         for k in np.flatnonzero(hit):
-            other = int(geom[k, 1] if is_robot[k, 0] else geom[k, 0])
+            mine, other = (
+                (int(geom[k, 0]), int(geom[k, 1])) if is_robot[k, 0] else (int(geom[k, 1]), int(geom[k, 0]))
+            )
             obj = self.geom_owner.get(other)
             if obj is None or obj == self.held:
                 continue
+            if self.friction and mine in self.hand_geoms and (self.closed or obj == self.handled):
+                continue  # the fingers grasping, holding or letting go
             self.touched.add(obj)
             self.max_penetration = max(self.max_penetration, float(-dist[k]))
 
     def close_gripper(self, now: float) -> None:
-        """Grasps the object most between the finger pads, if any (a weld to the tcp body); opens an event."""
+        """Weld: grasps the object most between the finger pads, if any (a weld to the tcp body); friction:
+        commands the fingers closed and starts watching the grasp. Opens an event."""
         world, kin = self.world, self.kin
+        if self.friction:
+            assert self.tcp_now is not None
+            world.command_gripper(True)
+            self.watch = _GripWatch(now, self.tcp_now)
+            self.open_event = (None, now)
+            return
         import_mujoco().mj_kinematics(world.model, world.data)
         T_world_tcp = world.kinematic_poses()[kin.tcp_name]
         T_tcp_world = np.linalg.inv(T_world_tcp)
@@ -634,12 +910,24 @@ class _Replay:
 
     def open_gripper(self, now: float) -> None:
         """Releases the held object, opens the fingers and closes the open grasp event at ``now``."""
+        if self.friction:
+            self.world.command_gripper(False)
+            if self.watch is not None:
+                assert self.tcp_now is not None
+                event = self.watch.event(self.world, self.tcp_now, now)
+                self.events.append(event)
+                self.handled = event.pinched
+                self.watch = None
+            self.held = None
+            self.open_event = None
+            return
         if self.held is not None:
             self.world.release(self.kin.tcp_name, self.held)
             self.held = None
         self.finger_shift[1] = self.finger_shift[-1] = 0.0
         if self.open_event is not None:
-            self.events.append(GraspEvent(self.open_event[0], self.open_event[1], now))
+            obj = self.open_event[0]
+            self.events.append(GraspEvent(obj, self.open_event[1], now, "held" if obj else "missed", obj))
             self.open_event = None
 
     def follow(self, ta: np.ndarray, qa: np.ndarray, ga: np.ndarray) -> float:
@@ -656,7 +944,7 @@ class _Replay:
             The simulated seconds since the first trajectory's start (the clock).
         """
         world, dt = self.world, self.dt
-        self.pose_robot(qa[0])
+        self.pose_robot(qa[0], start=True)
         import_mujoco().mj_forward(world.model, world.data)
         t0, t_end = float(ta[0]), float(ta[-1])
         n_steps = math.floor((t_end - t0) / dt + 1e-9)
@@ -676,7 +964,7 @@ class _Replay:
                 break
             self.pose_robot(_joint_angles_at(ta, qa, s + dt))
             world.step(1)
-            self.note_contacts()
+            self.after_step()
         self.clock += n_steps * dt
         self.q = np.asarray(qa[-1], dtype=np.float64).copy()
         return self.clock
@@ -703,8 +991,9 @@ class _Replay:
         while steps_left > 0:
             n = min(_SETTLE_CHUNK, steps_left)
             for _ in range(n):
+                self.hold_hand()
                 world.step(1)
-                self.note_contacts()
+                self.after_step()
                 elapsed += dt
                 self.record(elapsed)
             steps_left -= n
@@ -718,8 +1007,13 @@ class _Replay:
 
     def finish(self, elapsed: float, settled: bool) -> ExecutionResult:
         """Closes a grasp event still open (held at the end) and sums the execution up."""
+        if self.friction and self.watch is not None:
+            assert self.tcp_now is not None
+            self.events.append(self.watch.event(self.world, self.tcp_now, None))
+            self.open_event = None
         if self.open_event is not None:
-            self.events.append(GraspEvent(self.open_event[0], self.open_event[1], None))
+            obj = self.open_event[0]
+            self.events.append(GraspEvent(obj, self.open_event[1], None, "held" if obj else "missed", obj))
             self.open_event = None
         first = next((e for e in self.events if e.obj is not None), None)
         world = self.world
@@ -739,6 +1033,7 @@ class _Replay:
             trace_t=np.asarray(self.trace_t),
             trace_positions={n: np.asarray(v).reshape(-1, 3) for n, v in self.trace_p.items()},
             robot_mask_value=world.kinematic_instance_id + 1,
+            grasp_mode="friction" if self.friction else "weld",
         )
 
 
@@ -795,7 +1090,7 @@ def execute_trajectory(
     T_base = check_transform(T_world_base, "T_world_base")
     ta, qa, ga = _check_inputs(robot, t, q, gripper)
     _check_seconds(settle_time, frame_period)
-    kin = _Kinematics(robot, T_base, prefix)
+    kin = _Kinematics(robot, T_base, prefix, hand=world.gripper is not None)
     missing = [n for n in kin.names if n not in world.kinematic_names]
     if missing:
         raise InputError(
@@ -874,7 +1169,7 @@ class Execution:
         _check_seconds(0.0, frame_period)
         self.robot = robot
         self.T_world_base = check_transform(T_world_base, "T_world_base")
-        kin = _Kinematics(robot, self.T_world_base, prefix)
+        kin = _Kinematics(robot, self.T_world_base, prefix, hand=world.gripper is not None)
         missing = [n for n in kin.names if n not in world.kinematic_names]
         if missing:
             raise InputError(
@@ -894,8 +1189,29 @@ class Execution:
     @property
     def gripper_holds(self) -> bool:
         """Whether the closed fingers stopped on something (what a gripper's finger position reports: not
-        fully closed); False while open."""
-        return self._replay.closed and self._replay.held is not None
+        fully closed, :data:`~catmanip.sim.gripper.CLOSED_OPENING`); False while open."""
+        r = self._replay
+        if r.friction:
+            return r.closed and r.world.gripper_opening() > G.CLOSED_OPENING
+        return r.closed and r.held is not None
+
+    @property
+    def gripper_opening(self) -> float | None:
+        """The distance between the finger pads now, metres (None with welds: the fingers are fixed)."""
+        r = self._replay
+        return r.world.gripper_opening() if r.friction else None
+
+    @property
+    def last_grasp(self) -> GraspEvent | None:
+        """The last close command's event so far (judged now if its lift is not over), or None."""
+        r = self._replay
+        if r.friction and r.watch is not None:
+            assert r.tcp_now is not None
+            return r.watch.event(r.world, r.tcp_now, None)
+        if r.open_event is not None:
+            obj = r.open_event[0]
+            return GraspEvent(obj, r.open_event[1], None, "held" if obj else "missed", obj)
+        return r.events[-1] if r.events else None
 
     @property
     def clock(self) -> float:

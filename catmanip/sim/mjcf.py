@@ -19,7 +19,14 @@ import numpy as np
 
 from catmanip.exceptions import InputError
 from catmanip.sim.gl import import_mujoco
-from catmanip.sim.types import AGENT_CATEGORIES, KinematicBody, Mesh, ObjectModel
+from catmanip.sim.types import (
+    AGENT_CATEGORIES,
+    ActuatedGripper,
+    KinematicBody,
+    KinematicGeom,
+    Mesh,
+    ObjectModel,
+)
 
 if TYPE_CHECKING:
     from catmanip.io.camera import CameraIntrinsics
@@ -86,6 +93,7 @@ def world_mjcf(
     T_world_camera: np.ndarray,
     depth_range: tuple[float, float],
     shadows: bool,
+    gripper: ActuatedGripper | None = None,
 ) -> tuple[str, list[tuple[str, str]]]:
     """The MJCF model of a world (see :class:`catmanip.sim.world.World` for what it holds).
 
@@ -101,6 +109,8 @@ def world_mjcf(
         T_world_camera: (4, 4) float64 pose of the OpenCV camera frame.
         depth_range: (near, far) clip distances, metres.
         shadows: Whether the light casts shadows.
+        gripper: A physical gripper, written after the kinematic bodies with its actuators
+            (:mod:`catmanip.sim.gripper`), or None.
 
     Returns:
         The MJCF text, and the (welder, object) pairs of its inactive weld equalities
@@ -170,6 +180,11 @@ def world_mjcf(
     assets += kin_assets
     bodies += kin_bodies
     welds += kin_welds
+    actuators: list[str] = []
+    if gripper is not None:
+        g_assets, g_body, actuators = _gripper_mjcf(gripper)
+        assets += g_assets
+        bodies.append(g_body)
     Rm = T_world_camera[:3, :3] @ np.diag([1.0, -1.0, -1.0])
     fovy = math.degrees(2.0 * math.atan(k.height / (2.0 * k.fy)))
     light_shadow = "true" if shadows else "false"
@@ -201,6 +216,7 @@ def world_mjcf(
             "<equality>",
             *welds,
             "</equality>",
+            *(["<actuator>", *actuators, "</actuator>"] if actuators else []),
             "</mujoco>",
         ]
     )
@@ -247,3 +263,63 @@ def _kinematic_mjcf(
                     'active="false" solref="0.004 1" solimp="0.95 0.99 0.001"/>'
                 )
     return assets, bodies, welds
+
+
+def _geoms_mjcf(name: str, geoms: Sequence[KinematicGeom], attrs: str) -> tuple[list[str], list[str]]:
+    """Assets and geom elements of geometries named ``"<name>/geom_<j>"`` (posed in their body's frame)."""
+    assets: list[str] = []
+    out: list[str] = []
+    for j, g in enumerate(geoms):
+        gp, gq = _floats(g.T_body_geom[:3, 3]), _floats(quat_from_matrix(g.T_body_geom[:3, :3]))
+        if g.kind == "mesh":
+            assets.append(f'<mesh name="{name}/mesh_{j}" vertex="{_floats(np.asarray(g.vertices))}"/>')
+            shape = f'type="mesh" mesh="{name}/mesh_{j}"'
+        else:
+            shape = f'type="{g.kind}" size="{_floats(np.asarray(g.size))}"'
+        out.append(f'<geom name="{name}/geom_{j}" {shape} pos="{gp}" quat="{gq}" {attrs}/>')
+    return assets, out
+
+
+def _gripper_mjcf(g: ActuatedGripper) -> tuple[list[str], str, list[str]]:
+    """Assets, the hand body (free joint, two fingers on slide joints) and the fingers' actuators."""
+    from catmanip.sim import gripper as G
+
+    n = escape(g.name, quote=True)
+    rgba = _floats([*(c / 255.0 for c in g.color), 1.0])
+    common = f'rgba="{rgba}" group="{VISUAL_GROUP}" contype="2" conaffinity="0" mass="0"'
+    # priority: the pads' own friction and contact softness hold in their contacts (not mixed with the
+    # objects' softer defaults)
+    pad = (
+        f'priority="1" condim="{G.PAD_CONDIM}" friction="{_floats(G.PAD_FRICTION)}" '
+        f'solref="{_floats(G.PAD_SOLREF)}" solimp="{_floats(G.PAD_SOLIMP)}"'
+    )
+    assets, palm = _geoms_mjcf(n, g.palm, f'{common} condim="4" friction="{_floats(G.PAD_FRICTION)}"')
+    travel = 0.5 * float(g.opening)
+    fingers = []
+    actuators = []
+    for side, geoms, axis in (("finger_pos", g.finger_pos, "-1 0 0"), ("finger_neg", g.finger_neg, "1 0 0")):
+        a, fg = _geoms_mjcf(f"{n}/{side}", geoms, f"{common} {pad}")
+        assets += a
+        centre = np.mean([gg.T_body_geom[:3, 3] for gg in geoms], axis=0) if geoms else np.zeros(3)
+        i = G.FINGER_MASS * 1e-4
+        fingers.append(
+            f'<body name="{n}/{side}" gravcomp="1">'
+            f'<inertial pos="{_floats(centre)}" mass="{G.FINGER_MASS!r}" diaginertia="{i!r} {i!r} {i!r}"/>'
+            f'<joint name="{n}/{side}" type="slide" axis="{axis}" range="0 {travel!r}" '
+            f'damping="{G.FINGER_DAMPING!r}" armature="0.01" limited="true" solreflimit="0.004 1"/>' + "".join(fg) + "</body>"
+        )
+        actuators.append(
+            f'<position name="{n}/{side}" joint="{n}/{side}" kp="{G.FINGER_KP!r}" '
+            f'ctrlrange="0 {travel + G.FINGER_OVERDRIVE!r}" forcerange="{-float(g.force)!r} {float(g.force)!r}"/>'
+        )
+    T = np.asarray(g.T_world_tcp, dtype=np.float64)
+    m, inertia = G.HAND_MASS, G.HAND_MASS * 0.01
+    body = (
+        f'<body name="{n}" pos="{_floats(T[:3, 3])}" quat="{_floats(quat_from_matrix(T[:3, :3]))}" gravcomp="1">'
+        f'<freejoint name="{n}/free"/>'
+        f'<inertial pos="0 0 0" mass="{m!r}" diaginertia="{inertia!r} {inertia!r} {inertia!r}"/>'
+        + "".join(palm)
+        + "".join(fingers)
+        + "</body>"
+    )
+    return assets, body, actuators

@@ -83,15 +83,18 @@ def scene_world(
     T_world_base: np.ndarray,
     q0: Any = None,
     frame: int = 0,
+    *,
+    grasp: str = "friction",
 ) -> World:
-    """The scene's world at ``frame`` with the robot in it (camera as recorded)."""
+    """The scene's world at ``frame`` with the robot in it (camera as recorded); ``grasp`` as
+    :func:`~catmanip.sim.execute.build_world`."""
     t = _truth(truth)
     models, poses = scene_models(t, frame)
     kw: dict[str, Any] = {}
     if t.T_world_camera is not None:
         kw["T_world_camera"] = t.T_world_camera
         kw["intrinsics"] = t.intrinsics
-    return build_world(models, poses, robot, T_world_base, q0, **kw)
+    return build_world(models, poses, robot, T_world_base, q0, grasp=grasp, **kw)
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +126,7 @@ def execute_plan(
     writer: RecordingWriter | None = None,
     settle_time: float = 1.0,
     frame_period: float = 0.1,
+    grasp: str = "friction",
 ) -> ExecutedPlan:
     """Replays ``plan`` in the scene's world and judges the task on the physical result.
 
@@ -133,9 +137,10 @@ def execute_plan(
         frame: The frame whose object poses start the execution (the one planned on).
         writer: Write the execution's rendered frames (demo format) there.
         settle_time, frame_period: See :func:`~catmanip.sim.execute.execute_trajectory`.
+        grasp: ``"friction"`` (the physical gripper) or ``"weld"`` (:func:`~catmanip.sim.execute.build_world`).
     """
     t = _truth(truth)
-    world = scene_world(t, robot, plan.T_world_base, plan.trajectory.q[0], frame)
+    world = scene_world(t, robot, plan.T_world_base, plan.trajectory.q[0], frame, grasp=grasp)
     try:
         result = execute(
             world, robot, plan.T_world_base, plan.trajectory, writer=writer, settle_time=settle_time,

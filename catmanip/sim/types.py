@@ -113,3 +113,33 @@ class KinematicBody:
     T_world_body: np.ndarray = field(default_factory=lambda: np.eye(4))
     color: tuple[int, int, int] = (235, 125, 40)
     weldable: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatedGripper:
+    """A parallel-jaw gripper simulated with physics: a hand body whose pose is set, two fingers on slide
+    joints driven by force-limited position actuators, and friction pads (see :mod:`catmanip.sim.gripper`).
+
+    Frames: the hand body's frame is the tcp (origin between the finger pads, +z the approach, +x the closing
+    axis). The geometries are given in it with the fingers open.
+
+    Attributes:
+        name: Body name of the hand (e.g. ``"robot/hand"``); its fingers are ``"<name>/finger_pos"`` and
+            ``"<name>/finger_neg"``.
+        palm: Geometries fixed in the hand (tcp frame).
+        finger_pos: Geometries of the +x finger (tcp frame, open); it closes along -x.
+        finger_neg: Geometries of the -x finger (tcp frame, open); it closes along +x.
+        opening: Distance between the open pads, metres; each finger travels at most half of it.
+        T_world_tcp: (4, 4) initial pose of the hand.
+        color: RGB 0-255 of its geometries.
+        force: Most force of each finger's actuator, N.
+    """
+
+    name: str
+    palm: tuple[KinematicGeom, ...]
+    finger_pos: tuple[KinematicGeom, ...]
+    finger_neg: tuple[KinematicGeom, ...]
+    opening: float
+    T_world_tcp: np.ndarray = field(default_factory=lambda: np.eye(4))
+    color: tuple[int, int, int] = (60, 60, 64)
+    force: float = 40.0

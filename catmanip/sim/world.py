@@ -35,7 +35,14 @@ from catmanip.sim.gl import import_mujoco
 from catmanip.sim.layout import look_at
 from catmanip.sim.mjcf import quat_from_matrix, world_mjcf
 from catmanip.sim.render import OffscreenRenderer, RenderOutput
-from catmanip.sim.types import AGENT_CATEGORIES, KINEMATIC_SIZES, KinematicBody, KinematicGeom, ObjectModel
+from catmanip.sim.types import (
+    AGENT_CATEGORIES,
+    KINEMATIC_SIZES,
+    ActuatedGripper,
+    KinematicBody,
+    KinematicGeom,
+    ObjectModel,
+)
 
 if TYPE_CHECKING:
     from catmanip.io.camera import CameraIntrinsics
@@ -108,6 +115,11 @@ class World:
             all have the id :attr:`kinematic_instance_id` (``1 + len(models)``). Weldable ones get a weld
             equality to every free object, named ``"weld:<body>:<object>"``, compiled after the agents'
             welds.
+        gripper: A physical parallel-jaw gripper (:mod:`catmanip.sim.gripper`), written after the
+            kinematic bodies: a heavy gravity-compensated hand on a free joint whose pose and velocity
+            :meth:`set_gripper_motion` sets, two fingers on slide joints with force-limited position
+            actuators (:meth:`command_gripper`). Its geometries collide with the objects only and have the
+            instance id :attr:`kinematic_instance_id` too.
 
     Raises:
         InputError: bad models, poses, kinematic bodies or camera arguments, or MuJoCo rejects the
@@ -130,6 +142,7 @@ class World:
         shadows: bool = False,
         table_color: tuple[int, int, int] = (150, 111, 82),
         kinematic_bodies: Sequence[KinematicBody] = (),
+        gripper: ActuatedGripper | None = None,
     ) -> None:
         self._renderer: OffscreenRenderer | None = None
         self._closed = False
@@ -147,6 +160,9 @@ class World:
             raise InputError(f"models: expected unique non-empty names other than 'table', got {names}")
         self.models: tuple[ObjectModel, ...] = tuple(models)
         self.kinematic_bodies: tuple[KinematicBody, ...] = self._check_kinematic(kinematic_bodies, names)
+        self.gripper: ActuatedGripper | None = self._check_gripper(
+            gripper, [*names, *(kb.name for kb in self.kinematic_bodies)]
+        )
         self.table_size = (float(table_size[0]), float(table_size[1]))
         self.table_thickness = float(table_thickness)
         if not (self.table_size[0] > 0 and self.table_size[1] > 0 and self.table_thickness > 0):
@@ -183,6 +199,7 @@ class World:
             T_world_camera=self._T_world_camera,
             depth_range=self.depth_range,
             shadows=self.shadows,
+            gripper=self.gripper,
         )
         mj = import_mujoco()
         try:
@@ -251,6 +268,29 @@ class World:
                         raise InputError(f"{what}: a mesh needs (V >= 4, 3) finite vertices")
         return out
 
+    @classmethod
+    def _check_gripper(cls, gripper: Any, names: list[str]) -> ActuatedGripper | None:
+        if gripper is None:
+            return None
+        if not isinstance(gripper, ActuatedGripper):
+            raise InputError(
+                f"gripper: expected a catmanip.sim.types.ActuatedGripper, got {type(gripper).__name__}"
+            )
+        if not gripper.name or gripper.name in names or gripper.name == "table":
+            raise InputError(
+                f"gripper: expected a non-empty name unique among the objects and kinematic bodies, got {gripper.name!r}"
+            )
+        if not (isinstance(gripper.opening, int | float) and 0 < gripper.opening < 1):
+            raise InputError(f"gripper.opening: expected metres in (0, 1), got {gripper.opening!r}")
+        if not (isinstance(gripper.force, int | float) and 0 < gripper.force < 1e4):
+            raise InputError(f"gripper.force: expected newtons in (0, 1e4), got {gripper.force!r}")
+        if not gripper.finger_pos or not gripper.finger_neg:
+            raise InputError("gripper: expected geometries on both fingers")
+        check_transform(gripper.T_world_tcp, "gripper.T_world_tcp")
+        probe = KinematicBody(gripper.name, (*gripper.palm, *gripper.finger_pos, *gripper.finger_neg))
+        cls._check_kinematic([probe], [])
+        return gripper
+
     def _index_model(self) -> None:
         mj = import_mujoco()
         m = self.model
@@ -286,6 +326,40 @@ class World:
             self._kin_mocap[kb.name] = int(m.body_mocapid[b])
             for j in range(len(kb.geoms)):
                 geom2inst[name2id(mj.mjtObj.mjOBJ_GEOM, f"{kb.name}/geom_{j}")] = self.kinematic_instance_id
+        self._finger_geoms: dict[int, np.ndarray] = {}
+        g = self.gripper
+        if g is not None:
+            j = name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/free")
+            self._hand_qpos, self._hand_dof = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
+            self._hand_body = name2id(mj.mjtObj.mjOBJ_BODY, g.name)
+            self._finger_qpos = np.array(
+                [
+                    m.jnt_qposadr[name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/{s}")]
+                    for s in ("finger_pos", "finger_neg")
+                ]
+            )
+            self._finger_dof = np.array(
+                [
+                    m.jnt_dofadr[name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/{s}")]
+                    for s in ("finger_pos", "finger_neg")
+                ]
+            )
+            self._finger_act = np.array(
+                [name2id(mj.mjtObj.mjOBJ_ACTUATOR, f"{g.name}/{s}") for s in ("finger_pos", "finger_neg")]
+            )
+            for name, geoms in (("", g.palm), ("/finger_pos", g.finger_pos), ("/finger_neg", g.finger_neg)):
+                ids = [name2id(mj.mjtObj.mjOBJ_GEOM, f"{g.name}{name}/geom_{j}") for j in range(len(geoms))]
+                geom2inst[ids] = self.kinematic_instance_id
+                if name:
+                    self._finger_geoms[1 if name == "/finger_pos" else -1] = np.asarray(ids, dtype=np.int64)
+            self._geom_side = np.zeros(m.ngeom, dtype=np.int64)  # 0 not the gripper, +-1 a finger, 2 palm
+            self._geom_side[self.gripper_geom_ids()] = 2
+            for side_, ids_ in self._finger_geoms.items():
+                self._geom_side[ids_] = side_
+            self._geom_object = np.full(m.ngeom, -1, dtype=np.int64)
+            for i, o in enumerate(self.models):
+                if not self._is_agent[i]:
+                    self._geom_object[self._collision_geoms[o.name]] = i
 
     # ---------------------------------------------------------------------------------------------- camera
 
@@ -399,6 +473,115 @@ class World:
     def kinematic_geom_ids(self) -> np.ndarray:
         """(G,) int MuJoCo geom ids of all kinematic bodies' geometries."""
         return np.flatnonzero(self._geom2inst == self.kinematic_instance_id)
+
+    # ---------------------------------------------------------------------------------------------- gripper
+
+    def _need_gripper(self) -> ActuatedGripper:
+        if self.gripper is None:
+            raise InputError("this World has no physical gripper; build it with gripper=ActuatedGripper(...)")
+        return self.gripper
+
+    def set_gripper_motion(self, T_world_tcp: np.ndarray, T_world_tcp_next: np.ndarray, dt: float) -> None:
+        """Puts the hand at ``T_world_tcp`` moving so as to reach ``T_world_tcp_next`` after ``dt`` seconds
+        (its free joint's position and velocity: the arm's motion over the next step)."""
+        self._need_gripper()
+        mj = import_mujoco()
+        T0 = np.asarray(T_world_tcp, dtype=np.float64)
+        T1 = np.asarray(T_world_tcp_next, dtype=np.float64)
+        a, d = self._hand_qpos, self._hand_dof
+        quat = np.empty(4)
+        mj.mju_mat2Quat(quat, np.ascontiguousarray(T0[:3, :3]).ravel())
+        self.data.qpos[a : a + 3] = T0[:3, 3]
+        self.data.qpos[a + 3 : a + 7] = quat
+        self.data.qvel[d : d + 3] = (T1[:3, 3] - T0[:3, 3]) / dt
+        # angular velocity in the body frame: log(R0^T R1) / dt
+        R = T0[:3, :3].T @ T1[:3, :3]
+        c = float(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))
+        angle = math.acos(c)
+        w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        scale = 0.5 if angle < 1e-6 else angle / (2.0 * math.sin(angle))
+        self.data.qvel[d + 3 : d + 6] = w * scale / dt
+
+    def gripper_geom_ids(self) -> np.ndarray:
+        """(G,) int MuJoCo geom ids of the physical gripper's geometries (palm and fingers)."""
+        self._need_gripper()
+        b = self._hand_body
+        m = self.model
+        bodies = {b, *(i for i in range(m.nbody) if m.body_parentid[i] == b)}
+        return np.flatnonzero(np.isin(m.geom_bodyid, list(bodies)))
+
+    def gripper_pose(self) -> np.ndarray:
+        """(4, 4) world pose of the hand (tcp frame), from its free joint."""
+        self._need_gripper()
+        a = self._hand_qpos
+        return _pose(self.data.qpos[a : a + 3], self.data.qpos[a + 3 : a + 7])
+
+    def command_gripper(self, closed: bool) -> None:
+        """Closes (target past the middle) or opens (target at the stops) the fingers."""
+        from catmanip.sim.gripper import FINGER_OVERDRIVE
+
+        g = self._need_gripper()
+        self.data.ctrl[self._finger_act] = 0.5 * g.opening + FINGER_OVERDRIVE if closed else 0.0
+
+    def finger_travel(self) -> np.ndarray:
+        """(2,) inward travel of the +x and -x fingers from open, metres."""
+        self._need_gripper()
+        return np.asarray(self.data.qpos[self._finger_qpos], dtype=np.float64).copy()
+
+    def finger_speed(self) -> float:
+        """The faster finger's speed along its slide, m/s."""
+        self._need_gripper()
+        return float(np.abs(self.data.qvel[self._finger_dof]).max())
+
+    def gripper_opening(self) -> float:
+        """Distance between the finger pads, metres (the gripper's finger position reading)."""
+        g = self._need_gripper()
+        return float(g.opening - self.finger_travel().sum())
+
+    def finger_contacts(self) -> dict[int, set[str]]:
+        """``{+1: objects the +x finger touches, -1: the -x finger's}`` (free objects, by name)."""
+        by_side, _ = self._grip_scan()
+        return {side: {self.models[i].name for i in objs} for side, objs in by_side.items()}
+
+    def _grip_scan(self) -> tuple[dict[int, set[int]], set[int]]:
+        """One pass over the contacts: the object indices each finger touches, and the objects touching
+        something other than the gripper (the table, another object, the arm)."""
+        by_side: dict[int, set[int]] = {1: set(), -1: set()}
+        d = self.data
+        if d.ncon == 0:
+            return by_side, set()
+        geom = np.asarray(d.contact.geom)[: d.ncon]
+        side = self._geom_side[geom]
+        obj = self._geom_object[geom]
+        external: set[int] = set()
+        for a, b in ((0, 1), (1, 0)):
+            has = obj[:, a] >= 0
+            for s_ in (1, -1):
+                by_side[s_].update(obj[has & (side[:, b] == s_), a].tolist())
+            external.update(obj[has & (side[:, b] == 0), a].tolist())
+        return by_side, external
+
+    def grip(self, name: str | None = None) -> tuple[list[str], bool]:
+        """The free objects both fingers touch (object order), and whether ``name`` touches anything other
+        than the gripper (the table, another object or the arm: it is being put down or dragged)."""
+        self._need_gripper()
+        by_side, external = self._grip_scan()
+        both = by_side[1] & by_side[-1]
+        pinched = [m.name for i, m in enumerate(self.models) if i in both]
+        return pinched, name is not None and self.names.index(name) in external
+
+    def pinched(self) -> list[str]:
+        """The free objects both fingers touch, in object order."""
+        return self.grip()[0]
+
+    def object_pose(self, name: str) -> np.ndarray:
+        """(4, 4) float64 ``T_world_object`` of one object now (an agent: its mocap pose)."""
+        i = self._check_name(name)
+        if self._is_agent[i]:
+            k = self._mocap[name]
+            return _pose(self.data.mocap_pos[k], self.data.mocap_quat[k])
+        a = self._qpos[name]
+        return _pose(self.data.qpos[a : a + 3], self.data.qpos[a + 3 : a + 7])
 
     def collision_geom_ids(self, name: str) -> list[int]:
         """MuJoCo geom ids of an object's collision parts (in the order of ``ObjectModel.collision``)."""
