@@ -28,12 +28,15 @@ then audited independently: its configuration every 0.5 ms (linear between its 1
 with the exhaustive narrow phase (every pair, no broad phase) against the exact world (no margin), and its
 samples against the joint position, speed (1 + 1e-3) and acceleration (1.05) limits. Target: catmanip's median per motion <= 150 ms; zero collisions and zero limit violations.
 
-Part 2, execution (not pinned). ``--scenes`` simulated test scenes per task (10; 1 with ``--quick``),
-generated with ``write_item(task, "test", seed, i)``; each is planned from its first frame with the truth
-keyposes (:func:`~catmanip.pipeline.plan_recording`) and executed in MuJoCo
-(:func:`~catmanip.sim.run_plan.execute_plan`). A scene whose keyposes have no IK solution is unreachable
-(counted apart); a reachable scene succeeds when the planned tool was grasped and the task's criterion holds
-on the final physical state. Target: >= 95 % of the reachable scenes succeed.
+Part 2, execution (not pinned). ``--scenes`` simulated test scenes per task (20; 1 with ``--quick``),
+generated with ``write_item(task, "test", seed, i)``, for the iiwa14 and the Panda (``--robot``); each is
+planned from its first frame with the truth keyposes (:func:`~catmanip.pipeline.plan_recording`) and the same
+plan is executed in MuJoCo twice, side by side (:func:`~catmanip.sim.run_plan.execute_plan`): with friction
+grasps (the physical gripper of :mod:`catmanip.sim.gripper`, the default) and with welds (the object glued
+to the tcp at the close, the peer). A scene whose keyposes have no IK solution (or whose tool the first frame does not show) is unreachable (counted
+apart); a reachable scene succeeds when the planned tool was grasped and the task's criterion holds on the
+final physical state. Targets: friction grasps >= 95 % of the reachable scenes on each task, each robot; the
+whole executed task (grasp, carry, place, settle) with friction <= 2x the weld's time (median ratio).
 """
 
 from __future__ import annotations
@@ -63,6 +66,8 @@ from catmanip.tasks import TASKS  # noqa: E402
 
 MOTION_TARGET_MS = 150.0
 SUCCESS_TARGET = 0.95
+TIME_RATIO_TARGET = 2.0
+MODES = ("weld", "friction")
 APPROACH = 0.08
 
 
@@ -338,7 +343,7 @@ def part_motions(n: int, seed: int) -> bool:
     return ok
 
 
-def part_execution(per_task: int, seed: int, robot_name: str) -> bool:
+def part_execution(per_task: int, seed: int, robot_names: tuple[str, ...]) -> bool:
     from catmanip.pipeline import plan_recording
     from catmanip.robot import load_panda
     from catmanip.sim.demos import write_item
@@ -347,9 +352,9 @@ def part_execution(per_task: int, seed: int, robot_name: str) -> bool:
 
     select_gl_backend()  # the scenes are rendered: an offscreen GL back-end before mujoco loads
 
-    robot = load_iiwa14() if robot_name == "iiwa14" else load_panda()
-    rows = []
+    ok_all = True
     with tempfile.TemporaryDirectory() as tmp:
+        scenes: dict[str, list[Path]] = {task: [] for task in TASKS}
         for task in TASKS:
             for i in range(per_task):
                 path = Path(tmp) / f"{task}_{i}"
@@ -358,38 +363,82 @@ def part_execution(per_task: int, seed: int, robot_name: str) -> bool:
                 except InputError as err:
                     print(f"  {task} {i}: scene not generated ({err})")
                     continue
-                t0 = time.perf_counter()
-                try:
-                    planned = plan_recording(path, robot, seed=i)
-                except IKError as err:
-                    rows.append((task, "unreachable", 0.0))
-                    print(f"  {task} {i}: unreachable ({str(err)[:120]})")
-                    continue
-                except PlanningError as err:
-                    rows.append((task, "plan failed", 0.0))
-                    print(f"  {task} {i}: planning failed ({str(err)[:160]})")
-                    continue
-                plan_s = time.perf_counter() - t0
-                done = execute_plan(path, planned.plan, robot)
-                rows.append((task, "success" if done.success else "failed", plan_s))
-                if not done.success:
-                    print(f"  {task} {i}: FAILED, grasped {done.result.grasped}, {done.outcome.metrics}")
-    ok_all = True
-    for task in (*TASKS, "all"):
-        sel = [r for r in rows if task in ("all", r[0])]
-        reach = [r for r in sel if r[1] != "unreachable"]
-        succ = sum(r[1] == "success" for r in reach)
-        rate = succ / len(reach) if reach else math.nan
-        plan_t = [r[2] for r in reach if r[1] != "plan failed"]
-        line = (
-            f"RESULT execution {robot.name} {task}: {succ}/{len(reach)} reachable scenes succeeded "
-            f"({len(sel) - len(reach)} unreachable of {len(sel)}); whole-task planning median "
-            f"{statistics.median(plan_t) if plan_t else math.nan:.2f} s"
-        )
-        if task == "all":
-            ok_all = bool(reach) and rate >= SUCCESS_TARGET
-            line += f"; target >= {SUCCESS_TARGET:.0%}: {'PASS' if ok_all else 'FAIL'} ({rate:.1%})"
-        print(line)
+                scenes[task].append(path)
+        for robot_name in robot_names:
+            robot = load_iiwa14() if robot_name == "iiwa14" else load_panda()
+            # rows: (task, status, plan seconds, {mode: (success, execution seconds, grasp outcome)})
+            rows: list[tuple[str, str, float, dict[str, tuple[bool, float, str]]]] = []
+            for task in TASKS:
+                for i, path in enumerate(scenes[task]):
+                    t0 = time.perf_counter()
+                    try:
+                        planned = plan_recording(path, robot, seed=i)
+                    except IKError as err:
+                        rows.append((task, "unreachable", 0.0, {}))
+                        print(f"  {robot.name} {task} {i}: unreachable ({str(err)[:120]})")
+                        continue
+                    except PlanningError as err:
+                        rows.append((task, "plan failed", 0.0, {}))
+                        print(f"  {robot.name} {task} {i}: planning failed ({str(err)[:160]})")
+                        continue
+                    except InputError as err:  # e.g. the tool hidden in the first frame: no truth plan
+                        rows.append((task, "unreachable", 0.0, {}))
+                        print(f"  {robot.name} {task} {i}: not planned ({str(err)[:160]})")
+                        continue
+                    plan_s = time.perf_counter() - t0
+                    runs: dict[str, tuple[bool, float, str]] = {}
+                    for mode in MODES:  # side by side on the same plan, interleaved
+                        t1 = time.perf_counter()
+                        done = execute_plan(path, planned.plan, robot, grasp=mode)
+                        e = done.result.events[0] if done.result.events else None
+                        outcome = "none" if e is None else e.outcome
+                        runs[mode] = (done.success, time.perf_counter() - t1, outcome)
+                        if not done.success:
+                            slip = (
+                                ""
+                                if e is None
+                                else f", moved {1000 * e.slip_m:.1f} mm / {e.slip_deg:.1f} deg"
+                            )
+                            print(
+                                f"  {robot.name} {task} {i} {mode}: FAILED, grasped {done.result.grasped} "
+                                f"({outcome}{slip}), {done.outcome.metrics}"
+                            )
+                    rows.append((task, "planned", plan_s, runs))
+            for task in (*TASKS, "all"):
+                sel = [r for r in rows if task in ("all", r[0])]
+                reach = [r for r in sel if r[1] != "unreachable"]
+                plan_t = [r[2] for r in reach if r[1] == "planned"]
+                parts = []
+                rates = {}
+                for mode in MODES:
+                    succ = sum(1 for r in reach if r[1] == "planned" and r[3][mode][0])
+                    rates[mode] = succ / len(reach) if reach else math.nan
+                    parts.append(f"{mode} {succ}/{len(reach)}")
+                held = [r[3]["friction"][2] for r in reach if r[1] == "planned"]
+                slips = {k: held.count(k) for k in ("held", "slipped", "missed", "dropped") if held.count(k)}
+                ratio = [r[3]["friction"][1] / r[3]["weld"][1] for r in reach if r[1] == "planned"]
+                t_f = [r[3]["friction"][1] for r in reach if r[1] == "planned"]
+                t_w = [r[3]["weld"][1] for r in reach if r[1] == "planned"]
+                line = (
+                    f"RESULT execution {robot.name} {task}: {', '.join(parts)} reachable scenes succeeded "
+                    f"({len(sel) - len(reach)} unreachable or not observed of {len(sel)}); friction grasps "
+                    f"{', '.join(f'{k} {v}' for k, v in slips.items()) or '-'}; whole-task execution median "
+                    f"friction {statistics.median(t_f) if t_f else math.nan:.2f} s, weld "
+                    f"{statistics.median(t_w) if t_w else math.nan:.2f} s, friction / weld = "
+                    f"{statistics.median(ratio) if ratio else math.nan:.2f}x; planning median "
+                    f"{statistics.median(plan_t) if plan_t else math.nan:.2f} s"
+                )
+                if task != "all":
+                    ok = bool(reach) and rates["friction"] >= SUCCESS_TARGET
+                    ok_all &= ok
+                    line += f"; target friction >= {SUCCESS_TARGET:.0%}: {'PASS' if ok else 'FAIL'}"
+                else:
+                    fast = bool(ratio) and statistics.median(ratio) <= TIME_RATIO_TARGET
+                    ok_all &= fast
+                    line += (
+                        f"; target friction / weld <= {TIME_RATIO_TARGET:.0f}x: {'PASS' if fast else 'FAIL'}"
+                    )
+                print(line)
     return ok_all
 
 
@@ -397,14 +446,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="6 problems, 1 scene per task")
     ap.add_argument("--problems", type=int, default=None, help="random pick-and-place problems (100)")
-    ap.add_argument("--scenes", type=int, default=None, help="simulated test scenes per task (10)")
-    ap.add_argument("--robot", choices=("iiwa14", "panda"), default="iiwa14", help="robot of part 2")
+    ap.add_argument("--scenes", type=int, default=None, help="simulated test scenes per task (20)")
+    ap.add_argument(
+        "--robot", choices=("iiwa14", "panda", "both"), default="both", help="robot(s) of part 2 (both)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-execution", action="store_true", help="part 1 only")
     ap.add_argument("--skip-motions", action="store_true", help="part 2 only")
     args = ap.parse_args()
     n = args.problems if args.problems is not None else (6 if args.quick else 100)
-    scenes = args.scenes if args.scenes is not None else (1 if args.quick else 10)
+    scenes = args.scenes if args.scenes is not None else (1 if args.quick else 20)
     print(f"bench_robot: part 1 {_PINNED}; {n} problems; part 2 {scenes} scenes per task")
     ok = True if args.skip_motions else part_motions(n, args.seed)
     if not args.skip_execution:
@@ -412,7 +463,9 @@ def main() -> int:
 
         if hasattr(os, "sched_setaffinity"):  # part 2 is not a one-core measurement
             os.sched_setaffinity(0, range(os.cpu_count() or 1))
-        part_execution(scenes, args.seed, args.robot)
+        robots = ("iiwa14", "panda") if args.robot == "both" else (args.robot,)
+        ok_exec = part_execution(scenes, args.seed, robots)
+        ok = ok and (ok_exec or args.quick)
     return 0 if ok else 1
 
 

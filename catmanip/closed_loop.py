@@ -70,6 +70,10 @@ FAILURES = (
     "missed keypose",  # the final state fails the task's criterion
     "error",  # anything else (the message says what)
 )
+#: A carried object that moved this much in the fingers (metres, degrees) and missed its keypose failed by
+#: "slipped"; less, the keypose was missed (the message gives the motion in the fingers).
+CARRY_SLIP_M = 0.02
+CARRY_SLIP_DEG = 10.0
 #: The trial's stages, timed.
 STAGES = (
     "setup",
@@ -542,7 +546,15 @@ class ClosedLoop:
                 raise _Failed("missed grasp", f"the gripper closed on {result.grasped}, not {tool}")
             if not p.release and result.held_at_end != tool:
                 raise _Failed("dropped", f"{tool} left the gripper before the end")
-            if not outcome.success and last is not None and last.outcome in ("slipped", "dropped"):
+            carried_slip = (
+                last is not None
+                and last.outcome in ("slipped", "dropped")
+                and (
+                    last.outcome == "dropped" or last.slip_m > CARRY_SLIP_M or last.slip_deg > CARRY_SLIP_DEG
+                )
+            )
+            if not outcome.success and carried_slip:
+                assert last is not None
                 raise _Failed(
                     last.outcome,
                     f"{tool} {'slid' if last.outcome == 'slipped' else 'fell'} in the gripper while carried "
@@ -554,8 +566,14 @@ class ClosedLoop:
                     f"{tool} -> {target}; the task's rule picks {sorted(tools)} -> {sorted(targets)}",
                 )
             if not outcome.success:
+                moved = (
+                    ""
+                    if last is None or last.outcome == "held"
+                    else f"; it moved {1000 * last.slip_m:.1f} mm / {last.slip_deg:.1f} deg in the fingers"
+                )
                 raise _Failed(
-                    "missed keypose", f"{tool} -> {target}: the criterion fails ({_numbers(trial.metrics)})"
+                    "missed keypose",
+                    f"{tool} -> {target}: the criterion fails ({_numbers(trial.metrics)}){moved}",
                 )
             trial.message = f"{tool} -> {target}: {_numbers(trial.metrics)}"
 

@@ -257,7 +257,8 @@ def test_the_fingers_press_with_the_stated_force(iiwa):
 
 
 class _ShortFirst:
-    """The truth policy, with its first grasp 5 cm short along the approach (the fingers close above it)."""
+    """The truth policy, with its first grasp 8 cm short along the approach (the fingers close above the box,
+    out of the reach of the planner's deepening)."""
 
     def __init__(self, policy):
         self.policy = policy
@@ -270,7 +271,7 @@ class _ShortFirst:
             self.first = False
             c = out[0]
             back = np.eye(4)
-            back[2, 3] = -0.05
+            back[2, 3] = -0.08
             d = dataclasses.replace(c.decision, T_target_tool=np.asarray(c.decision.T_target_tool) @ back)
             out[0] = dataclasses.replace(c, decision=d)
         return out

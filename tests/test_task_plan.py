@@ -250,3 +250,38 @@ def test_scene_world_rejects_a_malformed_truth(iiwa, scenes):
         scene_models(SceneTruth.from_dict({**raw, "frames": []}))
     with pytest.raises(InputError, match="frame"):
         scene_models(truth, frame=2)  # a test scene has two frames
+
+
+def test_grasps_fitted_to_the_closing_fingers(iiwa):
+    """Known answers of the fit a physical gripper needs: an object 2 cm off the fingers' middle is centred, a
+    grasp whose pads reach 4 mm past its top is moved deeper to 20 mm, a box wider than the opening is not
+    centred, and both moves stop at 3 cm."""
+    from catmanip.robot.collision import Obstacle
+    from catmanip.robot.task_plan import GRASP_DEEPEN_MAX, MIN_FINGER_OVERLAP, _fit_fingers
+
+    tip = 0.011875  # the iiwa14 gripper's fingertips past the tcp (robots/iiwa14)
+    T_grasp = np.eye(4)
+    T_grasp[:3, :3] = np.diag([1.0, -1.0, -1.0])  # top-down: tcp z = world -z
+    T_grasp[:3, 3] = [0.0, 0.0, 0.30]
+
+    def box_hull(cx: float, half_x: float, top: float) -> Obstacle:
+        lo, hi = np.array([cx - half_x, -0.03, 0.0]), np.array([cx + half_x, 0.03, top])
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        return Obstacle.hull(corners, name="tool")
+
+    # the top 4 mm short of the fingertips' reach, the box 2 cm to one side: centred, then 16 mm deeper
+    top = 0.30 - tip + 0.004
+    T = _fit_fingers(iiwa, box_hull(0.02, 0.03, top), T_grasp)
+    assert T[:3, :3] == pytest.approx(T_grasp[:3, :3])
+    assert T[0, 3] == pytest.approx(0.02, abs=1e-6)
+    assert 0.30 - T[2, 3] == pytest.approx(MIN_FINGER_OVERLAP - 0.004, abs=1e-6)
+    # deep enough and centred already: unchanged
+    assert _fit_fingers(iiwa, box_hull(0.0, 0.03, 0.30 - tip + 0.03), T_grasp) is T_grasp
+    # wider than the 81 mm opening: not centred (the fingers would land on it either way)
+    T = _fit_fingers(iiwa, box_hull(0.01, 0.05, 0.30 - tip + 0.03), T_grasp)
+    assert T[0, 3] == pytest.approx(0.0, abs=1e-9)
+    # far short: deepened by the cap only
+    T = _fit_fingers(iiwa, box_hull(0.0, 0.03, 0.20), T_grasp)
+    assert 0.30 - T[2, 3] == pytest.approx(GRASP_DEEPEN_MAX, abs=1e-9)

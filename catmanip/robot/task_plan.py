@@ -87,6 +87,14 @@ CHECK_DT = 0.001
 #: the table (metres): a decided grasp a few millimetres low (a thin brush handle lies 1 cm above the table)
 #: is taken as high as the fingers need, as a low-level controller would.
 GRASP_BACK_OFF = (0.0, 0.004, 0.008, 0.012, 0.016)
+#: How much of the finger pads :func:`plan_grasp` has reach past the near side of the object between them,
+#: along the approach, metres: a grasp decided shallower (its fingertips on the top edge of a box) is moved
+#: deeper along the approach, by at most :data:`GRASP_DEEPEN_MAX`, before the table check moves it back. A
+#: physical gripper holds nothing by its fingertips' last millimetres (a weld did).
+MIN_FINGER_OVERLAP = 0.02
+#: The most :func:`plan_grasp` moves a grasp deeper along its approach, or sideways to centre the object
+#: between the fingers, metres.
+GRASP_DEEPEN_MAX = 0.03
 
 #: Tasks that let go of the tool at the end (stacking); pouring and painting hold it at the keypose.
 RELEASING_TASKS = ("stack_small_on_large", "stack_large_on_small")
@@ -570,8 +578,15 @@ def _candidates(
         T_grasp = T_world_tool @ _about(symmetry, theta) @ grasp.T_target_tool
         if flipped:
             T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
-        T_pre = translated(T_grasp, -task.approach * T_grasp[:3, 2])
-        reached = _reach_grasp(P, task, T_grasp, T_pre, errors)
+        reached = None
+        # fitted to the closing fingers first (centred, deep enough); as decided when that does not reach
+        T_fit = _fit_fingers(P.robot, task.tool_obstacle, T_grasp)
+        for T_try in (T_fit, T_grasp) if T_fit is not T_grasp else (T_grasp,):
+            T_pre = translated(T_try, -task.approach * T_try[:3, 2])
+            reached = _reach_grasp(P, task, T_try, T_pre, errors)
+            if reached is not None:
+                T_grasp = T_try
+                break
         if reached is None:
             continue
         q_grasp, q_pre, W_approach, approach_s = reached
@@ -889,9 +904,11 @@ def plan_grasp(
         if flipped:
             T_grasp = T_grasp @ pose(rot_z(math.pi), np.zeros(3))
         reached = None
-        for (
-            back
-        ) in GRASP_BACK_OFF:  # a grasp whose fingers dig into the table is moved back along the approach
+        T_fit = _fit_fingers(robot, task.tool_obstacle, T_grasp)
+        deeper = float(np.dot(T_fit[:3, 3] - T_grasp[:3, 3], T_grasp[:3, 2]))
+        T_grasp = T_fit
+        backs = GRASP_BACK_OFF if deeper <= 0.0 else tuple(np.arange(0.0, deeper + 0.0165, 0.004))
+        for back in backs:  # a grasp whose fingers dig into the table is moved back along the approach
             T_try = translated(T_grasp, -back * T_grasp[:3, 2])
             T_pre = translated(T_try, -task.approach * T_try[:3, 2])
             n_errors = len(errors)
@@ -945,6 +962,87 @@ def plan_grasp(
                 T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
             )  # fmt: skip
     raise _failure(errors, symmetry) from None
+
+
+def _finger_pads(robot: RobotModel) -> tuple[float, float, float, float]:
+    """The open fingers in the tcp frame: ``(tip, inner, y_lo, y_hi)``: how far the fingertips reach along
+    the approach (+z), the half distance between the pads' inner faces, and the y extent the pads share."""
+    from catmanip.robot.self_filter import SelfFilter
+
+    boxes = SelfFilter(robot, np.eye(4)).gripper_boxes()
+    pos = [(lo, hi) for lo, hi in boxes if 0.5 * (lo[0] + hi[0]) > 0.01]
+    neg = [(lo, hi) for lo, hi in boxes if 0.5 * (lo[0] + hi[0]) < -0.01]
+    if not pos or not neg:
+        return math.nan, math.nan, math.nan, math.nan
+    tip = min(max(hi[2] for _, hi in pos), max(hi[2] for _, hi in neg))
+    inner = min(min(lo[0] for lo, _ in pos), min(-hi[0] for _, hi in neg))
+    y_lo = max(max(lo[1] for lo, _ in pos), max(lo[1] for lo, _ in neg))
+    y_hi = min(min(hi[1] for _, hi in pos), min(hi[1] for _, hi in neg))
+    return float(tip), float(inner), float(y_lo), float(y_hi)
+
+
+def _line_through(eq: np.ndarray, axis: int, point: np.ndarray) -> tuple[float, float] | None:
+    """Where the line through ``point`` along coordinate ``axis`` enters and leaves a convex hull given by its
+    half-spaces ``eq`` (``a . p + b <= 0`` inside): ``(lo, hi)``, or None when it misses."""
+    a = eq[:, axis]
+    rest = [i for i in range(3) if i != axis]
+    b = eq[:, rest[0]] * point[rest[0]] + eq[:, rest[1]] * point[rest[1]] + eq[:, 3]
+    if np.any((np.abs(a) < 1e-12) & (b > 0)):
+        return None
+    neg, pos = a < -1e-12, a > 1e-12
+    lo = float(np.max(-b[neg] / a[neg])) if neg.any() else -math.inf
+    hi = float(np.min(-b[pos] / a[pos])) if pos.any() else math.inf
+    return (lo, hi) if lo <= hi else None
+
+
+def _fit_fingers(robot: RobotModel, tool: Obstacle, T_world_grasp: np.ndarray) -> np.ndarray:
+    """The grasp adjusted for a closing gripper, from the tool's observed hull (the camera's view, no truth):
+
+    - centred between the open fingers along the closing axis when the object fits between them (a grasp
+      decided a centimetre or two to one side would land a finger on the object), by at most
+      :data:`GRASP_DEEPEN_MAX`;
+    - moved deeper along the approach until the pads reach :data:`MIN_FINGER_OVERLAP` past the object's near
+      side, by at most :data:`GRASP_DEEPEN_MAX` (the table check of :func:`plan_grasp` may move it back).
+
+    Returns the adjusted ``T_world_grasp`` (the same when no adjustment applies)."""
+    tip, inner, y_lo, y_hi = _finger_pads(robot)
+    if not math.isfinite(tip) or tool.kind != "convex" or tool.vertices is None:
+        return T_world_grasp
+    from scipy.spatial import ConvexHull, QhullError
+
+    T = np.linalg.inv(T_world_grasp) @ tool.T_world_obstacle
+    V = np.asarray(tool.vertices) @ T[:3, :3].T + T[:3, 3]  # the hull in the tcp frame
+    try:
+        eq = np.asarray(ConvexHull(V).equations)
+    except (QhullError, ValueError):
+        return T_world_grasp
+    ys = np.linspace(y_lo, y_hi, 3)
+    # across the closing axis, at the depths the pads will hold (their last 2 cm before the tips)
+    spans = [
+        iv for y in ys for z in np.linspace(tip - MIN_FINGER_OVERLAP, tip - 0.002, 3)
+        if (iv := _line_through(eq, 0, np.array([0.0, y, z]))) is not None
+    ]  # fmt: skip
+    shift = np.zeros(3)
+    if spans:
+        x_lo, x_hi = min(iv[0] for iv in spans), max(iv[1] for iv in spans)
+        centre = 0.5 * (x_lo + x_hi)
+        if x_hi - x_lo < 2.0 * inner - 0.004 and 0.002 < abs(centre) <= GRASP_DEEPEN_MAX:
+            shift[0] = centre
+    # along the approach, between the pads (after the centring)
+    near = min(
+        (
+            iv[0] for x in np.linspace(-0.8 * inner, 0.8 * inner, 5) for y in ys
+            if (iv := _line_through(eq, 2, np.array([x + shift[0], y, 0.0]))) is not None
+        ),
+        default=math.inf,
+    )  # fmt: skip
+    if math.isfinite(near):
+        shift[2] = min(max(MIN_FINGER_OVERLAP - (tip - near), 0.0), GRASP_DEEPEN_MAX)
+    if not shift.any():
+        return T_world_grasp
+    out = np.array(T_world_grasp, dtype=np.float64, copy=True)
+    out[:3, 3] += T_world_grasp[:3, :3] @ shift
+    return out
 
 
 def _place_reachable(

@@ -306,7 +306,9 @@ def _gripper_mjcf(g: ActuatedGripper) -> tuple[list[str], str, list[str]]:
             f'<body name="{n}/{side}" gravcomp="1">'
             f'<inertial pos="{_floats(centre)}" mass="{G.FINGER_MASS!r}" diaginertia="{i!r} {i!r} {i!r}"/>'
             f'<joint name="{n}/{side}" type="slide" axis="{axis}" range="0 {travel!r}" '
-            f'damping="{G.FINGER_DAMPING!r}" armature="0.01" limited="true" solreflimit="0.004 1"/>' + "".join(fg) + "</body>"
+            f'damping="{G.FINGER_DAMPING!r}" armature="0.01" limited="true" solreflimit="0.004 1"/>'
+            + "".join(fg)
+            + "</body>"
         )
         actuators.append(
             f'<position name="{n}/{side}" joint="{n}/{side}" kp="{G.FINGER_KP!r}" '
