@@ -205,8 +205,9 @@ def test_grasp_3_cm_off_along_the_approach_fails_physically_where_the_weld_passe
 
 def test_grasp_turned_90_deg_across_a_box_wider_than_the_opening_fails_physically(iiwa):
     """The 9.5 cm side of the box between fingers 8.1 cm apart: the fingers come down on its top (their tips
-    2 mm in, as far as the arm goes) and close on nothing. (Driven the truth grasp's 2.7 cm deeper, the
-    infinitely stiff arm would press the box into the table until the contacts give: no real arm does.)"""
+    2 mm in, as far as the arm goes), pressed there they cannot close, and nothing is lifted. (Driven the truth
+    grasp's 2.7 cm deeper, the infinitely stiff arm would press the box into the table until the contacts
+    give: no real arm does.)"""
     box = make_box("box", {"sx": 0.095, "sy": 0.05, "sz": 0.06}, (200, 40, 40))
     xy = np.array([0.0, 0.1])
     z = 0.06 + 0.010  # the tcp 1 cm above the top: the fingertips (1.19 cm past the tcp) 2 mm into it
@@ -215,8 +216,8 @@ def test_grasp_turned_90_deg_across_a_box_wider_than_the_opening_fails_physicall
     res = _both(iiwa, [box], [planar_pose(*xy)], waypoints, [1.0, 0.6, 1.0], [0, 0, 1, 1])
     assert res["weld"].grasped == "box"
     f = res["friction"]
-    assert f.grasped is None and f.events[0].outcome == "missed"
-    assert f.events[0].opening is not None and f.events[0].opening < G.CLOSED_OPENING
+    assert f.grasped is None and f.events[0].outcome in ("missed", "slipped")
+    assert f.events[0].opening is not None and f.events[0].opening > 0.081 - G.CLOSED_OPENING  # stalled open
     assert f.final_poses["box"][2, 3] < 0.03
 
 

@@ -122,6 +122,13 @@ def _is_gripper(obj: Any) -> bool:
     return any(w in str(obj.name).lower() for w in GRIPPER_WORDS)
 
 
+def _in_hand(robot: RobotModel, obj: Any) -> bool:
+    """Whether a collision geometry rides on the physical gripper's hand body: the gripper's, and every other
+    geometry of the joint the tcp hangs on (the last link, which what the hand holds may lean on)."""
+    tcp_joint = robot.model.frames[robot.model.getFrameId(robot.tcp_frame)].parentJoint
+    return _is_gripper(obj) or int(obj.parentJoint) == int(tcp_joint)
+
+
 def _check_grasp(grasp: Any) -> str:
     if grasp not in GRASP_MODES:
         raise InputError(f"grasp: expected one of {list(GRASP_MODES)}, got {grasp!r}")
@@ -147,8 +154,9 @@ class _Kinematics:
         self._gdata = pin.GeometryData(robot.collision_model)
         self._tcp = int(robot.model.getFrameId(robot.tcp_frame))
         objs = robot.collision_model.geometryObjects
-        #: Indices of the geometries that are kinematic bodies (all; without ``hand``, the gripper's are not).
-        self.index = [i for i, o in enumerate(objs) if not (hand and _is_gripper(o))]
+        #: Indices of the geometries that are kinematic bodies (all; with ``hand``, those of the physical
+        #: gripper's hand body are not: the gripper's and the last link's, :func:`_in_hand`).
+        self.index = [i for i, o in enumerate(objs) if not (hand and _in_hand(robot, o))]
 
     @property
     def geom_names(self) -> list[str]:
@@ -235,6 +243,7 @@ def robot_gripper(
     prefix: str = "robot",
     color: tuple[int, int, int] = GRIPPER_COLOR,
     force: float | None = None,
+    link_color: tuple[int, int, int] = ROBOT_COLOR,
 ) -> ActuatedGripper:
     """The robot's gripper as a physical gripper (:mod:`catmanip.sim.gripper`) for
     :class:`~catmanip.sim.world.World`: its palm geometries fixed in a hand body at the tcp, its finger
@@ -247,6 +256,8 @@ def robot_gripper(
         prefix: The hand is ``"<prefix>/hand"``.
         color: RGB 0-255 of its geometries.
         force: Most force of each finger, N; default :data:`catmanip.sim.gripper.FINGER_FORCE`.
+        link_color: RGB 0-255 of the last link's geometries, which ride on the hand too (what the hand holds
+            may lean on them; as mocap bodies they would hold it back, having no velocity in the solver).
 
     Raises:
         InputError: bad pose or ``q``, no finger geometries on both sides, or an unsupported geometry type.
@@ -260,13 +271,17 @@ def robot_gripper(
     poses = kin.poses(np.asarray(robot.q_home, dtype=np.float64))
     T_tcp_base = np.linalg.inv(poses[-1])
     palm: list[KinematicGeom] = []
+    link: list[KinematicGeom] = []
     fingers: dict[int, list[KinematicGeom]] = {1: [], -1: []}
     for i, o in enumerate(robot.collision_model.geometryObjects):
-        if not _is_gripper(o):
+        if not _in_hand(robot, o):
             continue
         g = _geom_of(o)
         g = KinematicGeom(g.kind, g.size, T_tcp_base @ poses[i], g.vertices)
-        (fingers[side_of[i]] if i in side_of else palm).append(g)
+        if i in side_of:
+            fingers[side_of[i]].append(g)
+        else:
+            (palm if _is_gripper(o) else link).append(g)
     T_world_tcp = _Kinematics(robot, T, prefix).poses(np.asarray(qa, dtype=np.float64))[-1]
     return ActuatedGripper(
         f"{prefix}/hand",
@@ -277,6 +292,8 @@ def robot_gripper(
         T_world_tcp,
         color=color,
         force=G.FINGER_FORCE if force is None else float(force),
+        link=tuple(link),
+        link_color=link_color,
     )
 
 
@@ -311,7 +328,11 @@ def build_world(
     """
     mode = _check_grasp(grasp)
     bodies = robot_bodies(robot, T_world_base, q0, color=robot_color, prefix=prefix, hand=mode == "weld")
-    gripper = robot_gripper(robot, T_world_base, q0, prefix=prefix) if mode == "friction" else None
+    gripper = (
+        robot_gripper(robot, T_world_base, q0, prefix=prefix, link_color=robot_color)
+        if mode == "friction"
+        else None
+    )
     return World(models, poses, kinematic_bodies=bodies, gripper=gripper, **world_kwargs)
 
 
@@ -1188,11 +1209,16 @@ class Execution:
 
     @property
     def gripper_holds(self) -> bool:
-        """Whether the closed fingers stopped on something (what a gripper's finger position reports: not
-        fully closed, :data:`~catmanip.sim.gripper.CLOSED_OPENING`); False while open."""
+        """Whether the closed fingers stopped on something (what a gripper's finger position reports: neither
+        fully closed nor still fully open, within :data:`~catmanip.sim.gripper.CLOSED_OPENING`); False while
+        open."""
         r = self._replay
         if r.friction:
-            return r.closed and r.world.gripper_opening() > G.CLOSED_OPENING
+            g = r.world.gripper
+            assert g is not None
+            opening = r.world.gripper_opening()
+            # closed on nothing (fully closed), or stalled open (the fingers stuck on the object's top)
+            return r.closed and G.CLOSED_OPENING < opening < g.opening - G.CLOSED_OPENING
         return r.closed and r.held is not None
 
     @property

@@ -294,6 +294,12 @@ def _gripper_mjcf(g: ActuatedGripper) -> tuple[list[str], str, list[str]]:
         f'solref="{_floats(G.PAD_SOLREF)}" solimp="{_floats(G.PAD_SOLIMP)}"'
     )
     assets, palm = _geoms_mjcf(n, g.palm, f'{common} condim="4" friction="{_floats(G.PAD_FRICTION)}"')
+    link_rgba = _floats([*(c / 255.0 for c in g.link_color), 1.0])
+    a, link = _geoms_mjcf(
+        f"{n}/link", g.link, f'rgba="{link_rgba}" group="{VISUAL_GROUP}" contype="2" conaffinity="0" mass="0"'
+    )
+    assets += a
+    palm += link
     travel = 0.5 * float(g.opening)
     fingers = []
     actuators = []

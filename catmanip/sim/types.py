@@ -133,6 +133,9 @@ class ActuatedGripper:
         T_world_tcp: (4, 4) initial pose of the hand.
         color: RGB 0-255 of its geometries.
         force: Most force of each finger's actuator, N.
+        link: Geometries of the arm's last link, fixed in the hand too (tcp frame): what the hand holds
+            may lean on them, and they move with the hand's velocity.
+        link_color: RGB 0-255 of those.
     """
 
     name: str
@@ -143,3 +146,5 @@ class ActuatedGripper:
     T_world_tcp: np.ndarray = field(default_factory=lambda: np.eye(4))
     color: tuple[int, int, int] = (60, 60, 64)
     force: float = 40.0
+    link: tuple[KinematicGeom, ...] = ()
+    link_color: tuple[int, int, int] = (235, 125, 40)

@@ -287,7 +287,9 @@ class World:
         if not gripper.finger_pos or not gripper.finger_neg:
             raise InputError("gripper: expected geometries on both fingers")
         check_transform(gripper.T_world_tcp, "gripper.T_world_tcp")
-        probe = KinematicBody(gripper.name, (*gripper.palm, *gripper.finger_pos, *gripper.finger_neg))
+        probe = KinematicBody(
+            gripper.name, (*gripper.palm, *gripper.link, *gripper.finger_pos, *gripper.finger_neg)
+        )
         cls._check_kinematic([probe], [])
         return gripper
 
@@ -329,6 +331,7 @@ class World:
         self._finger_geoms: dict[int, np.ndarray] = {}
         g = self.gripper
         if g is not None:
+            self._hand_motion: tuple[np.ndarray, np.ndarray] | None = None  # (pose, velocity) set last
             j = name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/free")
             self._hand_qpos, self._hand_dof = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
             self._hand_body = name2id(mj.mjtObj.mjOBJ_BODY, g.name)
@@ -347,10 +350,16 @@ class World:
             self._finger_act = np.array(
                 [name2id(mj.mjtObj.mjOBJ_ACTUATOR, f"{g.name}/{s}") for s in ("finger_pos", "finger_neg")]
             )
-            for name, geoms in (("", g.palm), ("/finger_pos", g.finger_pos), ("/finger_neg", g.finger_neg)):
+            parts = (
+                ("", g.palm),
+                ("/link", g.link),
+                ("/finger_pos", g.finger_pos),
+                ("/finger_neg", g.finger_neg),
+            )
+            for name, geoms in parts:
                 ids = [name2id(mj.mjtObj.mjOBJ_GEOM, f"{g.name}{name}/geom_{j}") for j in range(len(geoms))]
                 geom2inst[ids] = self.kinematic_instance_id
-                if name:
+                if name.startswith("/finger"):
                     self._finger_geoms[1 if name == "/finger_pos" else -1] = np.asarray(ids, dtype=np.int64)
             self._geom_side = np.zeros(m.ngeom, dtype=np.int64)  # 0 not the gripper, +-1 a finger, 2 palm
             self._geom_side[self.gripper_geom_ids()] = 2
@@ -482,8 +491,11 @@ class World:
         return self.gripper
 
     def set_gripper_motion(self, T_world_tcp: np.ndarray, T_world_tcp_next: np.ndarray, dt: float) -> None:
-        """Puts the hand at ``T_world_tcp`` moving so as to reach ``T_world_tcp_next`` after ``dt`` seconds
-        (its free joint's position and velocity: the arm's motion over the next step)."""
+        """Puts the hand at ``T_world_tcp`` so that it reaches ``T_world_tcp_next`` after the next step of ``dt``
+        seconds: its free joint's position, the velocity it arrived with (the last call's), and the force
+        that changes that velocity into the one of this step within the step. The change of velocity is thus
+        an acceleration the contact solver sees in the same step, as a real arm's would be; set as a jump
+        between steps, the soft friction of a grasp would trail it and let what the fingers hold creep."""
         self._need_gripper()
         mj = import_mujoco()
         T0 = np.asarray(T_world_tcp, dtype=np.float64)
@@ -493,14 +505,25 @@ class World:
         mj.mju_mat2Quat(quat, np.ascontiguousarray(T0[:3, :3]).ravel())
         self.data.qpos[a : a + 3] = T0[:3, 3]
         self.data.qpos[a + 3 : a + 7] = quat
-        self.data.qvel[d : d + 3] = (T1[:3, 3] - T0[:3, 3]) / dt
+        v1 = np.empty(6)
+        v1[:3] = (T1[:3, 3] - T0[:3, 3]) / dt
         # angular velocity in the body frame: log(R0^T R1) / dt
         R = T0[:3, :3].T @ T1[:3, :3]
         c = float(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))
         angle = math.acos(c)
         w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
         scale = 0.5 if angle < 1e-6 else angle / (2.0 * math.sin(angle))
-        self.data.qvel[d + 3 : d + 6] = w * scale / dt
+        v1[3:] = w * scale / dt
+        prev = self._hand_motion
+        v0 = v1 if prev is None or not np.allclose(prev[0], T0, atol=1e-9) else prev[1]
+        self.data.qvel[d : d + 6] = v0
+        # the force that takes the hand (and its fingers) from v0 to v1 over the step: M (v1 - v0) / dt
+        acc = np.zeros(self.model.nv)
+        acc[d : d + 6] = (v1 - v0) / dt
+        force = np.zeros(self.model.nv)
+        mj.mj_mulM(self.model, self.data, force, acc)
+        self.data.qfrc_applied[d : d + 6] = force[d : d + 6]
+        self._hand_motion = (T1.copy(), v1)
 
     def gripper_geom_ids(self) -> np.ndarray:
         """(G,) int MuJoCo geom ids of the physical gripper's geometries (palm and fingers)."""
