@@ -157,8 +157,15 @@ def test_bench_robot_quick() -> None:
     assert m and float(m.group(1)) > 0
     assert re.search(r"stock / catmanip = [\d.]+x", text)
     assert "catmanip 0 colliding samples, 0 limit violations" in text
-    m = re.search(r"RESULT execution iiwa14 all: (\d+)/(\d+) reachable scenes succeeded", text)
-    assert m and int(m.group(2)) >= 3 and int(m.group(1)) >= int(m.group(2)) - 1, text
+    for robot in ("iiwa14", "panda"):
+        m = re.search(
+            rf"RESULT execution {robot} all: weld (\d+)/(\d+), friction (\d+)/(\d+) reachable scenes succeeded",
+            text,
+        )
+        assert m and int(m.group(2)) == int(m.group(4)) >= 3, text
+        assert int(m.group(3)) >= int(m.group(4)) - 1 and int(m.group(1)) >= int(m.group(2)) - 1, text
+        ratio = re.search(rf"RESULT execution {robot} all: .*friction / weld = ([\d.]+)x", text)
+        assert ratio and float(ratio.group(1)) > 0.5, text
 
 
 def test_bench_labelling_quick() -> None:

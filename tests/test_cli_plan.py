@@ -71,6 +71,10 @@ def test_plan_prints_segments_and_success(scene, tmp_path, capsys):
     for name in ("pre-grasp", "approach", "close", "lift", "carry", "place", "open", "retreat"):
         assert f"{name}:" in text
     assert "panda: box_large -> box_small" in text and "SUCCESS" in text
+    assert "simulation: grasped box_large (held, moved" in text  # the physical gripper's grasp
+    assert main(["plan", "--scene", str(scene), "--truth", "--execute", "--grasp", "weld"]) == 0
+    text = capsys.readouterr().out
+    assert "simulation: grasped box_large;" in text and "SUCCESS" in text
 
 
 def test_plan_errors(scene, tmp_path, capsys):

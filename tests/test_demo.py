@@ -101,10 +101,19 @@ def test_run_cli_on_the_trained_model(demo_run, tmp_path, capsys):
                "--results", str(results), "--quiet"])  # fmt: skip
     data = json.loads(results.read_text())
     assert len(data["trials"]) == 2 and data["task"] == "stack_large_on_small"
+    assert all(t["grasp_mode"] == "friction" and isinstance(t["retried"], bool) for t in data["trials"])
     ok = sum(t["success"] for t in data["trials"])
     assert rc == (0 if ok == 2 else 1)
     printed = capsys.readouterr().out
     assert f"{ok}/2 succeeded" in printed
+    # the weld, for comparison: the same trials with the object glued to the tcp at the close
+    welded = tmp_path / "welded.json"
+    main(["run", "--scene", str(task / "test"), "--model", str(task / "models" / "proposed_s0.pt"),
+          "--results", str(welded), "--quiet", "--grasp", "weld", "--no-retry"])  # fmt: skip
+    trials = json.loads(welded.read_text())["trials"]
+    assert len(trials) == 2 and all(t["grasp_mode"] == "weld" and t["retried"] is False for t in trials)
+    assert main(["run", "--scene", str(task / "test"), "--model", "m.pt", "--grasp", "glue"]) == 2
+    assert "--grasp" in capsys.readouterr().err
 
 
 def test_demo_cli_refuses_bad_folders_and_options(tmp_path, capsys):
@@ -121,7 +130,15 @@ def test_demo_cli_refuses_bad_folders_and_options(tmp_path, capsys):
     assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--demos", "1"]) == 2
     assert "train_demos" in capsys.readouterr().err
     assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--workers", "0"]) == 2
+    assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--grasp", "glue"]) == 2
     assert not (tmp_path / "d").exists()
+    from dataclasses import replace
+
+    from catmanip.demo import DemoSettings
+    from catmanip.exceptions import InputError
+
+    with pytest.raises(InputError, match="grasp: expected friction or weld"):
+        replace(DemoSettings.quick(), grasp="glue").check()
 
 
 def test_run_cli_refuses_a_missing_model_and_scene(tmp_path, capsys):

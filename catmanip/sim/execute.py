@@ -21,17 +21,23 @@ or on it) and not with each other (self-collision is the planner's business). Th
 so the instance mask written per frame (``instance + 1``, the demo format) holds ``2 + len(models)`` on
 the robot: 0 nothing, 1 table, ``2 + i`` object i, ``2 + len(models)`` the robot.
 
-The gripper: the models' fingers are fixed open. At a 0 -> 1 transition of the gripper command the
-fingers "close": the object whose collision geometry overlaps the space between the
-finger pads (a box in the tcp frame spanning the pads' inner faces and their common extent along y and
-z, from the fingers' collision geometry) is welded to a bare kinematic body at the tcp, keeping its
-present relative pose (:meth:`World.weld`; while welded its contacts with the robot are off). The test
-is geometric, on the object's convex collision parts: points on a grid in that box inside a part, or a
-part's vertex inside the box. When several objects overlap, the one with the most grid points inside
-wins; when none does, nothing is grasped and the result says so (and the fingers stay open). The finger
-bodies of a grasp then move in along x until they touch the object (``close_fingers``; visual: the weld
-carries the object, its contacts with the robot being off). At a 1 -> 0 transition the weld is released,
-the fingers open and the object falls under gravity and contacts.
+The gripper, two ways (``grasp`` of :func:`build_world`):
+
+- ``"friction"`` (the default): the physical gripper of :mod:`catmanip.sim.gripper`. The gripper's
+  geometries and those of the arm's last link ride on one hand body (a free joint whose pose is set from the
+  kinematics at every step, its change of velocity applied as a force within the step) with the fingers on
+  slide joints and force-limited actuators; a close command drives them in, friction holds what they
+  pinch. Each close command's outcome (:class:`GraspEvent`) is judged from the physics: the object both
+  fingers touch once they have stopped, held when it moves with the tcp (5 mm / 5 degrees) over the first
+  5 cm of the lift; ``missed`` (nothing between the fingers), ``slipped`` or ``dropped`` otherwise.
+- ``"weld"``: the models' fingers are fixed open. At a 0 -> 1 transition of the gripper command the object
+  whose collision geometry overlaps the space between the finger pads (a box in the tcp frame spanning the
+  pads' inner faces and their common extent along y and z) is welded to a bare kinematic body at the tcp,
+  keeping its present relative pose (:meth:`World.weld`; while welded its contacts with the robot are
+  off). The test is geometric, on the object's convex collision parts: points on a grid in that box inside a
+  part, or a part's vertex inside the box; the one with the most grid points inside wins. The finger bodies
+  then move in until they touch the object (``close_fingers``, visual only). At a 1 -> 0 transition the weld
+  is released and the object falls under gravity and contacts.
 
 Frames, units: poses 4x4 float64 ``T_a_b``; metres, radians, seconds. ``T_world_base`` is the robot
 base (the root of the URDF) in the world frame of :class:`~catmanip.sim.world.World` (z up, table top at
