@@ -616,6 +616,11 @@ def _candidates(
             )  # fmt: skip
 
 
+#: How far :func:`_reach_grasp` checks that the grasp's IK branch lifts straight up, metres.
+_LIFT_PROBE = 0.05
+_UP = np.array([0.0, 0.0, 1.0])
+
+
 def _reach_grasp(
     P: _Planner, task: _Task, T_grasp: np.ndarray, T_pre: np.ndarray, errors: list[Exception]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
@@ -629,7 +634,10 @@ def _reach_grasp(
             q_pre = P.ik(task.base_world, T_pre, q_grasp, "pre-grasp")
             t_app = time.perf_counter()
             W = P.straight(task.near_tool, T_pre, T_grasp, q_pre, "approach")
-            return q_grasp, q_pre, W, time.perf_counter() - t_app
+            approach_s = time.perf_counter() - t_app
+            # an IK branch at a joint limit cannot lift the tool straight up: another branch, now
+            P.straight(task.free_tool, T_grasp, translated(T_grasp, _LIFT_PROBE * _UP), W[-1], "lift")
+            return q_grasp, q_pre, W, approach_s
         except (IKError, PlanningError) as err:
             errors.append(err)
             if isinstance(err, IKError) and attempt == 0 and "out of reach" in str(err):
