@@ -92,9 +92,6 @@ GRASP_BACK_OFF = (0.0, 0.004, 0.008, 0.012, 0.016)
 #: deeper along the approach, by at most :data:`GRASP_DEEPEN_MAX`, before the table check moves it back. A
 #: physical gripper holds nothing by its fingertips' last millimetres (a weld did).
 MIN_FINGER_OVERLAP = 0.02
-#: :func:`plan_grasp` centres an object between the fingers only for an approach within this many degrees of
-#: straight down (seen from above, the observed hull spans the object's width).
-CENTRE_WITHIN_DEG = 30.0
 #: The most :func:`plan_grasp` moves a grasp deeper along its approach, or sideways to centre the object
 #: between the fingers, metres.
 GRASP_DEEPEN_MAX = 0.03
@@ -1009,9 +1006,9 @@ def _line_through(eq: np.ndarray, axis: int, point: np.ndarray) -> tuple[float, 
 def _fit_fingers(robot: RobotModel, tool: Obstacle, T_world_grasp: np.ndarray) -> np.ndarray:
     """The grasp adjusted for a closing gripper, from the tool's observed hull (the camera's view, no truth):
 
-    - centred between the open fingers along the closing axis when the object fits between them and the
-      approach is within :data:`CENTRE_WITHIN_DEG` of straight down (a grasp decided a centimetre or two to
-      one side would land a finger on the object), by at most :data:`GRASP_DEEPEN_MAX`;
+    - centred between the open fingers along the closing axis when the object fits between them (a grasp
+      decided a centimetre or two to one side would land a finger on the object; a side grasp of a bottle
+      off its axis pinches a chord, and the fingers squeeze it out), by at most :data:`GRASP_DEEPEN_MAX`;
     - moved deeper along the approach until the pads reach :data:`MIN_FINGER_OVERLAP` past the object's near
       side, by at most :data:`GRASP_DEEPEN_MAX` (the table check of :func:`plan_grasp` may move it back).
 
@@ -1034,10 +1031,7 @@ def _fit_fingers(robot: RobotModel, tool: Obstacle, T_world_grasp: np.ndarray) -
         if (iv := _line_through(eq, 0, np.array([0.0, y, z]))) is not None
     ]  # fmt: skip
     shift = np.zeros(3)
-    # from above, the camera sees the object's top whole and its hull spans its width; from the side (a
-    # bottle's grasp) one view's hull is half the object along the view: centred on that, the grasp would move
-    top_down = float(T_world_grasp[2, 2]) < -math.cos(math.radians(CENTRE_WITHIN_DEG))
-    if spans and top_down:
+    if spans:
         x_lo, x_hi = min(iv[0] for iv in spans), max(iv[1] for iv in spans)
         centre = 0.5 * (x_lo + x_hi)
         if x_hi - x_lo < 2.0 * inner - 0.004 and 0.002 < abs(centre) <= GRASP_DEEPEN_MAX:
