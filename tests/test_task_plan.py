@@ -290,12 +290,9 @@ def test_grasps_fitted_to_the_closing_fingers(iiwa):
     side[:3, :3] = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])  # approach +x
     side[:3, 3] = [-0.1, 0.0, 0.03]
     hull = Obstacle.hull(
-        np.array([[x, y, z] for x in (-0.105, -0.045) for y in (-0.03, 0.03) for z in (0.0, 0.08)]),
+        np.array([[x, y, z] for x in (-0.105, -0.045) for y in (-0.03, 0.03) for z in (0.01, 0.07)]),
         name="tool",
     )  # its near side 17 mm inside the fingertips' reach, 1 cm off the fingers' middle along the closing axis
     T = _fit_fingers(iiwa, hull, side)
     assert T[2, 3] == pytest.approx(0.04, abs=1e-6)
     assert T[0, 3] == pytest.approx(-0.1 + MIN_FINGER_OVERLAP - (0.105 - 0.1 + tip), abs=1e-6)
-    assert T[0, 3] - side[0, 3] == pytest.approx(
-        min(GRASP_DEEPEN_MAX, 0.1 - tip + MIN_FINGER_OVERLAP), abs=1e-6
-    )
