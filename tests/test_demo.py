@@ -112,8 +112,9 @@ def test_run_cli_on_the_trained_model(demo_run, tmp_path, capsys):
           "--results", str(welded), "--quiet", "--grasp", "weld", "--no-retry"])  # fmt: skip
     trials = json.loads(welded.read_text())["trials"]
     assert len(trials) == 2 and all(t["grasp_mode"] == "weld" and t["retried"] is False for t in trials)
-    assert main(["run", "--scene", str(task / "test"), "--model", "m.pt", "--grasp", "glue"]) == 2
-    assert "--grasp" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:  # argparse's choices: its usage line and exit status 2
+        main(["run", "--scene", str(task / "test"), "--model", "m.pt", "--grasp", "glue"])
+    assert stop.value.code == 2 and "--grasp: invalid choice: 'glue'" in capsys.readouterr().err
 
 
 def test_demo_cli_refuses_bad_folders_and_options(tmp_path, capsys):
@@ -130,7 +131,9 @@ def test_demo_cli_refuses_bad_folders_and_options(tmp_path, capsys):
     assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--demos", "1"]) == 2
     assert "train_demos" in capsys.readouterr().err
     assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--workers", "0"]) == 2
-    assert main(["demo", "--quick", "--out", str(tmp_path / "d"), "--grasp", "glue"]) == 2
+    with pytest.raises(SystemExit) as stop:
+        main(["demo", "--quick", "--out", str(tmp_path / "d"), "--grasp", "glue"])
+    assert stop.value.code == 2 and "--grasp: invalid choice" in capsys.readouterr().err
     assert not (tmp_path / "d").exists()
     from dataclasses import replace
 

@@ -237,19 +237,13 @@ def _kinematic_mjcf(
     for kb in kinematic_bodies:
         n = escape(kb.name, quote=True)
         rgba = _floats([*(c / 255.0 for c in kb.color), 1.0])
-        geoms = []
-        for j, g in enumerate(kb.geoms):
-            gp, gq = _floats(g.T_body_geom[:3, 3]), _floats(quat_from_matrix(g.T_body_geom[:3, :3]))
-            if g.kind == "mesh":
-                assets.append(f'<mesh name="{n}/mesh_{j}" vertex="{_floats(np.asarray(g.vertices))}"/>')
-                shape = f'type="mesh" mesh="{n}/mesh_{j}"'
-            else:
-                shape = f'type="{g.kind}" size="{_floats(np.asarray(g.size))}"'
-            geoms.append(
-                f'<geom name="{n}/geom_{j}" {shape} pos="{gp}" quat="{gq}" rgba="{rgba}" '
-                f'group="{VISUAL_GROUP}" contype="2" conaffinity="0" condim="4" '
-                'friction="1.5 0.02 0.0001" mass="0"/>'
-            )
+        a, geoms = _geoms_mjcf(
+            n,
+            kb.geoms,
+            f'rgba="{rgba}" group="{VISUAL_GROUP}" contype="2" conaffinity="0" condim="4" '
+            'friction="1.5 0.02 0.0001" mass="0"',
+        )
+        assets += a
         T = np.asarray(kb.T_world_body, dtype=np.float64)
         pos, quat = _floats(T[:3, 3]), _floats(quat_from_matrix(T[:3, :3]))
         bodies.append(
