@@ -540,8 +540,7 @@ class ClosedLoop:
                 if last is not None and last.pinched == tool and last.outcome == "slipped":
                     raise _Failed(
                         "slipped",
-                        f"the fingers closed on {tool} but it moved {1000 * last.slip_m:.1f} mm / "
-                        f"{last.slip_deg:.1f} deg in them over the lift",
+                        f"the fingers closed on {tool} but it moved {_moved(last)} in them over the lift",
                     )
                 raise _Failed("missed grasp", f"the gripper closed on {result.grasped}, not {tool}")
             if not p.release and result.held_at_end != tool:
@@ -558,7 +557,7 @@ class ClosedLoop:
                 raise _Failed(
                     last.outcome,
                     f"{tool} {'slid' if last.outcome == 'slipped' else 'fell'} in the gripper while carried "
-                    f"({1000 * last.slip_m:.1f} mm / {last.slip_deg:.1f} deg): {_numbers(trial.metrics)}",
+                    f"({_moved(last)}): {_numbers(trial.metrics)}",
                 )
             if tool not in tools or target not in targets:
                 raise _Failed(
@@ -569,7 +568,7 @@ class ClosedLoop:
                 moved = (
                     ""
                     if last is None or last.outcome == "held"
-                    else f"; it moved {1000 * last.slip_m:.1f} mm / {last.slip_deg:.1f} deg in the fingers"
+                    else f"; it moved {_moved(last)} in the fingers"
                 )
                 raise _Failed(
                     "missed keypose",
@@ -706,6 +705,11 @@ def _owner(instance: np.ndarray, pixels: np.ndarray, names: dict[int, str]) -> s
     """The simulator's object most of ``pixels`` show (evaluation only)."""
     values, counts = np.unique(instance.reshape(-1)[pixels], return_counts=True)
     return names.get(int(values[int(np.argmax(counts))])) if len(values) else None
+
+
+def _moved(event: Any) -> str:
+    """How far a grasp event's object moved in the fingers, in words."""
+    return f"{1000 * event.slip_m:.1f} mm / {event.slip_deg:.1f} deg"
 
 
 def _numbers(metrics: dict[str, float]) -> str:

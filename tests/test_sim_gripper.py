@@ -294,3 +294,29 @@ def test_closed_loop_retries_a_missed_grasp_once(iiwa, scenes, retry):
         assert trial.to_dict()["retried"] is True
     else:
         assert (trial.success, trial.failure) == (False, "missed grasp")
+
+
+def test_gripper_entry_points_refuse_bad_input(iiwa):
+    from catmanip.sim.execute import robot_gripper, set_robot_pose
+    from catmanip.sim.world import World
+
+    box = make_box("box", {"sx": 0.05, "sy": 0.07, "sz": 0.06}, (200, 40, 40))
+    with pytest.raises(InputError, match=r"gripper: expected a catmanip\.sim\.types\.ActuatedGripper"):
+        World([box], [planar_pose()], gripper="hand")  # type: ignore[arg-type]
+    g = robot_gripper(iiwa, _base())
+    with pytest.raises(InputError, match=r"gripper\.force: expected newtons"):
+        World([box], [planar_pose()], gripper=dataclasses.replace(g, force=float("nan")))
+    with pytest.raises(InputError, match="expected a non-empty name unique"):
+        World([box], [planar_pose()], gripper=dataclasses.replace(g, name="box"))
+    with pytest.raises(InputError, match="T_world_base"):
+        robot_gripper(iiwa, np.eye(3))
+    with build_world([box], [planar_pose(0.0, 0.1)], iiwa, _base(), grasp="weld") as world:
+        with pytest.raises(InputError, match="no physical gripper"):
+            world.gripper_opening()
+    with build_world([box], [planar_pose(0.0, 0.1)], iiwa, _base()) as world:
+        with pytest.raises(InputError):
+            set_robot_pose(world, iiwa, _base(), np.zeros(6))
+        with pytest.raises(InputError):
+            set_robot_pose(world, iiwa, _base(), np.full(7, np.nan))
+        set_robot_pose(world, iiwa, _base(), iiwa.q_home)
+        assert np.allclose(world.gripper_pose(), _base() @ iiwa.fk(iiwa.q_home), atol=1e-9)

@@ -926,7 +926,7 @@ def plan_grasp(
         if reached is None:
             continue
         T_grasp = T_try
-        q_grasp, q_pre, W_approach, approach_s = reached
+        q_grasp = reached[0]
         T_world_tcp = P.T_world_base @ P.robot.fk(q_grasp)
         carry_world = task.carrying(T_world_tcp, P.robot.tcp_frame)
         if lookahead is not None and not _place_reachable(
@@ -936,40 +936,43 @@ def plan_grasp(
                 fallback = (flipped, theta, T_grasp, T_pre, reached, T_world_tcp, carry_world)
             continue
         tried += 1
-        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
         try:
-            segs, T_lift, _ = _grasp_segments(
-                P, task, T_grasp, q_pre, W_approach, approach_s, carry_world, resting
+            return _grasp_stage(
+                P, task, T_world_tool, flipped, theta, T_grasp, T_pre, reached, T_world_tcp, carry_world
             )
         except (IKError, PlanningError) as err:
             errors.append(err)
             if tried >= max(1, max_plans):
                 break
-            continue
-        return StagePlan(
-            robot=robot.name, T_world_base=T_world_base, segments=tuple(segs),
-            trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
-            keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
-            T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
-        )  # fmt: skip
     if fallback is not None:  # no grasp leads to a reachable place: the first that reaches, planned
-        flipped, theta, T_grasp, T_pre, reached, T_world_tcp, carry_world = fallback
-        q_grasp, q_pre, W_approach, approach_s = reached
-        resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
         try:
-            segs, T_lift, _ = _grasp_segments(
-                P, task, T_grasp, q_pre, W_approach, approach_s, carry_world, resting
-            )
+            return _grasp_stage(P, task, T_world_tool, *fallback)
         except (IKError, PlanningError) as err:
             errors.append(err)
-        else:
-            return StagePlan(
-                robot=robot.name, T_world_base=T_world_base, segments=tuple(segs),
-                trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
-                keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
-                T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
-            )  # fmt: skip
     raise _failure(errors, symmetry) from None
+
+
+def _grasp_stage(
+    P: _Planner, task: _Task, T_world_tool: np.ndarray, flipped: bool, theta: float, T_grasp: np.ndarray,
+    T_pre: np.ndarray, reached: tuple[np.ndarray, np.ndarray, np.ndarray, float], T_world_tcp: np.ndarray,
+    carry_world: CollisionWorld,
+) -> StagePlan:  # fmt: skip
+    """Step 1's stage plan for a grasp that reaches: its segments (pre-grasp, approach, close, lift), what the
+    tool rests on allowed to touch it as it is lifted off.
+
+    Raises:
+        IKError, PlanningError: a segment cannot be planned.
+    """
+    q_grasp, q_pre, W_approach, approach_s = reached
+    tool = task.tool
+    resting = tuple(sorted({b for a, b in carry_world.colliding_names(q_grasp) if a == tool}))
+    segs, T_lift, _ = _grasp_segments(P, task, T_grasp, q_pre, W_approach, approach_s, carry_world, resting)
+    return StagePlan(
+        robot=P.robot.name, T_world_base=P.T_world_base, segments=tuple(segs),
+        trajectory=JointTrajectory.concatenate([s.trajectory for s in segs]),
+        keyposes={"pre_grasp": T_pre, "grasp": T_grasp, "lift": T_lift}, tool=tool,
+        T_tcp_tool=np.linalg.inv(T_world_tcp) @ T_world_tool, flipped=flipped, turn=theta,
+    )  # fmt: skip
 
 
 def _finger_pads(robot: RobotModel) -> tuple[float, float, float, float]:

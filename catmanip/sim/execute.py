@@ -268,8 +268,6 @@ def robot_gripper(
     Raises:
         InputError: bad pose or ``q``, no finger geometries on both sides, or an unsupported geometry type.
     """
-    from catmanip.sim import gripper as G
-
     T = check_transform(T_world_base, "T_world_base")
     qa = robot.q_home if q is None else robot.check_q(q)
     lo, hi, side_of = _finger_box(robot)
@@ -497,6 +495,12 @@ class GraspEvent:
     opening: float | None = None
     slip_m: float = 0.0
     slip_deg: float = 0.0
+
+
+def _weld_event(open_event: tuple[str | None, float], open_time: float | None) -> GraspEvent:
+    """A weld grasp's event: held when the close welded an object, missed when nothing was between the pads."""
+    obj, close_time = open_event
+    return GraspEvent(obj, close_time, open_time, "held" if obj else "missed", obj)
 
 
 def _rotation_deg(R: np.ndarray) -> float:
@@ -953,8 +957,7 @@ class _Replay:
             self.held = None
         self.finger_shift[1] = self.finger_shift[-1] = 0.0
         if self.open_event is not None:
-            obj = self.open_event[0]
-            self.events.append(GraspEvent(obj, self.open_event[1], now, "held" if obj else "missed", obj))
+            self.events.append(_weld_event(self.open_event, now))
             self.open_event = None
 
     def follow(self, ta: np.ndarray, qa: np.ndarray, ga: np.ndarray) -> float:
@@ -1039,8 +1042,7 @@ class _Replay:
             self.events.append(self.watch.event(self.world, self.tcp_now, None))
             self.open_event = None
         if self.open_event is not None:
-            obj = self.open_event[0]
-            self.events.append(GraspEvent(obj, self.open_event[1], None, "held" if obj else "missed", obj))
+            self.events.append(_weld_event(self.open_event, None))
             self.open_event = None
         first = next((e for e in self.events if e.obj is not None), None)
         world = self.world
@@ -1241,8 +1243,7 @@ class Execution:
             assert r.tcp_now is not None
             return r.watch.event(r.world, r.tcp_now, None)
         if r.open_event is not None:
-            obj = r.open_event[0]
-            return GraspEvent(obj, r.open_event[1], None, "held" if obj else "missed", obj)
+            return _weld_event(r.open_event, None)
         return r.events[-1] if r.events else None
 
     @property

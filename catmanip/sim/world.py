@@ -335,18 +335,9 @@ class World:
             j = name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/free")
             self._hand_qpos, self._hand_dof = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
             self._hand_body = name2id(mj.mjtObj.mjOBJ_BODY, g.name)
-            self._finger_qpos = np.array(
-                [
-                    m.jnt_qposadr[name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/{s}")]
-                    for s in ("finger_pos", "finger_neg")
-                ]
-            )
-            self._finger_dof = np.array(
-                [
-                    m.jnt_dofadr[name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/{s}")]
-                    for s in ("finger_pos", "finger_neg")
-                ]
-            )
+            fingers = [name2id(mj.mjtObj.mjOBJ_JOINT, f"{g.name}/{s}") for s in ("finger_pos", "finger_neg")]
+            self._finger_qpos = np.array([m.jnt_qposadr[j] for j in fingers])
+            self._finger_dof = np.array([m.jnt_dofadr[j] for j in fingers])
             self._finger_act = np.array(
                 [name2id(mj.mjtObj.mjOBJ_ACTUATOR, f"{g.name}/{s}") for s in ("finger_pos", "finger_neg")]
             )
@@ -561,11 +552,6 @@ class World:
         g = self._need_gripper()
         return float(g.opening - self.finger_travel().sum())
 
-    def finger_contacts(self) -> dict[int, set[str]]:
-        """``{+1: objects the +x finger touches, -1: the -x finger's}`` (free objects, by name)."""
-        by_side, _ = self._grip_scan()
-        return {side: {self.models[i].name for i in objs} for side, objs in by_side.items()}
-
     def _grip_scan(self) -> tuple[dict[int, set[int]], set[int]]:
         """One pass over the contacts: the object indices each finger touches, and the objects touching
         something other than the gripper (the table, another object, the arm)."""
@@ -599,7 +585,11 @@ class World:
 
     def object_pose(self, name: str) -> np.ndarray:
         """(4, 4) float64 ``T_world_object`` of one object now (an agent: its mocap pose)."""
-        i = self._check_name(name)
+        return self._pose_of(self._check_name(name))
+
+    def _pose_of(self, i: int) -> np.ndarray:
+        """Object ``i``'s pose from the state (an agent: its mocap pose)."""
+        name = self.models[i].name
         if self._is_agent[i]:
             k = self._mocap[name]
             return _pose(self.data.mocap_pos[k], self.data.mocap_quat[k])
@@ -690,15 +680,7 @@ class World:
             drift from unit length, are normalised before they become rotations: ``R`` is orthonormal to
             rounding (``|R^T R - I|`` about 1e-15).
         """
-        out = {}
-        for i, m in enumerate(self.models):
-            if self._is_agent[i]:
-                k = self._mocap[m.name]
-                out[m.name] = _pose(self.data.mocap_pos[k], self.data.mocap_quat[k])
-            else:
-                a = self._qpos[m.name]
-                out[m.name] = _pose(self.data.qpos[a : a + 3], self.data.qpos[a + 3 : a + 7])
-        return out
+        return {m.name: self._pose_of(i) for i, m in enumerate(self.models)}
 
     def set_mocap_pose(self, name: str, T_world_agent: np.ndarray) -> None:
         """Sets the pose of an agent (hand / gripper mocap body); it takes effect at the next step or render.
